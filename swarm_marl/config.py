@@ -1,0 +1,168 @@
+"""The one configuration object of the AES flocking task (task version 0).
+
+Every keyword that the environments accept is a field of :class:`AESFlockConfig`; the envs build it
+with :meth:`AESFlockConfig.from_kwargs`, so an unknown keyword or an out-of-range value fails at
+construction with a ``ValueError`` that names the field and what it accepts.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from dataclasses import dataclass
+from typing import Any, Literal
+
+import numpy as np
+
+Lattice = Literal["square", "hex"]
+Integrator = Literal["semi_implicit", "explicit"]
+RewardMode = Literal["team", "local"]
+
+
+@dataclass(frozen=True)
+class RewardPreset:
+    """Action bounds and reward weights of one of the paper's two setups.
+
+    The per-step team reward is
+    ``-w_force * F + w_polarisation * psi + w_force_change * (F_prev - F) + w_action * mean(a)``,
+    with ``a`` the normalised action in [0, 1] (see ``aes-model.md`` for the sign slips fixed here).
+    """
+
+    name: str
+    action_bounds: tuple[float, float, float]
+    """Gains (k, beta, alpha) reached by an action of 1; an action a maps to ``a * action_bounds``."""
+    w_force: float
+    w_polarisation: float
+    w_force_change: float
+    w_action: float
+
+
+PRESETS: dict[str, RewardPreset] = {
+    "ddpg": RewardPreset("ddpg", (1.0, 4.0, 0.1), w_force=10.0, w_polarisation=3.0, w_force_change=0.5, w_action=0.0),
+    "trpo": RewardPreset("trpo", (2.0, 5.0, 0.1), w_force=3.0, w_polarisation=0.1, w_force_change=0.0, w_action=0.2),
+}
+
+#: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
+HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
+
+
+@dataclass(frozen=True)
+class AESFlockConfig:
+    """Every option of the AES flocking task. Frozen; validated on construction.
+
+    Physics fields follow ``shared/notes/aes-model.md``; the defaults are the paper's N = 100 setup.
+    """
+
+    n_robots: int = 100
+    """Number of robots N (>= 2)."""
+    lattice: Lattice = "square"
+    """Initial lattice: "square" (side ceil(sqrt N), 8 bonds) or "hex" (triangular, 6 bonds)."""
+    spacing: float = 5.0
+    """Lattice spacing l0; the nominal (rest) length of orthogonal bonds."""
+    cutoff: float = 7.1
+    """Bond cut-off r_c: pairs nearer than this on the nominal lattice are bonded for the episode."""
+    position_noise: float = 0.5
+    """Standard deviation of the Gaussian jitter added to each initial coordinate."""
+    v0: float = 0.02
+    """Self-propulsion speed."""
+    dt: float = 1.0
+    """Length of one control step."""
+    substeps: int = 1
+    """Integration sub-steps per control step (h = dt / substeps)."""
+    integrator: Integrator = "semi_implicit"
+    """"semi_implicit" (move along the updated heading) or "explicit" (along the old heading)."""
+    sensing_noise: float = 0.0
+    """D_r: strength of the random unit vector added to the sensed force, scaled by 1/sqrt(h)."""
+    heading_noise: float = 0.0
+    """D_theta: strength of the Gaussian heading noise, scaled by sqrt(h)."""
+    max_speed: float | None = None
+    """Optional limit on |v| for real robots (None: unlimited, as in the model)."""
+    max_turn_rate: float | None = None
+    """Optional limit on the commanded |d theta / dt| (None: unlimited)."""
+    max_cycles: int = 1000
+    """Control steps per episode; the episode is truncated after this many."""
+    preset: str = "ddpg"
+    """Action bounds and reward weights: "ddpg" or "trpo" (see ``PRESETS``)."""
+    reward_mode: RewardMode = "team"
+    """Per-robot env only: "team" (everyone gets the centralised reward) or "local"."""
+    image_channels: int = 3
+    """Centralised observation: 3 (x, y, theta; the paper) or 4 (x, y, cos theta, sin theta)."""
+    divergence_factor: float = 1000.0
+    """The episode ends as diverged when the radius of gyration exceeds this times the lattice's."""
+
+    def __post_init__(self) -> None:
+        def fail(name: str, accepted: str) -> None:
+            raise ValueError(f"{name}={getattr(self, name)!r} is invalid: expected {accepted}")
+
+        def finite_positive(name: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value <= 0:
+                fail(name, "a finite number > 0")
+
+        def finite_non_negative(name: str) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
+                fail(name, "a finite number >= 0")
+
+        def integer_at_least(name: str, low: int) -> None:
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
+                fail(name, f"an integer >= {low}")
+
+        integer_at_least("n_robots", 2)
+        integer_at_least("substeps", 1)
+        integer_at_least("max_cycles", 1)
+        for name in ("spacing", "cutoff", "v0", "dt", "divergence_factor"):
+            finite_positive(name)
+        for name in ("position_noise", "sensing_noise", "heading_noise"):
+            finite_non_negative(name)
+        for name in ("max_speed", "max_turn_rate"):
+            if getattr(self, name) is not None:
+                finite_positive(name)
+        choices = {
+            "lattice": ("square", "hex"),
+            "integrator": ("semi_implicit", "explicit"),
+            "preset": tuple(PRESETS),
+            "reward_mode": ("team", "local"),
+            "image_channels": (3, 4),
+        }
+        for name, accepted in choices.items():
+            if getattr(self, name) not in accepted:
+                fail(name, f"one of {accepted}")
+        if self.cutoff <= self.spacing:
+            fail("cutoff", f"a value > spacing={self.spacing} so that every robot has a bond")
+
+    @classmethod
+    def from_kwargs(cls, **kwargs: Any) -> AESFlockConfig:
+        """Build a config from keyword options; unknown names raise ``ValueError`` listing the known ones."""
+        known = {f.name for f in dataclasses.fields(cls)}
+        unknown = sorted(set(kwargs) - known)
+        if unknown:
+            raise ValueError(f"unknown option(s) {unknown}; accepted options are {sorted(known)}")
+        return cls(**kwargs)
+
+    def replace(self, **changes: Any) -> AESFlockConfig:
+        """A copy with some fields changed (validated like a new config)."""
+        return type(self).from_kwargs(**{**dataclasses.asdict(self), **changes})
+
+    @property
+    def reward_preset(self) -> RewardPreset:
+        return PRESETS[self.preset]
+
+    @property
+    def action_bounds(self) -> np.ndarray:
+        """Gains reached by a normalised action of 1, as a float64 array (k, beta, alpha)."""
+        return np.asarray(self.reward_preset.action_bounds, dtype=np.float64)
+
+    @property
+    def substep_length(self) -> float:
+        """h = dt / substeps."""
+        return self.dt / self.substeps
+
+    @property
+    def side(self) -> int:
+        """Side of the (square) grid that the robots and the centralised image use: ceil(sqrt N)."""
+        return math.isqrt(self.n_robots - 1) + 1
+
+
+CONFIG_DEFAULTS: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(AESFlockConfig)}

@@ -1,0 +1,382 @@
+"""Compiled (numba) loops behind the public core functions. Not a public API.
+
+Why numba: the same step written as vectorised numpy spent over 300 us per step at N = 100 in
+dispatch overhead of about 60 small array operations (measured on this project's 2-core machine);
+one compiled pass over the robots does the same arithmetic in a few microseconds, stays linear in N
+(each robot reads only its D neighbour slots) and parallelises over swarms x robots.
+
+Every formula lives in one small per-robot function below (``_unit_force_on``, ``_integrate_robot``
+...); the ``*_serial`` / ``*_parallel`` drivers only loop over (swarm, robot) pairs, serially for
+small work and with ``prange`` threads for large batches or swarms, so the maths is written once.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+#: (swarms x robots) above which the threaded drivers are used; below, thread start-up dominates.
+PARALLEL_THRESHOLD = 20_000
+
+
+@njit(**_JIT)
+def _unit_force_on(positions, b, i, neighbours, slot_rest, slot_stiffness, out):
+    """out[b, i] = sum over i's slots of -(1/l)(|r| - l) r/|r|, r = x_i - x_j (unit stiffness)."""
+    fx = 0.0
+    fy = 0.0
+    xi = positions[b, i, 0]
+    yi = positions[b, i, 1]
+    for s in range(neighbours.shape[1]):
+        weight = slot_stiffness[i, s]
+        if weight == 0.0:
+            continue
+        j = neighbours[i, s]
+        rx = xi - positions[b, j, 0]
+        ry = yi - positions[b, j, 1]
+        distance = math.sqrt(rx * rx + ry * ry)
+        if distance > 0.0:
+            pull = weight * (distance - slot_rest[i, s]) / distance
+            fx -= pull * rx
+            fy -= pull * ry
+    out[b, i, 0] = fx
+    out[b, i, 1] = fy
+
+
+@njit(**_JIT)
+def unit_forces_serial(positions, neighbours, slot_rest, slot_stiffness, out):
+    n = positions.shape[1]
+    for index in range(positions.shape[0] * n):
+        _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, out)
+
+
+@njit(parallel=True, **_JIT)
+def unit_forces_parallel(positions, neighbours, slot_rest, slot_stiffness, out):
+    n = positions.shape[1]
+    for index in prange(positions.shape[0] * n):
+        _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, out)
+
+
+@njit(**_JIT)
+def _wrap(angle):
+    return angle - 2.0 * math.pi * math.ceil((angle - math.pi) / (2.0 * math.pi))
+
+
+@njit(**_JIT)
+def _integrate_robot(
+    b, i, sub, positions, headings, unit_forces, gains, sensing_angles, heading_eps, params
+):
+    """One sub-step of robot i of swarm b, in place (semi-implicit or explicit Euler).
+
+    params = (h, v0, sensing_noise / sqrt(h), heading_noise * sqrt(h), max_speed, max_turn_rate,
+    semi_implicit); limits are +inf when off; the noise arrays are None when that noise is off.
+    """
+    h, v0, sensing_scale, heading_scale, max_speed, max_turn_rate, semi_implicit = params
+    g = i if gains.shape[1] > 1 else 0
+    k = gains[b, g, 0]
+    beta = gains[b, g, 1]
+    alpha = gains[b, g, 2]
+    gx = k * unit_forces[b, i, 0]
+    gy = k * unit_forces[b, i, 1]
+    if sensing_angles is not None:  # None when off: numba then compiles the branch away
+        angle = sensing_angles[sub, b, i]
+        gx += sensing_scale * math.cos(angle)
+        gy += sensing_scale * math.sin(angle)
+    theta = headings[b, i]
+    cos = math.cos(theta)
+    sin = math.sin(theta)
+    turn_rate = beta * (cos * gy - sin * gx)  # g . n_perp with n_perp = (-sin, cos)
+    turn_rate = min(max(turn_rate, -max_turn_rate), max_turn_rate)
+    theta = theta + h * turn_rate
+    if heading_eps is not None:
+        theta += heading_scale * heading_eps[sub, b, i]
+    if semi_implicit > 0.0:
+        cos = math.cos(theta)
+        sin = math.sin(theta)
+    speed = v0 + alpha * (cos * gx + sin * gy)
+    speed = min(max(speed, -max_speed), max_speed)
+    positions[b, i, 0] += h * speed * cos
+    positions[b, i, 1] += h * speed * sin
+    headings[b, i] = _wrap(theta)
+
+
+@njit(**_JIT)
+def step_serial(positions, headings, unit_forces, gains, sensing_angles, heading_eps, params, substeps,
+                neighbours, slot_rest, slot_stiffness):
+    """Advance (in place) B swarms by ``substeps`` sub-steps; forces are refreshed after each."""
+    n = positions.shape[1]
+    total = positions.shape[0] * n
+    for sub in range(substeps):
+        for index in range(total):
+            _integrate_robot(index // n, index % n, sub, positions, headings, unit_forces, gains,
+                             sensing_angles, heading_eps, params)
+        for index in range(total):
+            _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, unit_forces)
+
+
+@njit(parallel=True, **_JIT)
+def step_parallel(positions, headings, unit_forces, gains, sensing_angles, heading_eps, params, substeps,
+                  neighbours, slot_rest, slot_stiffness):
+    n = positions.shape[1]
+    total = positions.shape[0] * n
+    for sub in range(substeps):
+        for index in prange(total):
+            _integrate_robot(index // n, index % n, sub, positions, headings, unit_forces, gains,
+                             sensing_angles, heading_eps, params)
+        for index in prange(total):
+            _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, unit_forces)
+
+
+@njit(**_JIT)
+def clip_unit_box(actions):
+    """(clipped copy in [0, 1], number of clipped components, flat index of the first non-finite or -1)."""
+    flat = actions.ravel()
+    out = np.empty_like(flat)
+    clipped = 0
+    for index in range(flat.shape[0]):
+        value = flat[index]
+        if not math.isfinite(value):
+            return out.reshape(actions.shape), clipped, index
+        if value < 0.0:
+            out[index] = 0.0
+            clipped += 1
+        elif value > 1.0:
+            out[index] = 1.0
+            clipped += 1
+        else:
+            out[index] = value
+    return out.reshape(actions.shape), clipped, -1
+
+
+# ------------------------------------------------------------------------------------ metrics
+# Each metric is one per-swarm function; the batch kernels and the fused summary loop over them.
+@njit(**_JIT)
+def _polarisation_of(headings, b):
+    n = headings.shape[1]
+    sx = 0.0
+    sy = 0.0
+    for i in range(n):
+        sx += math.cos(headings[b, i])
+        sy += math.sin(headings[b, i])
+    return math.hypot(sx / n, sy / n)
+
+
+@njit(**_JIT)
+def _mean_force_of(forces, stiffness, b):
+    """(1/N) sum_i |k_i f_i|, with stiffness (B, 1) or (B, N)."""
+    n = forces.shape[1]
+    total = 0.0
+    for i in range(n):
+        k = stiffness[b, i if stiffness.shape[1] > 1 else 0]
+        total += abs(k) * math.hypot(forces[b, i, 0], forces[b, i, 1])
+    return total / n
+
+
+@njit(**_JIT)
+def _mean_abs_strain_of(positions, bonds, rest_lengths, b):
+    total = 0.0
+    for e in range(bonds.shape[0]):
+        i = bonds[e, 0]
+        j = bonds[e, 1]
+        distance = math.hypot(positions[b, i, 0] - positions[b, j, 0], positions[b, i, 1] - positions[b, j, 1])
+        total += abs(distance - rest_lengths[e]) / rest_lengths[e]
+    return total / bonds.shape[0]
+
+
+@njit(**_JIT)
+def _radius_of_gyration_of(positions, b):
+    n = positions.shape[1]
+    cx = 0.0
+    cy = 0.0
+    for i in range(n):
+        cx += positions[b, i, 0]
+        cy += positions[b, i, 1]
+    cx /= n
+    cy /= n
+    total = 0.0
+    for i in range(n):
+        dx = positions[b, i, 0] - cx
+        dy = positions[b, i, 1] - cy
+        total += dx * dx + dy * dy
+    return math.sqrt(total / n)
+
+
+@njit(**_JIT)
+def polarisation(headings):
+    out = np.empty(headings.shape[0])
+    for b in range(headings.shape[0]):
+        out[b] = _polarisation_of(headings, b)
+    return out
+
+
+@njit(**_JIT)
+def mean_force_magnitude(forces, stiffness):
+    out = np.empty(forces.shape[0])
+    for b in range(forces.shape[0]):
+        out[b] = _mean_force_of(forces, stiffness, b)
+    return out
+
+
+@njit(**_JIT)
+def mean_abs_strain(positions, bonds, rest_lengths):
+    out = np.empty(positions.shape[0])
+    for b in range(positions.shape[0]):
+        out[b] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
+    return out
+
+
+@njit(**_JIT)
+def radius_of_gyration(positions):
+    out = np.empty(positions.shape[0])
+    for b in range(positions.shape[0]):
+        out[b] = _radius_of_gyration_of(positions, b)
+    return out
+
+
+@njit(**_JIT)
+def diverged(positions, headings, radius_limit):
+    """(B,) bool: any non-finite coordinate or heading, or a radius of gyration above the limit."""
+    out = np.empty(positions.shape[0], dtype=np.bool_)
+    for b in range(positions.shape[0]):
+        finite = True
+        for i in range(positions.shape[1]):
+            if not (math.isfinite(positions[b, i, 0]) and math.isfinite(positions[b, i, 1]) and math.isfinite(headings[b, i])):
+                finite = False
+                break
+        out[b] = not (finite and _radius_of_gyration_of(positions, b) <= radius_limit)
+    return out
+
+
+#: Columns of :func:`swarm_summary`.
+SUMMARY_COLUMNS = ("polarisation", "mean_force", "mean_force_unit", "mean_abs_strain", "radius_of_gyration")
+
+
+@njit(**_JIT)
+def swarm_summary(positions, headings, unit_forces, stiffness, bonds, rest_lengths):
+    """(B, 5): the metrics of SUMMARY_COLUMNS in one call (the per-step hot path of the envs)."""
+    batch = positions.shape[0]
+    out = np.empty((batch, 5))
+    unit = np.ones((batch, 1))
+    for b in range(batch):
+        out[b, 0] = _polarisation_of(headings, b)
+        out[b, 1] = _mean_force_of(unit_forces, stiffness, b)
+        out[b, 2] = _mean_force_of(unit_forces, unit, b)
+        out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
+        out[b, 4] = _radius_of_gyration_of(positions, b)
+    return out
+
+
+# ------------------------------------------------------------------------------- observations
+@njit(**_JIT)
+def _zscore_into(values, out, channel, b, n, epsilon, bound):
+    mean = 0.0
+    for i in range(n):
+        mean += values[i]
+    mean /= n
+    variance = 0.0
+    for i in range(n):
+        variance += (values[i] - mean) ** 2
+    scale = 1.0 / (math.sqrt(variance / n) + epsilon)
+    for i in range(n):
+        z = (values[i] - mean) * scale
+        if not math.isfinite(z):
+            z = 0.0
+        out[b, channel, i] = min(max(z, -bound), bound)
+
+
+@njit(**_JIT)
+def centralised_image(positions, headings, channels, n_cells, epsilon, bound):
+    """(B, C, n_cells) float32; robot i fills flat cell i. See observations.centralised_image."""
+    batch, n = headings.shape
+    out = np.zeros((batch, channels, n_cells), dtype=np.float32)
+    values = np.empty(n)
+    for b in range(batch):
+        for c in range(2):
+            for i in range(n):
+                values[i] = positions[b, i, c]
+            _zscore_into(values, out, c, b, n, epsilon, bound)
+        if channels == 3:
+            for i in range(n):
+                values[i] = _wrap(headings[b, i])
+            _zscore_into(values, out, 2, b, n, epsilon, bound)
+        else:
+            for i in range(n):
+                out[b, 2, i] = math.cos(headings[b, i])
+                out[b, 3, i] = math.sin(headings[b, i])
+    return out
+
+
+@njit(**_JIT)
+def _clip_finite(value, low, high):
+    if math.isnan(value):
+        return 0.0
+    return min(max(value, low), high)
+
+
+@njit(**_JIT)
+def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+    """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call."""
+    cos = unit_headings[b, i, 0]
+    sin = unit_headings[b, i, 1]
+    xi = positions[b, i, 0]
+    yi = positions[b, i, 1]
+    for s in range(neighbours.shape[1]):
+        base = 6 * s
+        if not slot_mask[i, s]:
+            for f in range(6):
+                out[b, i, base + f] = 0.0
+            continue
+        j = neighbours[i, s]
+        dx = positions[b, j, 0] - xi
+        dy = positions[b, j, 1] - yi
+        cos_j = unit_headings[b, j, 0]
+        sin_j = unit_headings[b, j, 1]
+        distance = math.sqrt(dx * dx + dy * dy)
+        out[b, i, base] = 1.0
+        out[b, i, base + 1] = _clip_finite(cos * dx + sin * dy, -position_bound, position_bound)
+        out[b, i, base + 2] = _clip_finite(-sin * dx + cos * dy, -position_bound, position_bound)
+        # cos and sin of (theta_j - theta_i) by the angle-difference identities: no trig per slot.
+        out[b, i, base + 3] = _clip_finite(cos_j * cos + sin_j * sin, -1.0, 1.0)
+        out[b, i, base + 4] = _clip_finite(sin_j * cos - cos_j * sin, -1.0, 1.0)
+        out[b, i, base + 5] = _clip_finite((distance - slot_rest[i, s]) / slot_rest[i, s], strain_low, strain_high)
+    fx = unit_forces[b, i, 0]
+    fy = unit_forces[b, i, 1]
+    if noise_angles is not None:
+        fx += noise_scale * math.cos(noise_angles[b, i])
+        fy += noise_scale * math.sin(noise_angles[b, i])
+    last = 6 * neighbours.shape[1]
+    out[b, i, last] = _clip_finite(cos * fx + sin * fy, -force_bound, force_bound)
+    out[b, i, last + 1] = _clip_finite(-sin * fx + cos * fy, -force_bound, force_bound)
+
+
+@njit(**_JIT)
+def _unit_headings(headings):
+    out = np.empty(headings.shape + (2,))
+    for b in range(headings.shape[0]):
+        for i in range(headings.shape[1]):
+            out[b, i, 0] = math.cos(headings[b, i])
+            out[b, i, 1] = math.sin(headings[b, i])
+    return out
+
+
+@njit(**_JIT)
+def local_observations_serial(positions, headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
+                              noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+    n = positions.shape[1]
+    unit_headings = _unit_headings(headings)
+    for index in range(positions.shape[0] * n):
+        _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)
+
+
+@njit(parallel=True, **_JIT)
+def local_observations_parallel(positions, headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
+                                noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+    n = positions.shape[1]
+    unit_headings = _unit_headings(headings)
+    for index in prange(positions.shape[0] * n):
+        _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)

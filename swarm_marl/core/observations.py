@@ -1,0 +1,91 @@
+"""Observation functions, batch axis first: the paper's centralised image and per-robot sensing.
+
+Both are clipped into documented finite bounds (the constants below), so an observation is always
+inside its space, even for a swarm that has come apart.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from swarm_marl.core import _kernels
+from swarm_marl.core.lattice import Lattice
+
+#: Bound on the per-robot relative neighbour position (either coordinate, own frame).
+RELATIVE_POSITION_BOUND = 1.0e4
+#: Bounds on a bond's strain (|r| - l) / l: it cannot fall below -1; clipped above.
+STRAIN_BOUNDS = (-1.0, 1.0e3)
+#: Bound on each own-frame component of the sensed unit-stiffness force.
+FORCE_BOUND = 1.0e4
+#: Features per neighbour slot: valid flag, relative x, relative y, cos and sin of relative heading, strain.
+SLOT_FEATURES = 6
+#: Added to the standard deviation in the image's z-scoring.
+ZSCORE_EPSILON = 1e-6
+
+
+def local_observation_size(max_degree: int) -> int:
+    """Length of one robot's observation: 6 per neighbour slot, then the 2 force components."""
+    return SLOT_FEATURES * max_degree + 2
+
+
+def local_observation_bounds(max_degree: int) -> tuple[np.ndarray, np.ndarray]:
+    """(low, high) float32 vectors of one robot's observation space."""
+    slot_low = [0.0, -RELATIVE_POSITION_BOUND, -RELATIVE_POSITION_BOUND, -1.0, -1.0, STRAIN_BOUNDS[0]]
+    slot_high = [1.0, RELATIVE_POSITION_BOUND, RELATIVE_POSITION_BOUND, 1.0, 1.0, STRAIN_BOUNDS[1]]
+    low = np.array(slot_low * max_degree + [-FORCE_BOUND, -FORCE_BOUND], dtype=np.float32)
+    high = np.array(slot_high * max_degree + [FORCE_BOUND, FORCE_BOUND], dtype=np.float32)
+    return low, high
+
+
+def local_observations(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    unit_forces: np.ndarray,
+    lattice: Lattice,
+    sensing_noise: float,
+    substep_length: float,
+    rng: np.random.Generator,
+) -> np.ndarray:
+    """(B, N, 6 D + 2) float32: what each robot senses on board, in its own frame.
+
+    Per neighbour slot s (columns 6s .. 6s+5): valid flag; the neighbour's position relative to the
+    robot, rotated into the robot's frame (x along its heading); cos and sin of the neighbour's
+    heading minus the robot's; the bond's strain. Padding slots are all zero. Last two columns: the
+    robot's sensed force at unit stiffness in its own frame, plus D_r c / sqrt(h) when D_r > 0 (one
+    draw of c's angle per robot, (B, N) from U[-pi, pi)). Invariant to translating or rotating the
+    whole swarm.
+    """
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    headings = np.ascontiguousarray(headings, dtype=np.float64)
+    batch, n = headings.shape
+    noise_scale = sensing_noise / np.sqrt(substep_length) if sensing_noise > 0.0 else 0.0
+    angles = rng.uniform(-np.pi, np.pi, size=(batch, n)) if noise_scale > 0.0 else None
+    out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
+    big = batch * n >= _kernels.PARALLEL_THRESHOLD
+    kernel = _kernels.local_observations_parallel if big else _kernels.local_observations_serial
+    kernel(positions, headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
+           lattice.slot_rest_lengths, lattice.slot_mask, angles, noise_scale, RELATIVE_POSITION_BOUND,
+           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out)
+    return out
+
+
+def image_bound(n_robots: int) -> float:
+    """Bound of the z-scored image: |z| <= sqrt(N - 1) for a population standard deviation."""
+    return float(np.sqrt(n_robots))
+
+
+def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Lattice, channels: int = 3) -> np.ndarray:
+    """(B, C, side, side) float32: the paper's image of the swarm, each robot in its lattice cell.
+
+    ``channels=3``: x, y, theta (wrapped to (-pi, pi]), each z-scored per swarm with its own mean
+    and population standard deviation, (c - mean) / (std + 1e-6). ``channels=4``: z-scored x and y,
+    then cos theta and sin theta unscaled (already in [-1, 1]; z-scoring them would blow up noise
+    once the swarm is aligned). Cells beyond N are zero. Invariant to translating the swarm.
+    """
+    if channels not in (3, 4):
+        raise ValueError(f"channels={channels!r} is invalid: expected 3 or 4")
+    positions = np.ascontiguousarray(positions, dtype=np.float64)
+    headings = np.ascontiguousarray(headings, dtype=np.float64)
+    batch, n = headings.shape
+    flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n))
+    return flat.reshape(batch, channels, lattice.side, lattice.side)

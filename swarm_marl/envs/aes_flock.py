@@ -1,0 +1,256 @@
+"""
+# AES Flock (per-robot)
+
+| Import             | `from swarm_marl import aes_flock_v0`                      |
+|--------------------|------------------------------------------------------------|
+| Actions            | Continuous                                                 |
+| Parallel API       | Yes                                                        |
+| Manual Control     | No                                                         |
+| Agents             | `agents= ['robot_0', 'robot_1', ..., 'robot_99']`          |
+| Agents             | 100                                                        |
+| Action Shape       | (3,)                                                       |
+| Action Values      | [0, 1]                                                     |
+| Observation Shape  | (50,)                                                      |
+| Observation Values | see the table below; finite, clipped                       |
+| State Shape        | (3, 10, 10)                                                |
+| State Values       | [-10, 10]                                                  |
+| Creation           | `aes_flock_v0.parallel_env(n_robots=100)`                  |
+
+(The numbers are for the defaults: N = 100 robots on the square lattice, whose maximum degree is
+D = 8. The hex lattice has D = 6 and observations of shape (38,).)
+
+A swarm of N robots that move by the Active Elastic Sheet (AES) model: each robot is bonded by
+linear springs to its lattice neighbours, always drives forward at speed v0 plus alpha times the
+force along its heading, and turns at beta times the force across it. Each robot is an agent that
+chooses its own gains (k, beta, alpha) every step from what it senses on board. The aim is a
+cohesive, aligned flock: low spring force, polarisation near 1. The model and every fixed detail
+are in ``shared/notes/aes-model.md`` (task version 0).
+
+### Observation
+
+Robot i observes, in its own frame (x along its heading, y to its left), for each of its D
+neighbour slots s = 0 .. D-1 (its bonded neighbours in increasing index order, then padding):
+
+| Index       | Meaning                                                    | Min     | Max    |
+|-------------|------------------------------------------------------------|---------|--------|
+| 6s          | slot holds a bond (1) or is padding (0)                    | 0       | 1      |
+| 6s + 1      | neighbour's relative position, forward                     | -1e4    | 1e4    |
+| 6s + 2      | neighbour's relative position, left                        | -1e4    | 1e4    |
+| 6s + 3      | cos(neighbour's heading - own heading)                     | -1      | 1      |
+| 6s + 4      | sin(neighbour's heading - own heading)                     | -1      | 1      |
+| 6s + 5      | bond strain (distance - rest length) / rest length         | -1      | 1e3    |
+| 6D          | sensed spring force at unit stiffness, forward             | -1e4    | 1e4    |
+| 6D + 1      | sensed spring force at unit stiffness, left                | -1e4    | 1e4    |
+
+Padding slots are all zero. The force is computed at unit stiffness (so that an observation does
+not depend on the previous action) plus sensing noise D_r c / sqrt(h) when ``sensing_noise`` > 0.
+Values are clipped into the bounds, which are generous enough for a swarm that has come apart.
+
+`state()` is the paper's centralised image (see `swarm_marl/AESFlock-v0`), shape
+(C, side, side) with side = ceil(sqrt N) and C = ``image_channels``, for centralised critics.
+
+### Action
+
+Box(0, 1, (3,), float32) per robot: normalised gains, multiplied by the preset's bounds
+
+| Index | Gain  | "ddpg" preset range | "trpo" preset range |
+|-------|-------|---------------------|---------------------|
+| 0     | k     | [0, 1]              | [0, 2]              |
+| 1     | beta  | [0, 4]              | [0, 5]              |
+| 2     | alpha | [0, 0.1]            | [0, 0.1]            |
+
+Finite values outside [0, 1] are clipped; each agent's info reports ``n_clipped_actions`` (the
+count of clipped components in the step). A NaN or infinite action raises ``ValueError``.
+
+### Rewards
+
+``reward_mode="team"`` (default): every robot receives the centralised reward of the step,
+``r = -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a)`` with F the mean spring-force magnitude
+at the gains just applied, psi the polarisation, F_prev the previous step's F and mean(a) the mean
+normalised action. "ddpg": w = (10, 3, 0.5, 0); "trpo": w = (3, 0.1, 0, 0.2).
+
+``reward_mode="local"``: robot i receives the same formula on its own quantities,
+``r_i = -w_f |f_i| + w_psi psi_i + w_d (|f_i|_prev - |f_i|) + w_a mean(a_i)``, where f_i is its
+spring force at its gain k_i and psi_i is the polarisation of robot i and its bonded neighbours.
+
+### Starting state
+
+Robots on the nominal lattice (square: ((i % side) l0, (i // side) l0)) plus Gaussian jitter of
+standard deviation ``position_noise`` per coordinate; headings uniform on (-pi, pi]. Bonds are all
+pairs nearer than ``cutoff`` on the nominal lattice and are kept for the episode.
+``reset(options={"positions": (N, 2), "headings": (N,)})`` starts from that exact state.
+
+### Episode end
+
+Truncation after ``max_cycles`` steps (all agents together, and ``agents`` is emptied in that
+step). Termination with ``info["diverged"] = True`` when the state is not finite (the last finite
+state is kept) or the radius of gyration exceeds ``divergence_factor`` times the lattice's.
+
+### Arguments
+
+``aes_flock_v0.parallel_env(render_mode=None, **options)``; every option is a field of
+:class:`swarm_marl.config.AESFlockConfig` (unknown names raise ``ValueError``):
+
+| Argument          | Default          | Meaning                                                   |
+|-------------------|------------------|-----------------------------------------------------------|
+| n_robots          | 100              | number of robots N (>= 2)                                 |
+| lattice           | "square"         | "square" or "hex"                                         |
+| spacing           | 5.0              | lattice spacing l0                                        |
+| cutoff            | 7.1              | bond cut-off r_c on the nominal lattice                   |
+| position_noise    | 0.5              | initial jitter, standard deviation per coordinate         |
+| v0                | 0.02             | self-propulsion speed                                     |
+| dt                | 1.0              | control-step length                                       |
+| substeps          | 1                | integration sub-steps per control step                    |
+| integrator        | "semi_implicit"  | "semi_implicit" or "explicit" Euler                       |
+| sensing_noise     | 0.0              | D_r, force-sensing noise                                  |
+| heading_noise     | 0.0              | D_theta, heading noise                                    |
+| max_speed         | None             | optional speed limit                                      |
+| max_turn_rate     | None             | optional turn-rate limit                                  |
+| max_cycles        | 1000             | steps per episode                                         |
+| preset            | "ddpg"           | "ddpg" or "trpo": action bounds and reward weights        |
+| reward_mode       | "team"           | "team" or "local"                                         |
+| image_channels    | 3                | channels of ``state()``: 3 or 4                           |
+| divergence_factor | 1000.0           | divergence threshold on the radius of gyration            |
+
+### Version History
+
+* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.utils import seeding
+from pettingzoo import ParallelEnv
+
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core.observations import (
+    image_bound,
+    local_observation_bounds,
+    local_observations,
+)
+from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+
+AgentID = str
+
+
+class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray]):
+    """The per-robot AES flocking task as a PettingZoo ParallelEnv (see the module docstring)."""
+
+    metadata = {
+        "name": "aes_flock_v0",
+        "render_modes": ["human", "rgb_array"],
+        "render_fps": 30,
+        "is_parallelizable": True,
+    }
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
+        self.config = AESFlockConfig.from_kwargs(**options)
+        self.render_mode = render_mode
+        self._episode = SwarmEpisode(self.config)
+        self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
+        self.agents: list[AgentID] = []
+        self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        low, high = local_observation_bounds(self._episode.lattice.max_degree)
+        observation_space = spaces.Box(low, high, dtype=np.float32)
+        action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        # One space object per agent, returned every call (spaces are cached, as PettingZoo expects).
+        self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
+        self.action_spaces = {agent: action_space for agent in self.possible_agents}
+        side, bound = self.config.side, image_bound(self.config.n_robots)
+        self.state_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        self._np_random, self._np_random_seed = seeding.np_random(None)
+        self._renderer = None
+
+    # PettingZoo asks for these as methods; they return the same cached object every call.
+    def observation_space(self, agent: AgentID) -> spaces.Box:
+        return self.observation_spaces[agent]
+
+    def action_space(self, agent: AgentID) -> spaces.Box:
+        return self.action_spaces[agent]
+
+    @property
+    def np_random(self) -> np.random.Generator:
+        """The env's only source of randomness."""
+        return self._np_random
+
+    # ------------------------------------------------------------------------------- API
+    def reset(
+        self, seed: int | None = None, options: Mapping[str, Any] | None = None
+    ) -> tuple[dict[AgentID, np.ndarray], dict[AgentID, dict[str, Any]]]:
+        if seed is not None:
+            self._np_random, self._np_random_seed = seeding.np_random(seed)
+        common = self._episode.reset(self._np_random, options)
+        self.agents = list(self.possible_agents)
+        return self._observations(), {agent: dict(common) for agent in self.agents}
+
+    def step(self, actions: Mapping[AgentID, Any]) -> tuple[
+        dict[AgentID, np.ndarray],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        self._episode.check_can_step()
+        stacked = self._stack_actions(actions)
+        clipped, n_clipped = self._episode.clip_actions(stacked, self.agents)
+        local = self.config.reward_mode == "local"
+        outcome = self._episode.advance(clipped, n_clipped, self._np_random, want_local_reward=local)
+        agents = self.agents
+        observations = self._observations()
+        if local:
+            rewards = dict(zip(agents, outcome.local_reward.tolist()))
+        else:
+            rewards = dict.fromkeys(agents, outcome.team_reward["total"])
+        terminations = dict.fromkeys(agents, outcome.terminated)
+        truncations = dict.fromkeys(agents, outcome.truncated)
+        infos = {agent: dict(outcome.info) for agent in agents}
+        if outcome.terminated or outcome.truncated:
+            self.agents = []
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
+    def _stack_actions(self, actions: Mapping[AgentID, Any]) -> np.ndarray:
+        """(N, 3) float64 actions in agent order; ValueError on wrong keys or shapes."""
+        if not isinstance(actions, Mapping):
+            raise ValueError(f"actions must be a dict from agent name to a (3,) array, got {type(actions).__name__}")
+        if len(actions) != len(self.agents) or actions.keys() != self._agent_index.keys():
+            missing = [agent for agent in self.agents if agent not in actions]
+            unknown = [key for key in actions if key not in self._agent_index]
+            raise ValueError(f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}")
+        try:
+            stacked = np.asarray([actions[agent] for agent in self.agents], dtype=np.float64)
+        except (ValueError, TypeError):
+            stacked = None
+        if stacked is None or stacked.shape != (len(self.agents), 3):
+            wrong = [
+                (agent, np.shape(actions[agent]))
+                for agent in self.agents
+                if np.shape(actions[agent]) != (3,)
+            ]
+            raise ValueError(f"each action must have shape (3,); wrong shapes: {wrong[:10]}")
+        return stacked
+
+    def _observations(self) -> dict[AgentID, np.ndarray]:
+        state, config = self._episode.state, self.config
+        observations = local_observations(
+            state.positions,
+            state.headings,
+            state.unit_forces,
+            self._episode.lattice,
+            config.sensing_noise,
+            config.substep_length,
+            self._np_random,
+        )[0]
+        return dict(zip(self.possible_agents, observations))
+
+    def state(self) -> np.ndarray:
+        """The global state: the paper's centralised image, (C, side, side) float32."""
+        return self._episode.image()

@@ -1,0 +1,116 @@
+"""
+# AES Flock, centralised (the paper's single-entity setup)
+
+| Import             | `gym.make("swarm_marl/AESFlock-v0", preset="ddpg")`        |
+|--------------------|------------------------------------------------------------|
+| Agents             | 1 (the whole swarm)                                        |
+| Action Shape       | (3,)                                                       |
+| Action Values      | [0, 1]                                                     |
+| Observation Shape  | (3, 10, 10)                                                |
+| Observation Values | [-10, 10]                                                  |
+| Creation           | `swarm_marl.AESFlockCentralisedEnv(n_robots=100)`          |
+
+(For the defaults: N = 100, so side = 10 and the bound is sqrt(N) = 10.)
+
+The swarm of ``aes_flock_v0`` seen as one agent, as in "Learning to Flock with Policy Gradients":
+the agent sees every robot's (x, y, theta) as a 10 x 10 x 3 image and chooses one set of gains
+(k, beta, alpha) for all robots each step. Same dynamics, metrics and reward as the per-robot env
+(both are adapters over :mod:`swarm_marl.core`).
+
+### Observation
+
+Box(-sqrt N, sqrt N, (C, side, side), float32), side = ceil(sqrt N). Robot i fills cell
+(i // side, i % side). ``image_channels=3`` (the paper): channels x, y, theta (wrapped to
+(-pi, pi]), each z-scored over the N robots with the current step's mean and population standard
+deviation, (c - mean) / (std + 1e-6); so the image does not change when the swarm translates.
+``image_channels=4``: z-scored x and y, then cos theta and sin theta unscaled (no wrap-around at
++-pi). Cells beyond N are zero. With a population standard deviation |z| <= sqrt(N - 1), so the
+clip to +-sqrt N never binds for finite states.
+
+### Action
+
+Box(0, 1, (3,), float32): one normalised (k, beta, alpha) for every robot, times the preset's
+bounds, (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo". Finite values outside [0, 1] are
+clipped (count in ``info["n_clipped_actions"]``); NaN or inf raises ``ValueError``.
+
+### Reward
+
+"ddpg": ``r = -10 F + 3 psi + 0.5 (F_prev - F)``; "trpo": ``r = -3 F + 0.1 psi + 0.2 mean(a)``.
+F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
+(the paper's literal |sum_i f_i| is identically zero); psi the polarisation; F_prev the previous
+step's F (the reset state's F at unit stiffness before the first step); mean(a) the mean of the
+normalised action. ``info["reward_terms"]`` holds each weighted term and their total. Because a
+policy can lower F by lowering k, ``info`` also reports ``mean_force_unit`` (F at k = 1) and
+``mean_abs_strain``, which do not depend on the gains.
+
+### Starting state
+
+As ``aes_flock_v0``: lattice plus jitter, uniform headings; ``reset(options={"positions": (N, 2),
+"headings": (N,)})`` sets the exact state.
+
+### Episode end
+
+Truncation after ``max_cycles`` (1000) steps; termination with ``info["diverged"] = True`` for a
+non-finite state or a swarm spread beyond ``divergence_factor`` times the lattice's radius of
+gyration.
+
+### Arguments
+
+The same keyword options as ``aes_flock_v0`` (every field of
+:class:`swarm_marl.config.AESFlockConfig`; ``reward_mode`` must stay "team" here), plus
+``render_mode`` ("rgb_array" or "human").
+
+### Version History
+
+* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core.observations import image_bound
+from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+
+
+class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
+    """The paper's centralised AES flocking task as a Gymnasium env (see the module docstring)."""
+
+    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+
+    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
+            raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
+        self.config = AESFlockConfig.from_kwargs(**options)
+        if self.config.reward_mode != "team":
+            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.render_mode = render_mode
+        self._episode = SwarmEpisode(self.config)
+        side, bound = self.config.side, image_bound(self.config.n_robots)
+        self.observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        self.action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        self._renderer = None
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        super().reset(seed=seed)
+        info = self._episode.reset(self.np_random, options)
+        return self._observation(), info
+
+    def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        self._episode.check_can_step()
+        array = np.asarray(action, dtype=np.float64)
+        if array.shape != (3,):
+            raise ValueError(f"action must have shape (3,), got {array.shape}")
+        clipped, n_clipped = self._episode.clip_actions(array[None], ["the swarm"])
+        outcome = self._episode.advance(clipped, n_clipped, self.np_random)
+        if self.render_mode == "human":
+            self.render()
+        return self._observation(), outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info
+
+    def _observation(self) -> np.ndarray:
+        return self._episode.image()
