@@ -83,6 +83,9 @@ class AESFlockConfig:
     """Control steps per episode; the episode is truncated after this many."""
     preset: str = "ddpg"
     """Action bounds and reward weights: "ddpg" or "trpo" (see ``PRESETS``)."""
+    action_bounds_override: tuple[float, float, float] | None = None
+    """Model-level runs only: gains reached by an action of 1, replacing the preset's bounds (for
+    example the lab's hand-tuned alpha = 0.181 lies outside both presets). None: the preset's."""
     reward_mode: RewardMode = "team"
     """Per-robot env only: "team" (everyone gets the centralised reward) or "local"."""
     image_channels: int = 3
@@ -129,6 +132,11 @@ class AESFlockConfig:
         for name, accepted in choices.items():
             if getattr(self, name) not in accepted:
                 fail(name, f"one of {accepted}")
+        if self.action_bounds_override is not None:
+            bounds = self.action_bounds_override
+            if len(bounds) != 3 or not all(isinstance(b, (int, float)) and math.isfinite(b) and b >= 0 for b in bounds):
+                fail("action_bounds_override", "None or three finite numbers >= 0 (k, beta, alpha)")
+            object.__setattr__(self, "action_bounds_override", tuple(float(b) for b in bounds))
         if self.cutoff <= self.spacing:
             fail("cutoff", f"a value > spacing={self.spacing} so that every robot has a bond")
 
@@ -152,7 +160,8 @@ class AESFlockConfig:
     @property
     def action_bounds(self) -> np.ndarray:
         """Gains reached by a normalised action of 1, as a float64 array (k, beta, alpha)."""
-        return np.asarray(self.reward_preset.action_bounds, dtype=np.float64)
+        bounds = self.action_bounds_override or self.reward_preset.action_bounds
+        return np.asarray(bounds, dtype=np.float64)
 
     @property
     def substep_length(self) -> float:

@@ -108,6 +108,7 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 | max_turn_rate     | None             | optional turn-rate limit                                  |
 | max_cycles        | 1000             | steps per episode                                         |
 | preset            | "ddpg"           | "ddpg" or "trpo": action bounds and reward weights        |
+| action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
 | divergence_factor | 1000.0           | divergence threshold on the radius of gyration            |

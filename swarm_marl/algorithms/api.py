@@ -1,0 +1,108 @@
+"""The plug-in algorithm API: what every algorithm run through the benchmark implements.
+
+An *algorithm* trains from an environment factory, a budget in environment steps and a seed, and
+returns a *policy*. A policy maps observations to normalised actions in [0, 1]^3 and can be saved
+and loaded. Bundled baselines and third-party algorithms implement the same two protocols and are
+found the same way (:func:`swarm_marl.algorithms.get_algorithm`): by entry point in the
+``swarm_marl.algorithms`` group, or by a ``"package.module:Name"`` string.
+
+Settings:
+
+* ``"centralised"``: the env factory returns the Gymnasium env ``swarm_marl/AESFlock-v0``
+  (:class:`swarm_marl.AESFlockCentralisedEnv`); a policy maps images (B, C, side, side) to
+  actions (B, 3), one set of gains per swarm.
+* ``"decentralised"``: the env factory returns the PettingZoo ParallelEnv ``aes_flock_v0``; a
+  policy maps per-robot observations (M, obs_dim) to actions (M, 3), M robots in any number of
+  swarms (so it applies to any N).
+
+An *environment step* is one control step of one swarm (all its robots at once) in both settings,
+so budgets are comparable.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, Literal, Protocol, runtime_checkable
+
+import numpy as np
+
+Setting = Literal["centralised", "decentralised"]
+SETTINGS: tuple[Setting, ...] = ("centralised", "decentralised")
+
+#: Builds a fresh environment of the algorithm's setting; called with no arguments.
+EnvFactory = Callable[[], Any]
+
+
+@dataclass(frozen=True)
+class EpisodeRecord:
+    """Learning-curve data of one finished training episode (the paper's Fig. 5)."""
+
+    episode: int
+    """0-based index of the episode within the run (over all parallel envs, in finishing order)."""
+    env_steps: int
+    """Environment steps taken in the run when the episode finished."""
+    episode_return: float
+    """Sum of the (team) rewards of the episode."""
+    mean_force: float
+    """Mean over the episode's steps of F at the applied gains."""
+    final_polarisation: float
+    """Polarisation at the episode's last step."""
+    length: int
+    """Steps in the episode."""
+    diverged: bool = False
+
+
+class TrainingCallback:
+    """Receives progress during training. Subclass and override what you need; all are no-ops."""
+
+    def on_start(self, total_steps: int) -> None:
+        """Called once before the first environment step."""
+
+    def on_progress(self, env_steps: int, total_steps: int) -> None:
+        """Called now and then (at least once per episode) with the steps taken so far."""
+
+    def on_episode(self, record: EpisodeRecord) -> None:
+        """Called once per finished training episode."""
+
+    def on_end(self, env_steps: int) -> None:
+        """Called once after training."""
+
+
+@runtime_checkable
+class Policy(Protocol):
+    """A trained (or fixed) policy. Actions are normalised to [0, 1] like the envs' action spaces."""
+
+    setting: Setting
+
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """Batched, deterministic actions: (B, C, side, side) -> (B, 3) centralised,
+        (M, obs_dim) -> (M, 3) decentralised. float32, inside [0, 1]."""
+        ...
+
+    def save(self, path: str | Path) -> None:
+        """Write the policy (with whatever config it needs to reload) under ``path`` (a directory)."""
+        ...
+
+
+@runtime_checkable
+class Algorithm(Protocol):
+    """A training algorithm. Instances hold their hyperparameters; ``train`` may be called again."""
+
+    name: str
+    setting: Setting
+
+    def train(
+        self,
+        env_factory: EnvFactory,
+        total_steps: int,
+        seed: int,
+        callback: TrainingCallback | None = None,
+    ) -> Policy:
+        """Train for ``total_steps`` environment steps from ``seed`` and return the policy."""
+        ...
+
+    def load_policy(self, path: str | Path) -> Policy:
+        """Load a policy written by :meth:`Policy.save` of this algorithm's policies."""
+        ...
