@@ -1,0 +1,128 @@
+"""Run one episode of a policy through the public env API and measure it.
+
+The same function serves both settings, so every method is measured by the same code:
+centralised policies get the image observation, decentralised ones the per-robot observations
+stacked to (N, obs_dim).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarm_marl.algorithms.api import Policy
+from swarm_marl.core import metrics
+from swarm_marl.envs.aes_flock import AESFlockEnv
+from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+
+#: Window of the "last-100-step mean polarisation" metric.
+LAST_WINDOW = 100
+#: Polarisation threshold of the time-to-order metric.
+ORDER_THRESHOLD = 0.95
+
+
+@dataclass
+class EpisodeResult:
+    """The metrics of one evaluation episode (see ``EPISODE_METRICS``) and, optionally, its trace."""
+
+    metrics: dict[str, float]
+    trace: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per-step series, index 0 the reset state: "polarisation", "mean_force", "mean_force_unit"."""
+    snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Requested steps -> (positions (N, 2), headings (N,)) copies."""
+
+
+EPISODE_METRICS = (
+    "return",
+    "length",
+    "final_polarisation",
+    "last100_polarisation",
+    "final_mean_force",
+    "final_mean_force_unit",
+    "mean_abs_strain",
+    "time_to_order",
+    "radius_of_gyration",
+    "largest_component_fraction",
+    "min_pairwise_distance",
+    "diverged",
+)
+
+
+def make_env(setting: str, env_options: Mapping[str, Any]) -> AESFlockCentralisedEnv | AESFlockEnv:
+    """A fresh env of the setting ("centralised" or "decentralised") with these options."""
+    if setting == "centralised":
+        return AESFlockCentralisedEnv(**env_options)
+    if setting == "decentralised":
+        return AESFlockEnv(**env_options)
+    raise ValueError(f"setting={setting!r} is invalid: expected 'centralised' or 'decentralised'")
+
+
+def run_episode(
+    policy: Policy,
+    env_options: Mapping[str, Any],
+    seed: int,
+    reset_options: Mapping[str, Any] | None = None,
+    snapshot_steps: tuple[int, ...] = (),
+) -> EpisodeResult:
+    """Run ``policy`` for one full episode from ``reset(seed=seed, options=reset_options)``.
+
+    ``time_to_order`` is in control steps, NaN when the swarm never stays ordered (psi >= 0.95 to
+    the end). ``diverged`` is 1.0 or 0.0.
+    """
+    env = make_env(policy.setting, env_options)
+    observation, info = env.reset(seed=seed, options=reset_options)
+    polarisation = [info["polarisation"]]
+    force = [info["mean_force"]]
+    force_unit = [info["mean_force_unit"]]
+    snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    if 0 in snapshot_steps:
+        snapshots[0] = (np.array(env.positions), np.array(env.headings))
+    total_return, steps, done, diverged = 0.0, 0, False, False
+    centralised = policy.setting == "centralised"
+    while not done:
+        if centralised:
+            action = policy.act(observation[None])[0]
+            observation, reward, terminated, truncated, info = env.step(action)
+        else:
+            agents = env.agents
+            actions = policy.act(np.stack([observation[agent] for agent in agents]))
+            observation, rewards, terminations, truncations, infos = env.step(dict(zip(agents, actions)))
+            info = infos[agents[0]]
+            reward = float(np.mean([rewards[agent] for agent in agents]))
+            terminated, truncated = terminations[agents[0]], truncations[agents[0]]
+        steps += 1
+        total_return += float(reward)
+        polarisation.append(info["polarisation"])
+        force.append(info["mean_force"])
+        force_unit.append(info["mean_force_unit"])
+        diverged = diverged or bool(info["diverged"])
+        if steps in snapshot_steps:
+            snapshots[steps] = (np.array(env.positions), np.array(env.headings))
+        done = terminated or truncated
+    positions = np.asarray(env.positions)[None]
+    _, largest = metrics.connected_components(positions, env.config.cutoff)
+    to_order = int(metrics.time_to_order(np.asarray(polarisation), ORDER_THRESHOLD))
+    result = {
+        "return": total_return,
+        "length": float(steps),
+        "final_polarisation": polarisation[-1],
+        "last100_polarisation": float(np.mean(polarisation[-LAST_WINDOW:])),
+        "final_mean_force": force[-1],
+        "final_mean_force_unit": force_unit[-1],
+        "mean_abs_strain": info["mean_abs_strain"],
+        "time_to_order": float(to_order) if to_order >= 0 else float("nan"),
+        "radius_of_gyration": info["radius_of_gyration"],
+        "largest_component_fraction": float(largest[0]),
+        "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),
+        "diverged": float(diverged),
+    }
+    env.close()
+    trace = {
+        "polarisation": np.asarray(polarisation),
+        "mean_force": np.asarray(force),
+        "mean_force_unit": np.asarray(force_unit),
+    }
+    return EpisodeResult(metrics=result, trace=trace, snapshots=snapshots)
