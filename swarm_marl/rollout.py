@@ -73,7 +73,10 @@ def run_episode(
     the end). ``diverged`` is 1.0 or 0.0.
     """
     env = make_env(policy.setting, env_options)
+    centralised = policy.setting == "centralised"
     observation, info = env.reset(seed=seed, options=reset_options)
+    if not centralised:
+        info = info[env.possible_agents[0]]
     polarisation = [info["polarisation"]]
     force = [info["mean_force"]]
     force_unit = [info["mean_force_unit"]]
@@ -81,7 +84,6 @@ def run_episode(
     if 0 in snapshot_steps:
         snapshots[0] = (np.array(env.positions), np.array(env.headings))
     total_return, steps, done, diverged = 0.0, 0, False, False
-    centralised = policy.setting == "centralised"
     while not done:
         if centralised:
             action = policy.act(observation[None])[0]
