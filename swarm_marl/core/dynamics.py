@@ -108,6 +108,11 @@ def step(
     eps, shape (substeps, B, N), from N(0, 1). The input state is not modified.
     """
     batch, n = state.batch_size, state.n_robots
+    if state.positions.shape != (batch, n, 2) or state.headings.shape != (batch, n) or state.unit_forces.shape != (batch, n, 2):
+        raise ValueError(
+            f"state arrays must be positions (B, N, 2), headings (B, N), unit_forces (B, N, 2); got "
+            f"{state.positions.shape}, {state.headings.shape}, {state.unit_forces.shape}"
+        )
     gains = np.ascontiguousarray(gains, dtype=np.float64)
     if gains.ndim == 1:
         gains = gains.reshape(1, 1, 3)

@@ -10,6 +10,14 @@ from swarm_marl.config import RewardPreset
 from swarm_marl.core.lattice import Lattice
 
 REWARD_TERMS = ("force", "polarisation", "force_change", "action")
+#: Rewards handed to learners are clipped into [-REWARD_BOUND, REWARD_BOUND] (NaN -> -REWARD_BOUND).
+#: Normal episodes stay far inside (|r| < 100); only a swarm that has blown apart reaches it.
+REWARD_BOUND = 1.0e6
+
+
+def bounded_reward(value: Any) -> Any:
+    """Clip a reward (float or array) into the finite bound so no inf or NaN reaches a learner."""
+    return np.clip(np.nan_to_num(value, nan=-REWARD_BOUND), -REWARD_BOUND, REWARD_BOUND)
 
 
 def reward_terms(force: Any, previous_force: Any, alignment: Any, mean_action: Any, preset: RewardPreset) -> dict[str, Any]:

@@ -18,7 +18,7 @@ from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice, build_lattice
 from swarm_marl.core.observations import centralised_image
-from swarm_marl.core.rewards import local_alignment, reward_terms
+from swarm_marl.core.rewards import bounded_reward, local_alignment, reward_terms
 
 
 @dataclass(frozen=True)
@@ -130,11 +130,13 @@ class SwarmEpisode:
                 actions.mean(axis=-1),
                 preset,
             )["total"].reshape(-1)
+            local = bounded_reward(local)
             self.previous_robot_force = robot_force
         self.previous_force = force
 
         truncated = self.steps >= config.max_cycles and not diverged
         self.ended = diverged or truncated
+        team_reward["total"] = float(bounded_reward(team_reward["total"]))
         info["reward_terms"] = team_reward
         info["diverged"] = diverged
         info["n_clipped_actions"] = n_clipped

@@ -73,6 +73,9 @@ normalised action. "ddpg": w = (10, 3, 0.5, 0); "trpo": w = (3, 0.1, 0, 0.2).
 ``r_i = -w_f |f_i| + w_psi psi_i + w_d (|f_i|_prev - |f_i|) + w_a mean(a_i)``, where f_i is its
 spring force at its gain k_i and psi_i is the polarisation of robot i and its bonded neighbours.
 
+Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
+learner; only a swarm that has blown apart comes near that bound.
+
 ### Starting state
 
 Robots on the nominal lattice (square: ((i % side) l0, (i // side) l0)) plus Gaussian jitter of

@@ -43,6 +43,9 @@ normalised action. ``info["reward_terms"]`` holds each weighted term and their t
 policy can lower F by lowering k, ``info`` also reports ``mean_force_unit`` (F at k = 1) and
 ``mean_abs_strain``, which do not depend on the gains.
 
+Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
+learner; only a swarm that has blown apart comes near that bound.
+
 ### Starting state
 
 As ``aes_flock_v0``: lattice plus jitter, uniform headings; ``reset(options={"positions": (N, 2),
