@@ -1,0 +1,177 @@
+"""PettingZoo's and Gymnasium's own checkers on every published configuration, plus what they miss."""
+
+from __future__ import annotations
+
+import pickle
+import warnings
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.utils.env_checker import check_env as gym_check_env
+from pettingzoo.test import api_test, max_cycles_test, parallel_api_test, parallel_seed_test, render_test, seed_test
+from pettingzoo.test.state_test import state_test
+from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+import swarm_marl
+from swarm_marl import aes_flock_v0
+
+CONFIGURATIONS = [
+    {"n_robots": 25},
+    {"n_robots": 100},
+    {"n_robots": 25, "preset": "trpo"},
+    {"n_robots": 30, "sensing_noise": 0.1, "heading_noise": 0.05},
+    {"n_robots": 20, "lattice": "hex", "reward_mode": "local", "image_channels": 4},
+]
+IDS = ["n25", "n100", "trpo", "noise-n30", "hex-local-4ch"]
+
+
+@pytest.mark.parametrize("options", CONFIGURATIONS, ids=IDS)
+def test_pettingzoo_parallel_and_aec_api(options):
+    parallel_api_test(aes_flock_v0.parallel_env(**options), num_cycles=60)
+    api_test(aes_flock_v0.env(**options), num_cycles=20)
+
+
+@pytest.mark.parametrize("options", CONFIGURATIONS, ids=IDS)
+def test_pettingzoo_seed_tests(options):
+    seed_test(lambda: aes_flock_v0.env(**options), num_cycles=10)
+    parallel_seed_test(lambda: aes_flock_v0.parallel_env(**options), num_cycles=10)
+
+
+@pytest.mark.parametrize("options", CONFIGURATIONS[:1] + CONFIGURATIONS[3:], ids=["n25", "noise-n30", "hex-local-4ch"])
+def test_pettingzoo_state_test(options):
+    state_test(aes_flock_v0.env(**options), aes_flock_v0.parallel_env(**options))
+
+
+def test_pettingzoo_max_cycles_test():
+    max_cycles_test(aes_flock_v0)
+
+
+def test_pettingzoo_render_test():
+    render_test(lambda render_mode=None: aes_flock_v0.env(n_robots=16, render_mode=render_mode))
+
+
+@pytest.mark.parametrize(
+    "options", [{}, {"preset": "trpo"}, {"n_robots": 30, "image_channels": 4, "sensing_noise": 0.1}], ids=["ddpg", "trpo", "4ch"]
+)
+def test_gymnasium_check_env_passes_without_warnings(options):
+    env = gym.make(swarm_marl.CENTRALISED_ENV_ID, **options)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        gym_check_env(env.unwrapped)
+    assert [str(w.message) for w in caught] == []
+
+
+def test_sb3_check_env_has_no_errors_only_the_expected_advisories():
+    env = gym.make(swarm_marl.CENTRALISED_ENV_ID)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        sb3_check_env(env)
+    # The paper's own spaces: a small float32 image and a [0, 1] action box. Kept on purpose.
+    advisories = [str(w.message) for w in caught]
+    assert len(advisories) == 4
+    assert all(("image" in text or "36x36" in text or "action space" in text) for text in advisories), advisories
+
+
+def run_actions(env, seed: int, steps: int, action_seed: int):
+    rng = np.random.default_rng(action_seed)
+    observations, _ = env.reset(seed=seed)
+    trace = [np.stack(list(observations.values()))]
+    rewards = []
+    for _ in range(steps):
+        actions = {agent: rng.random(3).astype(np.float32) for agent in env.agents}
+        observations, reward, terminations, truncations, _ = env.step(actions)
+        if observations:
+            trace.append(np.stack(list(observations.values())))
+        rewards.append(list(reward.values()))
+    return np.array(trace), np.array(rewards), env.positions.copy(), env.headings.copy()
+
+
+@pytest.mark.parametrize("options", [{}, {"sensing_noise": 0.1, "heading_noise": 0.05}], ids=["plain", "noise"])
+def test_full_length_episodes_are_deterministic_under_a_seed(options):
+    """parallel_seed_test (PettingZoo <= 1.27) checks a single step; this checks all 1000."""
+    first = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
+    second = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
+    for a, b in zip(first, second):
+        np.testing.assert_array_equal(a, b)
+    other = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=6, steps=10, action_seed=1)
+    assert not np.array_equal(first[0][:11], other[0])
+
+
+def test_centralised_full_episode_is_deterministic_and_seeds_differ():
+    def episode(seed):
+        env = gym.make(swarm_marl.CENTRALISED_ENV_ID, n_robots=25, heading_noise=0.05)
+        observation, _ = env.reset(seed=seed)
+        observations, rewards = [observation], []
+        action_rng = np.random.default_rng(0)
+        truncated = False
+        while not truncated:
+            observation, reward, terminated, truncated, _ = env.step(action_rng.random(3).astype(np.float32))
+            observations.append(observation)
+            rewards.append(reward)
+            assert not terminated
+        return np.array(observations), np.array(rewards)
+
+    first, second = episode(3), episode(3)
+    assert len(first[1]) == 1000
+    np.testing.assert_array_equal(first[0], second[0])
+    np.testing.assert_array_equal(first[1], second[1])
+    assert not np.array_equal(first[0][0], episode(4)[0][0])
+
+
+def test_pickle_round_trip_continues_identically():
+    env = aes_flock_v0.parallel_env(n_robots=25, sensing_noise=0.1, render_mode="rgb_array")
+    env.reset(seed=2)
+    env.render()  # a live renderer must not stop pickling
+    action = {agent: np.full(3, 0.5, dtype=np.float32) for agent in env.agents}
+    for _ in range(10):
+        env.step(action)
+    clone = pickle.loads(pickle.dumps(env))
+    a = env.step(action)
+    b = clone.step(action)
+    for agent in env.possible_agents:
+        np.testing.assert_array_equal(a[0][agent], b[0][agent])
+        assert a[1][agent] == b[1][agent]
+    central = gym.make(swarm_marl.CENTRALISED_ENV_ID, n_robots=25).unwrapped
+    central.reset(seed=1)
+    copy = pickle.loads(pickle.dumps(central))
+    np.testing.assert_array_equal(central.step(np.ones(3))[0], copy.step(np.ones(3))[0])
+
+
+def test_truncation_empties_agents_in_the_same_step():
+    env = aes_flock_v0.parallel_env(n_robots=9, max_cycles=7)
+    env.reset(seed=0)
+    for step in range(7):
+        assert len(env.agents) == 9
+        _, _, terminations, truncations, _ = env.step({agent: np.ones(3) for agent in env.agents})
+    assert all(truncations.values()) and not any(terminations.values())
+    assert env.agents == []
+
+
+def test_rgb_array_frames_show_the_swarm():
+    env = gym.make(swarm_marl.CENTRALISED_ENV_ID, n_robots=16, render_mode="rgb_array")
+    env.reset(seed=0)
+    frame = env.render()
+    assert frame.shape == (600, 600, 3) and frame.dtype == np.uint8
+    assert (frame != 255).any(axis=2).mean() > 0.001  # robots and bonds drawn on the white background
+    env.close()
+
+
+def test_nothing_imports_pygame_until_render():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, swarm_marl; from swarm_marl import aes_flock_v0\n"
+        "e = aes_flock_v0.parallel_env(n_robots=9, render_mode='rgb_array'); e.reset(seed=0)\n"
+        "e.step({a: np.ones(3) for a in e.agents})\n"
+        "assert 'pygame' not in sys.modules, 'pygame imported before render()'\n"
+        "e.render(); assert 'pygame' in sys.modules\n"
+    )
+    subprocess.run([sys.executable, "-c", code], check=True, env={"SDL_VIDEODRIVER": "dummy", **__import__("os").environ})
+
+
+def test_spaces_are_cached_objects():
+    env = aes_flock_v0.parallel_env(n_robots=9)
+    assert env.observation_space("robot_3") is env.observation_space("robot_3")
+    assert env.action_space("robot_3") is env.action_space("robot_0")
