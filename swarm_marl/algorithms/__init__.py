@@ -1,0 +1,69 @@
+"""Algorithms for the AES flocking benchmark: the plug-in protocol, the registry and saved policies.
+
+    from swarm_marl.algorithms import get_algorithm, list_algorithms, load_policy
+
+    list_algorithms()                        # registered names, e.g. ['constant', 'ddpg', ...]
+    algo = get_algorithm("static_search", setting="centralised")
+    policy = algo.train(env_factory, total_steps=100_000, seed=0)
+    policy.save("runs/static")
+    policy = load_policy("runs/static")      # in any process
+
+This package stays light: importing it loads neither torch nor stable-baselines3. The algorithms
+themselves (``references``, and the learners) are imported only when a spec names them.
+"""
+
+from swarm_marl.algorithms.api import (
+    SETTINGS,
+    Algorithm,
+    EnvFactory,
+    EpisodeRecord,
+    Policy,
+    Setting,
+    TrainingCallback,
+)
+from swarm_marl.algorithms.policy_io import (
+    FORMAT_VERSION,
+    METADATA_FILE,
+    PolicyMetadata,
+    env_options_of,
+    load_torch_state,
+    policy_env_options,
+    read_policy_metadata,
+    save_policy_metadata,
+    save_torch_state,
+)
+from swarm_marl.algorithms.registry import (
+    ENTRY_POINT_GROUP,
+    UnknownAlgorithmError,
+    algorithm_spec,
+    get_algorithm,
+    list_algorithms,
+    load_policy,
+    resolve_algorithm_class,
+)
+
+__all__ = [
+    "Algorithm",
+    "ENTRY_POINT_GROUP",
+    "EnvFactory",
+    "EpisodeRecord",
+    "FORMAT_VERSION",
+    "METADATA_FILE",
+    "Policy",
+    "PolicyMetadata",
+    "SETTINGS",
+    "Setting",
+    "TrainingCallback",
+    "UnknownAlgorithmError",
+    "algorithm_spec",
+    "env_options_of",
+    "get_algorithm",
+    "list_algorithms",
+    "load_policy",
+    "load_torch_state",
+    "policy_env_options",
+    "read_policy_metadata",
+    "resolve_algorithm_class",
+    "save_policy_metadata",
+    "save_torch_state",
+]

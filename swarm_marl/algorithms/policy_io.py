@@ -1,0 +1,211 @@
+"""The saved-policy convention shared by every algorithm, bundled or third-party.
+
+A saved policy is a directory::
+
+    my_policy/
+        policy.json      # written by save_policy_metadata: which algorithm, setting, env options ...
+        <weights>        # whatever the algorithm's own loader needs (JSON, torch tensors, an SB3 zip)
+
+``policy.json`` holds exactly these keys::
+
+    {
+      "format_version": 1,
+      "algorithm": "static_search",          # entry-point name, or "package.module:Name"
+      "setting": "centralised",              # or "decentralised"
+      "env_options": {...},                  # the AESFlockConfig fields it was trained with
+      "hyperparameters": {...},              # keyword arguments that rebuild the algorithm
+      "swarm_marl_version": "0.1.0"
+    }
+
+so that :func:`swarm_marl.algorithms.load_policy` can rebuild the algorithm with
+``get_algorithm(algorithm, **hyperparameters)`` in a fresh process and hand it the directory. The
+file is plain JSON so that it can be read, diffed and checked without importing any algorithm.
+
+Trust: loading a policy directory *runs code*. ``load_policy`` imports the module that
+``"algorithm"`` names, and that algorithm's loader may unpickle. Stable-Baselines3 ``.zip`` files
+are pickles: ``PPO.load`` and friends ``cloudpickle.loads`` the stored objects (schedules, spaces,
+...), which can execute arbitrary code, so SB3 zips must come only from trusted sources. Tensors that
+swarm_marl writes itself go through :func:`save_torch_state` / :func:`load_torch_state`, which load
+with ``torch.load(..., weights_only=True)`` and refuse anything but tensors and plain containers.
+
+Nothing here imports torch at import time: :func:`load_torch_state` imports it when called.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import os
+import tempfile
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from swarm_marl.algorithms.api import SETTINGS, Setting
+
+#: Version of the ``policy.json`` layout; readers refuse files from a newer layout.
+FORMAT_VERSION = 1
+#: Name of the metadata file inside a saved policy's directory.
+METADATA_FILE = "policy.json"
+_METADATA_KEYS = ("format_version", "algorithm", "setting", "env_options", "hyperparameters", "swarm_marl_version")
+
+
+@dataclass(frozen=True)
+class PolicyMetadata:
+    """The contents of a saved policy's ``policy.json``."""
+
+    format_version: int
+    """Layout version of the file (``FORMAT_VERSION`` when written by this swarm_marl)."""
+    algorithm: str
+    """Spec that :func:`swarm_marl.algorithms.get_algorithm` resolves: entry-point name or "module:Name"."""
+    setting: Setting
+    """"centralised" or "decentralised": which env the policy acts in."""
+    env_options: dict[str, Any]
+    """The :class:`swarm_marl.config.AESFlockConfig` keyword options the policy was trained with."""
+    hyperparameters: dict[str, Any]
+    """Keyword arguments that rebuild the algorithm (including ``setting`` where it takes one)."""
+    swarm_marl_version: str
+    """The swarm_marl version that wrote the file."""
+
+
+def save_policy_metadata(
+    path: str | Path,
+    *,
+    algorithm: str | type | object,
+    setting: Setting,
+    env_options: Mapping[str, Any],
+    hyperparameters: Mapping[str, Any],
+) -> Path:
+    """Create the policy directory ``path`` if needed and write its ``policy.json``; return the file.
+
+    ``algorithm`` is a spec string, or an algorithm class or instance whose spec is derived with
+    :func:`swarm_marl.algorithms.registry.algorithm_spec` (its entry-point name when it has one), so
+    that a policy saved by a third-party algorithm names code a fresh process can import. Values must
+    be JSON-serialisable (tuples become lists). The file is written atomically (temp file + rename) so
+    that a crash never leaves a half-written ``policy.json`` beside valid weights.
+    """
+    from swarm_marl import __version__
+    from swarm_marl.algorithms.registry import algorithm_spec
+
+    if setting not in SETTINGS:
+        raise ValueError(f"setting={setting!r} is invalid: expected one of {SETTINGS}")
+    spec = algorithm if isinstance(algorithm, str) else algorithm_spec(algorithm)
+    metadata = PolicyMetadata(
+        format_version=FORMAT_VERSION,
+        algorithm=spec,
+        setting=setting,
+        env_options=dict(env_options),
+        hyperparameters=dict(hyperparameters),
+        swarm_marl_version=__version__,
+    )
+    directory = Path(path)
+    directory.mkdir(parents=True, exist_ok=True)
+    try:
+        text = json.dumps(dataclasses.asdict(metadata), indent=2, sort_keys=True, allow_nan=False)
+    except (TypeError, ValueError) as error:
+        raise ValueError(f"policy metadata for {spec!r} is not plain JSON (numbers, strings, lists, dicts): {error}") from error
+    return write_text_atomically(directory / METADATA_FILE, text + "\n")
+
+
+def read_policy_metadata(path: str | Path) -> PolicyMetadata:
+    """Read and check ``policy.json`` of the policy directory ``path``.
+
+    Raises ``FileNotFoundError`` when the directory has no ``policy.json`` (not a saved policy) and
+    ``ValueError`` for a malformed file or one written in a newer layout.
+    """
+    file = Path(path) / METADATA_FILE
+    if not file.is_file():
+        raise FileNotFoundError(f"{file} does not exist: {path} is not a saved policy directory")
+    try:
+        data = json.loads(file.read_text())
+    except json.JSONDecodeError as error:
+        raise ValueError(f"{file} is not valid JSON: {error}") from error
+    if not isinstance(data, dict):
+        raise ValueError(f"{file} must hold a JSON object, got {type(data).__name__}")
+    missing = [key for key in _METADATA_KEYS if key not in data]
+    if missing:
+        raise ValueError(f"{file} lacks the key(s) {missing}; expected {list(_METADATA_KEYS)}")
+    version = data["format_version"]
+    if not isinstance(version, int) or version < 1:
+        raise ValueError(f"{file}: format_version={version!r} is invalid: expected an integer >= 1")
+    if version > FORMAT_VERSION:
+        raise ValueError(
+            f"{file}: format_version={version} was written by a newer swarm_marl "
+            f"({data['swarm_marl_version']}); this one reads versions <= {FORMAT_VERSION}"
+        )
+    if data["setting"] not in SETTINGS:
+        raise ValueError(f"{file}: setting={data['setting']!r} is invalid: expected one of {SETTINGS}")
+    for key in ("env_options", "hyperparameters"):
+        if not isinstance(data[key], dict):
+            raise ValueError(f"{file}: {key} must be a JSON object, got {type(data[key]).__name__}")
+    if not isinstance(data["algorithm"], str) or not data["algorithm"]:
+        raise ValueError(f"{file}: algorithm={data['algorithm']!r} is invalid: expected a non-empty spec string")
+    return PolicyMetadata(**{key: data[key] for key in _METADATA_KEYS})
+
+
+def env_options_of(env: Any) -> dict[str, Any]:
+    """The :class:`~swarm_marl.config.AESFlockConfig` options of a (possibly wrapped) swarm_marl env.
+
+    What a policy records as ``env_options``: every field, so that the file stays meaningful if a
+    default changes later. Works through Gymnasium and PettingZoo wrappers (``env.unwrapped``).
+    """
+    base = getattr(env, "unwrapped", env)
+    config = getattr(base, "config", None)
+    if config is None or not dataclasses.is_dataclass(config):
+        raise TypeError(f"{type(env).__name__} is not a swarm_marl env (it has no AESFlockConfig .config)")
+    return dataclasses.asdict(config)
+
+
+def policy_env_options(policy: Any, env_options: Mapping[str, Any]) -> dict[str, Any]:
+    """The env options to evaluate ``policy`` with: ``env_options`` updated by ``policy.env_overrides``.
+
+    Policies that run at *model level* (for example the lab's hand-tuned gains, whose alpha lies
+    outside both presets' bounds) declare the env options they need in an optional
+    ``env_overrides`` mapping; policies without the attribute need none. Evaluation code builds
+    every env for a policy through this function so that such policies see the env they act in.
+    """
+    return {**env_options, **dict(getattr(policy, "env_overrides", None) or {})}
+
+
+def write_text_atomically(file: str | Path, text: str) -> Path:
+    """Write ``text`` to ``file`` through a temporary file in the same directory and a rename."""
+    file = Path(file)
+    handle, temporary = tempfile.mkstemp(dir=file.parent, prefix=f".{file.name}.", suffix=".tmp")
+    try:
+        with os.fdopen(handle, "w") as stream:
+            stream.write(text)
+        os.replace(temporary, file)
+    except BaseException:
+        Path(temporary).unlink(missing_ok=True)
+        raise
+    return file
+
+
+def save_torch_state(file: str | Path, state: Mapping[str, Any]) -> Path:
+    """Save tensors (a state dict, or a dict of state dicts and numbers) with ``torch.save``.
+
+    Keep the contents to tensors, numbers, strings and containers of them, so that
+    :func:`load_torch_state` can read the file back with ``weights_only=True``.
+    """
+    import torch
+
+    file = Path(file)
+    file.parent.mkdir(parents=True, exist_ok=True)
+    torch.save(dict(state), file)
+    return file
+
+
+def load_torch_state(file: str | Path, map_location: str = "cpu") -> dict[str, Any]:
+    """Load a file written by :func:`save_torch_state` with ``torch.load(..., weights_only=True)``.
+
+    ``weights_only=True`` makes torch's unpickler accept only tensors and plain containers, so a
+    tampered file raises ``pickle.UnpicklingError`` instead of running code. (SB3 ``.zip`` files are
+    not loaded through here: they are pickles and must come from trusted sources.)
+    """
+    import torch
+
+    state = torch.load(Path(file), map_location=map_location, weights_only=True)
+    if not isinstance(state, dict):
+        raise ValueError(f"{file} holds a {type(state).__name__}, expected a dict written by save_torch_state")
+    return state

@@ -1,0 +1,209 @@
+"""Finding algorithms by name, so that the benchmark has no special case for any of them.
+
+An algorithm spec is one of
+
+* an entry-point name in the ``swarm_marl.algorithms`` group, e.g. ``"static_search"``. Bundled
+  algorithms register there in swarm_marl's ``pyproject.toml``; a third-party package adds its own::
+
+      [project.entry-points."swarm_marl.algorithms"]
+      my_algo = "my_package.my_module:MyAlgorithm"
+
+* ``"package.module:Name"``: any importable module (``Name`` may be dotted, ``Outer.Inner``);
+* ``"path/to/file.py:Name"``: a Python file, imported under a private module name.
+
+The named object must be a class whose instances satisfy :class:`~swarm_marl.algorithms.api.Algorithm`;
+it is checked before it is instantiated (it must define ``train`` and ``load_policy``) and after
+(``name`` a non-empty string, ``setting`` one of ``SETTINGS``). Resolving a spec imports code, so
+specs, and the policy directories whose ``policy.json`` names one, must come from trusted sources.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import importlib
+import importlib.util
+import inspect
+import sys
+from importlib.metadata import EntryPoint, entry_points
+from pathlib import Path
+from typing import Any
+
+from swarm_marl.algorithms.api import SETTINGS, Algorithm, Policy
+
+#: The entry-point group that algorithms register in.
+ENTRY_POINT_GROUP = "swarm_marl.algorithms"
+
+
+class UnknownAlgorithmError(LookupError):
+    """A spec that names no registered algorithm and is not a "module:Name" string."""
+
+
+def _entry_points() -> dict[str, list[EntryPoint]]:
+    """Entry points of the group by name (a list, since two distributions may claim one name)."""
+    found: dict[str, list[EntryPoint]] = {}
+    for point in entry_points(group=ENTRY_POINT_GROUP):
+        found.setdefault(point.name, []).append(point)
+    return found
+
+
+def list_algorithms() -> list[str]:
+    """Sorted entry-point names of the registered algorithms (nothing is imported)."""
+    return sorted(_entry_points())
+
+
+def _import_file(file: Path) -> Any:
+    """Import a Python file as a module named after its resolved path, once per path."""
+    file = file.expanduser().resolve()
+    if not file.is_file():
+        raise UnknownAlgorithmError(f"algorithm file {str(file)!r} does not exist")
+    digest = hashlib.sha1(str(file).encode()).hexdigest()[:12]
+    module_name = f"_swarm_marl_plugin_{file.stem}_{digest}"
+    if module_name in sys.modules:
+        return sys.modules[module_name]
+    spec = importlib.util.spec_from_file_location(module_name, file)
+    if spec is None or spec.loader is None:
+        raise UnknownAlgorithmError(f"cannot import {str(file)!r} as a Python module")
+    module = importlib.util.module_from_spec(spec)
+    # Registered before running it: dataclasses and typing look the module up while the class is built.
+    sys.modules[module_name] = module
+    try:
+        spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[module_name]
+        raise
+    return module
+
+
+def _resolve_reference(spec: str) -> Any:
+    """The object named by "module:Name" or "file.py:Name"."""
+    module_part, _, attribute = spec.rpartition(":")
+    if not module_part or not attribute:
+        raise UnknownAlgorithmError(f"algorithm spec {spec!r} is malformed: expected 'package.module:Name'")
+    if module_part.endswith(".py") or "/" in module_part or "\\" in module_part:
+        module = _import_file(Path(module_part))
+    else:
+        try:
+            module = importlib.import_module(module_part)
+        except ModuleNotFoundError as error:
+            if error.name is not None and module_part.startswith(error.name):
+                raise UnknownAlgorithmError(
+                    f"algorithm spec {spec!r}: module {module_part!r} cannot be imported ({error}); "
+                    f"is its directory on sys.path?"
+                ) from error
+            raise  # the module exists but one of its own imports is missing: show that as it is
+    target: Any = module
+    for part in attribute.split("."):
+        try:
+            target = getattr(target, part)
+        except AttributeError:
+            raise UnknownAlgorithmError(f"algorithm spec {spec!r}: {module_part!r} has no attribute {attribute!r}") from None
+    return target
+
+
+def resolve_algorithm_class(spec: str) -> type:
+    """The algorithm class named by ``spec`` (see the module docstring), imported but not instantiated."""
+    if not isinstance(spec, str) or not spec:
+        raise UnknownAlgorithmError(f"algorithm spec {spec!r} is invalid: expected a non-empty string")
+    if ":" in spec:
+        target = _resolve_reference(spec)
+    else:
+        points = _entry_points()
+        if spec not in points:
+            known = sorted(points)
+            raise UnknownAlgorithmError(
+                f"unknown algorithm {spec!r}; registered algorithms (entry-point group {ENTRY_POINT_GROUP!r}): "
+                f"{known}; or pass a 'package.module:Name' spec"
+            )
+        claims = points[spec]
+        if len({point.value for point in claims}) > 1:
+            owners = [f"{point.value} (from {point.dist.name if point.dist else '?'})" for point in claims]
+            raise UnknownAlgorithmError(f"algorithm name {spec!r} is registered more than once: {owners}; use a 'module:Name' spec")
+        try:
+            target = claims[0].load()
+        except (ImportError, AttributeError) as error:
+            raise UnknownAlgorithmError(
+                f"algorithm {spec!r} is registered as {claims[0].value!r} but cannot be loaded: {error}"
+            ) from error
+    if not inspect.isclass(target):
+        raise TypeError(f"algorithm spec {spec!r} names a {type(target).__name__}, expected an algorithm class")
+    missing = [member for member in ("train", "load_policy") if not callable(getattr(target, member, None))]
+    if missing:
+        raise TypeError(f"{target.__module__}:{target.__qualname__} is not an algorithm: it has no {missing} method(s)")
+    return target
+
+
+def get_algorithm(spec: str, **hyperparameters: Any) -> Algorithm:
+    """Find the algorithm ``spec`` (entry-point name, "module:Name" or "file.py:Name") and build it.
+
+    ``hyperparameters`` are passed to the class's constructor. Raises ``UnknownAlgorithmError``
+    (listing the registered names) for an unknown spec, ``TypeError`` for hyperparameters the class
+    does not accept (listing those it does) or for an object that does not satisfy the protocol.
+    """
+    cls = resolve_algorithm_class(spec)
+    try:
+        signature = inspect.signature(cls)
+    except (TypeError, ValueError):
+        signature = None
+    if signature is not None:
+        accepts_any = any(p.kind is inspect.Parameter.VAR_KEYWORD for p in signature.parameters.values())
+        accepted = [name for name, p in signature.parameters.items() if p.kind is not inspect.Parameter.VAR_KEYWORD]
+        unknown = sorted(set(hyperparameters) - set(accepted))
+        if unknown and not accepts_any:
+            raise TypeError(f"algorithm {spec!r} got unknown hyperparameter(s) {unknown}; it accepts {accepted}")
+    algorithm = cls(**hyperparameters)
+    if not isinstance(algorithm, Algorithm):
+        missing = [m for m in ("name", "setting", "train", "load_policy") if not hasattr(algorithm, m)]
+        raise TypeError(f"algorithm {spec!r} ({cls.__qualname__}) does not satisfy the Algorithm protocol: missing {missing}")
+    if not isinstance(algorithm.name, str) or not algorithm.name:
+        raise TypeError(f"algorithm {spec!r}: name={algorithm.name!r} is invalid: expected a non-empty string")
+    if algorithm.setting not in SETTINGS:
+        raise TypeError(f"algorithm {spec!r}: setting={algorithm.setting!r} is invalid: expected one of {SETTINGS}")
+    return algorithm
+
+
+def algorithm_spec(algorithm: type | object) -> str:
+    """The spec that resolves back to ``algorithm`` (a class or an instance) in a fresh process.
+
+    Its entry-point name when exactly that class is registered, else "module:QualifiedName". A class
+    defined in a script run as ``python script.py`` (module ``__main__``) gets the script's absolute
+    path ("/abs/script.py:Name"), and ``python -m package.module`` gets the module's name, because
+    ``__main__`` would name a different program in the process that loads the policy.
+    """
+    cls = algorithm if inspect.isclass(algorithm) else type(algorithm)
+    module, qualname = cls.__module__, cls.__qualname__
+    target = f"{module}:{qualname}"
+    for name, points in _entry_points().items():
+        if any(point.value.replace(" ", "") == target for point in points) and len(points) == 1:
+            return name
+    if module == "__main__":
+        main = sys.modules["__main__"]
+        main_spec = getattr(main, "__spec__", None)
+        if main_spec is not None and main_spec.name not in ("__main__", ""):
+            return f"{main_spec.name}:{qualname}"
+        file = getattr(main, "__file__", None)
+        if file is None:
+            raise ValueError(
+                f"{qualname} is defined in an interactive __main__ with no file: a policy saved by it could "
+                f"not be reloaded; define the algorithm in a module or pass algorithm='module:Name'"
+            )
+        return f"{Path(file).resolve()}:{qualname}"
+    return target
+
+
+def load_policy(path: str | Path) -> Policy:
+    """Load a saved policy directory in any process: read ``policy.json``, rebuild, dispatch.
+
+    The algorithm named in the file is rebuilt with ``get_algorithm(algorithm, **hyperparameters)``
+    and its ``load_policy(path)`` does the rest. This imports the named module: load only policy
+    directories from trusted sources (see :mod:`swarm_marl.algorithms.policy_io`).
+    """
+    from swarm_marl.algorithms.policy_io import read_policy_metadata
+
+    metadata = read_policy_metadata(path)
+    algorithm = get_algorithm(metadata.algorithm, **metadata.hyperparameters)
+    policy = algorithm.load_policy(path)
+    if not isinstance(policy, Policy):
+        raise TypeError(f"{metadata.algorithm}.load_policy returned a {type(policy).__name__}, which is not a Policy")
+    if policy.setting != metadata.setting:
+        raise ValueError(f"policy at {path} declares setting {metadata.setting!r} but loaded as {policy.setting!r}")
+    return policy
