@@ -32,6 +32,8 @@ from swarm_marl.algorithms.api import SETTINGS, Algorithm, Policy
 
 #: The entry-point group that algorithms register in.
 ENTRY_POINT_GROUP = "swarm_marl.algorithms"
+#: Prefix of the private module names that "file.py:Name" specs are imported under.
+_FILE_MODULE_PREFIX = "_swarm_marl_plugin_"
 
 
 class UnknownAlgorithmError(LookupError):
@@ -57,7 +59,7 @@ def _import_file(file: Path) -> Any:
     if not file.is_file():
         raise UnknownAlgorithmError(f"algorithm file {str(file)!r} does not exist")
     digest = hashlib.sha1(str(file).encode()).hexdigest()[:12]
-    module_name = f"_swarm_marl_plugin_{file.stem}_{digest}"
+    module_name = f"{_FILE_MODULE_PREFIX}{file.stem}_{digest}"
     if module_name in sys.modules:
         return sys.modules[module_name]
     spec = importlib.util.spec_from_file_location(module_name, file)
@@ -167,7 +169,8 @@ def algorithm_spec(algorithm: type | object) -> str:
     Its entry-point name when exactly that class is registered, else "module:QualifiedName". A class
     defined in a script run as ``python script.py`` (module ``__main__``) gets the script's absolute
     path ("/abs/script.py:Name"), and ``python -m package.module`` gets the module's name, because
-    ``__main__`` would name a different program in the process that loads the policy.
+    ``__main__`` would name a different program in the process that loads the policy. A class that
+    was itself loaded from a "file.py:Name" spec gets that file's path back.
     """
     cls = algorithm if inspect.isclass(algorithm) else type(algorithm)
     module, qualname = cls.__module__, cls.__qualname__
@@ -175,6 +178,8 @@ def algorithm_spec(algorithm: type | object) -> str:
     for name, points in _entry_points().items():
         if any(point.value.replace(" ", "") == target for point in points) and len(points) == 1:
             return name
+    if module.startswith(_FILE_MODULE_PREFIX) and getattr(sys.modules.get(module), "__file__", None):
+        return f"{sys.modules[module].__file__}:{qualname}"
     if module == "__main__":
         main = sys.modules["__main__"]
         main_spec = getattr(main, "__spec__", None)

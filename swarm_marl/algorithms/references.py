@@ -1,0 +1,683 @@
+"""Non-learning references: the rows every results table needs beside the learners.
+
+* :class:`FixedGains` ("fixed_gains"): the lab's hand-tuned gains k = 1, beta = 0.816, alpha = 0.181.
+  alpha lies outside both presets' bounds, so this runs at *model level*: its policy declares
+  ``env_overrides = {"action_bounds_override": gains}`` and always outputs the action 1, which maps
+  to exactly those gains.
+* :class:`StaticGainSearch` ("static_search"): the best constant normalised action within the env's
+  bounds found by black-box search on training seeds (a coarse grid, then compass search), the
+  "automated hand-tuning" a learner must beat to be worth it.
+* :class:`RandomActions` ("random"): uniform actions in [0, 1]^3, fresh every step (the floor).
+* :class:`ConstantAction` ("constant"): one fixed action, mid-range (0.5, 0.5, 0.5) by default.
+
+All four work in both settings (``setting=`` "centralised" or "decentralised"; in the decentralised
+setting every robot gets the same action, except that random actions are drawn per robot).
+
+Training seeds. Whatever a reference runs during ``train`` starts from episode seeds derived from
+the run's seed by :func:`training_seeds`; they are all >= 2**31, so evaluation seeds below 2**31
+(for example 0 .. 999) are never training seeds.
+
+Policies and ``env_overrides``: see :class:`ReferencePolicy`.
+"""
+
+from __future__ import annotations
+
+import abc
+import dataclasses
+import itertools
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, ClassVar
+
+import numpy as np
+from gymnasium.utils import seeding
+
+from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
+from swarm_marl.algorithms.policy_io import (
+    env_options_of,
+    policy_env_options,
+    read_policy_metadata,
+    save_policy_metadata,
+    write_text_atomically,
+)
+from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
+from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
+from swarm_marl.core import SwarmState, build_lattice, initial_state, is_diverged, metrics, step
+from swarm_marl.core.rewards import bounded_reward, local_alignment, reward_terms
+from swarm_marl.envs.aes_flock import AESFlockEnv
+from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+from swarm_marl.rollout import run_episode
+
+#: Training episode seeds are drawn from [TRAINING_SEED_BASE, 2 * TRAINING_SEED_BASE).
+TRAINING_SEED_BASE = 2**31
+#: The file a reference policy writes beside ``policy.json``.
+STATE_FILE = "reference.json"
+
+
+def training_seeds(seed: int, count: int) -> list[int]:
+    """``count`` episode seeds for a run with seed ``seed``: reproducible, >= 2**31, so never an
+    evaluation seed below 2**31. Derived with ``np.random.SeedSequence`` so that nearby run seeds
+    give unrelated episode seeds."""
+    if count < 0:
+        raise ValueError(f"count={count!r} is invalid: expected an integer >= 0")
+    words = np.random.SeedSequence(seed).generate_state(max(count, 1), dtype=np.uint32)[:count]
+    return [TRAINING_SEED_BASE + int(word >> 1) for word in words]
+
+
+def _checked_setting(setting: str) -> None:
+    if setting not in SETTINGS:
+        raise ValueError(f"setting={setting!r} is invalid: expected one of {SETTINGS}")
+
+
+def _checked_action(values: Sequence[float], name: str, low: float = 0.0, high: float | None = 1.0) -> tuple[float, ...]:
+    values = tuple(float(v) for v in values)
+    if len(values) != 3 or not all(math.isfinite(v) and v >= low and (high is None or v <= high) for v in values):
+        accepted = f"three finite numbers in [{low}, {high}]" if high is not None else f"three finite numbers >= {low}"
+        raise ValueError(f"{name}={values!r} is invalid: expected {accepted}")
+    return values
+
+
+def _training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
+    """The config and options of the factory's env, checked against the algorithm's setting."""
+    env = env_factory()
+    try:
+        base = getattr(env, "unwrapped", env)
+        expected = AESFlockCentralisedEnv if setting == "centralised" else AESFlockEnv
+        if not isinstance(base, expected):
+            raise TypeError(f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}")
+        return base.config, env_options_of(env)
+    finally:
+        env.close()
+
+
+def _checked_budget(total_steps: int, seed: int) -> None:
+    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 0:
+        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 0")
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed={seed!r} is invalid: expected an integer")
+
+
+# ------------------------------------------------------------------------------------ policies
+class ReferencePolicy(abc.ABC):
+    """A reference's policy: batched actions, saved as ``policy.json`` plus ``reference.json``.
+
+    Beyond the :class:`~swarm_marl.algorithms.api.Policy` protocol, every policy here has
+    ``env_overrides``, a mapping of env options that the policy needs on top of the evaluation's own
+    (empty for all but :class:`FixedGains`, whose ``{"action_bounds_override": (1.0, 0.816, 0.181)}``
+    makes its action of 1 mean exactly the hand-tuned gains). Evaluation code builds the env for a
+    policy with ``swarm_marl.algorithms.policy_env_options(policy, env_options)``, which merges them
+    in; other algorithms may declare the same optional attribute.
+    """
+
+    kind: ClassVar[str]
+
+    def __init__(
+        self,
+        setting: Setting,
+        *,
+        algorithm: str,
+        hyperparameters: Mapping[str, Any],
+        env_options: Mapping[str, Any],
+        env_overrides: Mapping[str, Any] | None = None,
+    ) -> None:
+        _checked_setting(setting)
+        self.setting: Setting = setting
+        self.algorithm = algorithm
+        self.hyperparameters = dict(hyperparameters)
+        self.env_options = dict(env_options)
+        self.env_overrides: dict[str, Any] = dict(env_overrides or {})
+
+    def _rows(self, observations: np.ndarray) -> int:
+        """Number of actions to return: swarms B (centralised) or robots M (decentralised)."""
+        shape = np.shape(observations)
+        expected = 4 if self.setting == "centralised" else 2
+        if len(shape) != expected:
+            wanted = "(B, C, side, side)" if self.setting == "centralised" else "(M, obs_dim)"
+            raise ValueError(f"{self.setting} observations must have shape {wanted}, got {shape}")
+        return int(shape[0])
+
+    @abc.abstractmethod
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        """(B, C, side, side) -> (B, 3) centralised, (M, obs_dim) -> (M, 3) decentralised; float32 in [0, 1]."""
+
+    @abc.abstractmethod
+    def _state(self) -> dict[str, Any]:
+        """What the subclass needs to rebuild itself, JSON-safe."""
+
+    def save(self, path: str | Path) -> None:
+        """Write ``policy.json`` and ``reference.json`` (plain JSON: no pickle, safe to load)."""
+        save_policy_metadata(
+            path,
+            algorithm=self.algorithm,
+            setting=self.setting,
+            env_options=self.env_options,
+            hyperparameters=self.hyperparameters,
+        )
+        state = {"kind": self.kind, "env_overrides": self.env_overrides, **self._state()}
+        write_text_atomically(Path(path) / STATE_FILE, json.dumps(state, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+class ConstantPolicy(ReferencePolicy):
+    """The same normalised action for every swarm (centralised) or robot (decentralised)."""
+
+    kind = "constant"
+
+    def __init__(self, action: Sequence[float], setting: Setting, *, info: Mapping[str, Any] | None = None, **common: Any) -> None:
+        super().__init__(setting, **common)
+        self.action = np.asarray(_checked_action(action, "action"), dtype=np.float32)
+        self.action.setflags(write=False)
+        self.info: dict[str, Any] = dict(info or {})
+        """JSON-safe notes saved with the policy (the search record of :class:`StaticGainSearch`)."""
+
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        return np.tile(self.action, (self._rows(observations), 1))
+
+    def _state(self) -> dict[str, Any]:
+        return {"action": self.action.tolist(), "info": self.info}
+
+
+class RandomPolicy(ReferencePolicy):
+    """Uniform actions in [0, 1)^3, drawn fresh at every call from the policy's own generator.
+
+    The stream starts at ``seed`` when the policy is built or loaded and runs on across episodes,
+    so a freshly loaded policy reproduces the same actions.
+    """
+
+    kind = "random"
+
+    def __init__(self, seed: int, setting: Setting, **common: Any) -> None:
+        super().__init__(setting, **common)
+        self.seed = int(seed)
+        self._rng = np.random.default_rng(self.seed)
+
+    def act(self, observations: np.ndarray) -> np.ndarray:
+        return self._rng.random((self._rows(observations), 3), dtype=np.float32)
+
+    def _state(self) -> dict[str, Any]:
+        return {"seed": self.seed}
+
+
+_POLICY_KINDS: dict[str, type[ReferencePolicy]] = {"constant": ConstantPolicy, "random": RandomPolicy}
+
+
+def _load_reference_policy(algorithm: Any, path: str | Path, kind: str) -> ReferencePolicy:
+    """Rebuild a reference policy saved by ``algorithm``'s class from ``path``."""
+    metadata = read_policy_metadata(path)
+    if resolve_algorithm_class(metadata.algorithm) is not type(algorithm):
+        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {type(algorithm).__name__}")
+    if metadata.setting != algorithm.setting:
+        raise ValueError(f"policy at {path} is {metadata.setting}, but this {algorithm.name} is {algorithm.setting}")
+    state = json.loads((Path(path) / STATE_FILE).read_text())
+    if state.get("kind") != kind:
+        raise ValueError(f"{Path(path) / STATE_FILE} holds a {state.get('kind')!r} policy, expected {kind!r}")
+    overrides = {
+        name: tuple(value) if isinstance(value, list) else value for name, value in state.get("env_overrides", {}).items()
+    }
+    common = {
+        "algorithm": metadata.algorithm,
+        "hyperparameters": metadata.hyperparameters,
+        "env_options": metadata.env_options,
+        "env_overrides": overrides,
+    }
+    if kind == "constant":
+        return ConstantPolicy(state["action"], metadata.setting, info=state.get("info"), **common)
+    return RandomPolicy(state["seed"], metadata.setting, **common)
+
+
+def _run_fixed_policy(
+    policy: ReferencePolicy,
+    env_options: Mapping[str, Any],
+    max_cycles: int,
+    total_steps: int,
+    seed: int,
+    callback: TrainingCallback,
+    record_episodes: bool,
+) -> None:
+    """The ``train`` loop of a policy that does not learn: run whole episodes on training seeds
+    while a full-length episode still fits the budget, and report each one, so that learning-curve
+    plots get a reference line measured the same way as a learner's episodes."""
+    callback.on_start(total_steps)
+    steps = 0
+    episodes = total_steps // max_cycles if record_episodes else 0
+    for index, episode_seed in enumerate(training_seeds(seed, episodes)):
+        result = run_episode(policy, policy_env_options(policy, env_options), episode_seed)
+        length = int(result.metrics["length"])
+        steps += length
+        callback.on_episode(
+            EpisodeRecord(
+                episode=index,
+                env_steps=steps,
+                episode_return=result.metrics["return"],
+                mean_force=float(np.mean(result.trace["mean_force"][1:])),
+                final_polarisation=result.metrics["final_polarisation"],
+                length=length,
+                diverged=bool(result.metrics["diverged"]),
+            )
+        )
+        callback.on_progress(steps, total_steps)
+    callback.on_end(steps)
+
+
+# ------------------------------------------------------------------------ fixed references
+@dataclass(frozen=True)
+class ConstantAction:
+    """One constant normalised action, mid-range by default: the "no tuning at all" row."""
+
+    name: ClassVar[str] = "constant"
+    setting: Setting = "centralised"
+    """"centralised" (one action per swarm) or "decentralised" (the same action for every robot)."""
+    action: tuple[float, float, float] = (0.5, 0.5, 0.5)
+    """Normalised (k, beta, alpha) in [0, 1]^3; times the preset's bounds gives the gains."""
+    record_episodes: bool = True
+    """``train`` runs whole episodes for the budget to report a flat learning curve; False: none."""
+
+    def __post_init__(self) -> None:
+        _checked_setting(self.setting)
+        object.__setattr__(self, "action", _checked_action(self.action, "action"))
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
+        """Return the constant policy, after running ``total_steps // max_cycles`` reported episodes."""
+        _checked_budget(total_steps, seed)
+        config, options = _training_env(env_factory, self.setting)
+        policy = ConstantPolicy(
+            self.action, self.setting, algorithm=algorithm_spec(self), hyperparameters=dataclasses.asdict(self), env_options=options
+        )
+        _run_fixed_policy(policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
+        return policy
+
+    def load_policy(self, path: str | Path) -> ConstantPolicy:
+        return _load_reference_policy(self, path, "constant")
+
+
+@dataclass(frozen=True)
+class FixedGains:
+    """Fixed physical gains at model level; by default the lab's hand-tuned k = 1, beta = 0.816, alpha = 0.181.
+
+    The gains need not lie inside the preset's bounds: the policy's ``env_overrides`` set the env's
+    ``action_bounds_override`` to the gains themselves and the policy always outputs the action
+    (1, 1, 1), so the env applies exactly these gains (no rounding: 1.0 * g == g). The reward's
+    mean-action term (TRPO preset) then sees mean(a) = 1; compare this row with in-bounds rows on
+    the force and polarisation metrics rather than on the return.
+    """
+
+    name: ClassVar[str] = "fixed_gains"
+    setting: Setting = "centralised"
+    """"centralised" or "decentralised" (every robot gets the same gains)."""
+    gains: tuple[float, float, float] = HAND_TUNED_GAINS
+    """Physical (k, beta, alpha), each finite and >= 0."""
+    record_episodes: bool = True
+    """``train`` runs whole episodes for the budget to report a flat learning curve; False: none."""
+
+    def __post_init__(self) -> None:
+        _checked_setting(self.setting)
+        object.__setattr__(self, "gains", _checked_action(self.gains, "gains", high=None))
+
+    @property
+    def env_overrides(self) -> dict[str, Any]:
+        """The env options its policies need: action bounds equal to the gains."""
+        return {"action_bounds_override": self.gains}
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
+        """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
+        _checked_budget(total_steps, seed)
+        config, options = _training_env(env_factory, self.setting)
+        policy = ConstantPolicy(
+            (1.0, 1.0, 1.0),
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),
+            env_options=options,
+            env_overrides=self.env_overrides,
+        )
+        _run_fixed_policy(policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
+        return policy
+
+    def load_policy(self, path: str | Path) -> ConstantPolicy:
+        return _load_reference_policy(self, path, "constant")
+
+
+@dataclass(frozen=True)
+class RandomActions:
+    """Uniform random actions in [0, 1]^3 every step (per robot when decentralised): the floor."""
+
+    name: ClassVar[str] = "random"
+    setting: Setting = "centralised"
+    """"centralised" (one random action per swarm) or "decentralised" (one per robot)."""
+    record_episodes: bool = True
+    """``train`` runs whole episodes for the budget to report a learning curve; False: none."""
+
+    def __post_init__(self) -> None:
+        _checked_setting(self.setting)
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> RandomPolicy:
+        """Return a random policy whose stream starts at ``seed`` (the reported episodes use their own)."""
+        _checked_budget(total_steps, seed)
+        config, options = _training_env(env_factory, self.setting)
+        common = {"algorithm": algorithm_spec(self), "hyperparameters": dataclasses.asdict(self), "env_options": options}
+        # The reported episodes draw from a separate stream so the returned policy starts fresh at ``seed``.
+        episode_policy = RandomPolicy(training_seeds(seed, 1)[0], self.setting, **common)
+        _run_fixed_policy(episode_policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
+        return RandomPolicy(int(seed), self.setting, **common)
+
+    def load_policy(self, path: str | Path) -> RandomPolicy:
+        return _load_reference_policy(self, path, "random")
+
+
+# --------------------------------------------------------------- batched static-action episodes
+@dataclass(frozen=True)
+class StaticEpisodes:
+    """Outcomes of episodes that hold one normalised action fixed, one entry per (action, seed) pair."""
+
+    returns: np.ndarray
+    """(P,) episode return, exactly what :func:`swarm_marl.rollout.run_episode` reports."""
+    lengths: np.ndarray
+    """(P,) int64 steps in the episode (fewer than max_cycles when it diverged)."""
+    mean_force: np.ndarray
+    """(P,) mean over the episode's steps of F at the applied gains."""
+    final_polarisation: np.ndarray
+    """(P,) polarisation after the last step."""
+    diverged: np.ndarray
+    """(P,) bool, True when the episode ended by divergence."""
+
+
+def static_action_episodes(
+    config: AESFlockConfig,
+    actions: np.ndarray,
+    seeds: Sequence[int],
+    setting: Setting = "centralised",
+    max_batch: int = 256,
+) -> StaticEpisodes:
+    """Run P episodes, pair p holding action ``actions[p]`` fixed from ``reset(seed=seeds[p])``.
+
+    Why: a static-gain search evaluates hundreds of (gains, seed) episodes, and the core steps many
+    swarms per call about 8x faster than stepping envs one at a time. For a noise-free config
+    (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through
+    :mod:`swarm_marl.core` with the envs' own formulas (the same reset draws, ``reward_terms``,
+    ``bounded_reward``, divergence rule and "keep the last finite state"), so every return equals
+    the env's (bit for bit centralised; to rounding decentralised, where the env averages N equal
+    actions). With noise, the envs' random streams depend on the setting (the per-robot env also
+    draws observation noise), so each pair runs through :func:`swarm_marl.rollout.run_episode`.
+
+    ``actions`` (P, 3) are normalised and must lie in [0, 1]; they are rounded to float32 first, as
+    a policy's output is. ``setting`` matters only on the env path and for ``reward_mode="local"``
+    (the mean of the robots' local rewards, as ``run_episode`` reports it).
+    """
+    _checked_setting(setting)
+    actions = np.asarray(np.asarray(actions, dtype=np.float32), dtype=np.float64)
+    seeds = [int(s) for s in seeds]
+    if actions.ndim != 2 or actions.shape[1] != 3 or len(actions) != len(seeds):
+        raise ValueError(f"actions must be (P, 3) with one seed each; got {actions.shape} and {len(seeds)} seeds")
+    if not (np.isfinite(actions).all() and (actions >= 0.0).all() and (actions <= 1.0).all()):
+        raise ValueError("actions must be finite and inside [0, 1]")
+    if config.sensing_noise > 0.0 or config.heading_noise > 0.0:
+        return _env_episodes(config, actions, seeds, setting)
+    lattice = build_lattice(config)
+    parts = [
+        _batched_episodes(config, lattice, actions[start : start + max_batch], seeds[start : start + max_batch])
+        for start in range(0, len(seeds), max_batch)
+    ]
+    return StaticEpisodes(*(np.concatenate([part[i] for part in parts]) if parts else np.empty(0) for i in range(5)))
+
+
+def _env_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[int], setting: Setting) -> StaticEpisodes:
+    options = dataclasses.asdict(config)
+    rows = []
+    for action, seed in zip(actions, seeds):
+        policy = ConstantPolicy(action, setting, algorithm="constant", hyperparameters={}, env_options=options)
+        result = run_episode(policy, options, seed)
+        rows.append((result.metrics["return"], result.metrics["length"], np.mean(result.trace["mean_force"][1:]),
+                     result.metrics["final_polarisation"], result.metrics["diverged"]))
+    columns = list(zip(*rows)) if rows else [()] * 5
+    return StaticEpisodes(
+        returns=np.asarray(columns[0], dtype=np.float64),
+        lengths=np.asarray(columns[1], dtype=np.int64),
+        mean_force=np.asarray(columns[2], dtype=np.float64),
+        final_polarisation=np.asarray(columns[3], dtype=np.float64),
+        diverged=np.asarray(columns[4], dtype=bool),
+    )
+
+
+def _batched_episodes(config: AESFlockConfig, lattice: Any, actions: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, ...]:
+    """One batch of noise-free episodes through the core; mirrors ``SwarmEpisode.reset`` and ``advance``."""
+    pairs = len(seeds)
+    # reset(seed=s) in either env: a generator from gymnasium's seeding, then initial_state's draws.
+    starts = {seed: initial_state(lattice, config, seeding.np_random(seed)[0]) for seed in dict.fromkeys(seeds)}
+    state = SwarmState(
+        np.concatenate([starts[s].positions for s in seeds]),
+        np.concatenate([starts[s].headings for s in seeds]),
+        np.concatenate([starts[s].unit_forces for s in seeds]),
+    )
+    unused_rng = np.random.default_rng(0)  # the config is noise-free, so step draws nothing from it
+    preset = config.reward_preset
+    local = config.reward_mode == "local"
+    gains = actions[:, None, :] * config.action_bounds  # (P, 1, 3), as the env's actions[None] * bounds
+    stiffness = np.ascontiguousarray(gains[..., 0])  # (P, 1)
+    team_mean_action = actions.sum(axis=-1) / 3.0
+    robot_mean_action = actions.mean(axis=-1)[:, None]
+    previous_force = metrics.mean_force_magnitude(state.unit_forces)  # at unit stiffness before the first step
+    previous_robot_force = np.hypot(state.unit_forces[..., 0], state.unit_forces[..., 1])
+
+    returns = np.zeros(pairs)
+    force_sum = np.zeros(pairs)
+    lengths = np.zeros(pairs, dtype=np.int64)
+    final_polarisation = np.zeros(pairs)
+    diverged_flags = np.zeros(pairs, dtype=bool)
+    active = np.arange(pairs)
+    for _ in range(config.max_cycles):
+        new = step(state, gains[active], lattice, config, unused_rng)
+        diverged = is_diverged(new, lattice, config)
+        if diverged.any():
+            finite = np.isfinite(new.positions).all(axis=(1, 2)) & np.isfinite(new.headings).all(axis=1)
+            keep_old = (diverged & ~finite)[:, None]
+            new = SwarmState(
+                np.where(keep_old[..., None], state.positions, new.positions),
+                np.where(keep_old, state.headings, new.headings),
+                np.where(keep_old[..., None], state.unit_forces, new.unit_forces),
+            )
+        k = stiffness[active]
+        polarisation = metrics.polarisation(new.headings)
+        force = metrics.mean_force_magnitude(new.unit_forces, k)
+        if local:
+            robot_force = np.abs(k) * np.hypot(new.unit_forces[..., 0], new.unit_forces[..., 1])
+            terms = reward_terms(robot_force, previous_robot_force, local_alignment(new.headings, lattice),
+                                 robot_mean_action[active], preset)
+            reward = bounded_reward(terms["total"]).mean(axis=1)
+            previous_robot_force = robot_force
+        else:
+            reward = bounded_reward(reward_terms(force, previous_force, polarisation, team_mean_action[active], preset)["total"])
+        returns[active] += reward
+        force_sum[active] += force
+        lengths[active] += 1
+        final_polarisation[active] = polarisation
+        previous_force = force
+        state = new
+        if diverged.any():
+            diverged_flags[active[diverged]] = True
+            keep = ~diverged
+            active = active[keep]
+            state = SwarmState(state.positions[keep], state.headings[keep], state.unit_forces[keep])
+            previous_force = previous_force[keep]
+            previous_robot_force = previous_robot_force[keep]
+            if active.size == 0:
+                break
+    return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged_flags
+
+
+# ------------------------------------------------------------------------ static gain search
+@dataclass(frozen=True)
+class SearchRecord:
+    """What a :class:`StaticGainSearch` run did, saved with its policy."""
+
+    action: tuple[float, float, float]
+    """Best normalised action found."""
+    gains: tuple[float, float, float]
+    """The physical (k, beta, alpha) it maps to under the training env's bounds."""
+    score: float
+    """Its mean episode return over the training seeds."""
+    training_seeds: tuple[int, ...]
+    """The only seeds any episode of the search started from."""
+    grid_points: int
+    """Grid points per axis actually used (reduced from the hyperparameter when the budget is short)."""
+    final_step: float
+    """Compass step when the search stopped (below min_step: converged; else the budget ran out)."""
+    episodes: int
+    """(gain set, seed) episodes evaluated."""
+    env_steps: int
+    """Environment steps those episodes took (<= total_steps)."""
+    total_steps: int
+    """The budget it was given."""
+    wall_seconds: float
+    """Wall-clock time of the search (machine-dependent, not part of the result)."""
+    evaluations: tuple[tuple[tuple[float, float, float], float], ...] = field(repr=False)
+    """Every evaluated action and its mean training return, in evaluation order."""
+
+
+@dataclass(frozen=True)
+class StaticGainSearch:
+    """The best static normalised action within the env's bounds, by black-box search on training seeds.
+
+    Search (deterministic given the seed):
+
+    1. Coarse grid: the cell centres ``(i + 0.5) / g``, i = 0 .. g-1, on each axis of [0, 1]^3
+       (g^3 points), with g = ``grid_points``, reduced until the grid takes at most
+       ``grid_fraction`` of the budget (at least g = 1, the centre).
+    2. Compass search (a pattern search; Kolda, Lewis & Torczon, SIAM Review 45, 2003) from the
+       best grid point: poll the 6 points +-step along each axis (clipped to [0, 1]), move to the
+       best one if it beats the current point, otherwise halve the step; start at half the grid
+       spacing, stop when the step falls below ``min_step`` or the next poll would not fit.
+
+    A candidate's score is its mean episode return (the env's team reward; the mean local reward
+    when ``reward_mode="local"``) over ``n_seeds`` training seeds, the same seeds for every
+    candidate; the episodes run batched (:func:`static_action_episodes`). Each round is started only
+    if all its episodes fit the remaining budget at full length, so ``env_steps <= total_steps``.
+    Every evaluated episode is reported to the callback. The record is ``policy.info["search"]``.
+    """
+
+    name: ClassVar[str] = "static_search"
+    setting: Setting = "centralised"
+    """"centralised" or "decentralised" (the found action is applied by every robot)."""
+    grid_points: int = 5
+    """Coarse-grid points per axis (cell centres), before any reduction for the budget."""
+    n_seeds: int = 2
+    """Training seeds every candidate is scored on."""
+    grid_fraction: float = 0.5
+    """Largest fraction of the budget the coarse grid may use; the rest goes to refinement."""
+    min_step: float = 0.01
+    """Compass search stops once its step is below this (in normalised action units)."""
+    max_batch: int = 256
+    """Most swarms stepped together in one core call (bounds memory at large N)."""
+
+    def __post_init__(self) -> None:
+        _checked_setting(self.setting)
+        for name in ("grid_points", "n_seeds", "max_batch"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"{name}={value!r} is invalid: expected an integer >= 1")
+        if not 0.0 < self.grid_fraction <= 1.0:
+            raise ValueError(f"grid_fraction={self.grid_fraction!r} is invalid: expected a number in (0, 1]")
+        if not 0.0 < self.min_step < 1.0:
+            raise ValueError(f"min_step={self.min_step!r} is invalid: expected a number in (0, 1)")
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
+        """Search within ``total_steps`` env steps on seeds from ``training_seeds(seed, n_seeds)``."""
+        _checked_budget(total_steps, seed)
+        started = time.perf_counter()
+        callback = callback or TrainingCallback()
+        config, options = _training_env(env_factory, self.setting)
+        candidate_cost = self.n_seeds * config.max_cycles  # steps of one candidate at full length
+        if total_steps < candidate_cost:
+            raise ValueError(
+                f"total_steps={total_steps} is too small: one candidate on n_seeds={self.n_seeds} seeds of "
+                f"max_cycles={config.max_cycles} needs {candidate_cost} steps"
+            )
+        seeds = training_seeds(seed, self.n_seeds)
+        grid = self.grid_points
+        while grid > 1 and grid**3 * candidate_cost > self.grid_fraction * total_steps:
+            grid -= 1
+        scores: dict[tuple[float, ...], float] = {}
+        progress = {"episodes": 0, "env_steps": 0}
+        callback.on_start(total_steps)
+
+        def evaluate(points: list[tuple[float, ...]]) -> None:
+            """Score the points not yet scored (one batch) and report their episodes."""
+            fresh = [p for p in dict.fromkeys(points) if p not in scores]
+            if not fresh:
+                return
+            actions = np.repeat(np.asarray(fresh), self.n_seeds, axis=0)
+            outcome = static_action_episodes(config, actions, seeds * len(fresh), self.setting, self.max_batch)
+            for point, row in zip(fresh, outcome.returns.reshape(len(fresh), self.n_seeds)):
+                scores[point] = float(row.mean())
+            before = progress["env_steps"]
+            for pair in np.lexsort((np.arange(len(actions)), outcome.lengths)):  # finishing order
+                steps_then = before + int(np.minimum(outcome.lengths, outcome.lengths[pair]).sum())
+                callback.on_episode(
+                    EpisodeRecord(
+                        episode=progress["episodes"],
+                        env_steps=steps_then,
+                        episode_return=float(outcome.returns[pair]),
+                        mean_force=float(outcome.mean_force[pair]),
+                        final_polarisation=float(outcome.final_polarisation[pair]),
+                        length=int(outcome.lengths[pair]),
+                        diverged=bool(outcome.diverged[pair]),
+                    )
+                )
+                progress["episodes"] += 1
+                callback.on_progress(steps_then, total_steps)
+            progress["env_steps"] = before + int(outcome.lengths.sum())
+
+        def as_point(values: Sequence[float]) -> tuple[float, ...]:
+            # Rounded to float32 like a policy's output, so equal points compare equal.
+            return tuple(float(v) for v in np.asarray(values, dtype=np.float32))
+
+        axis = [(i + 0.5) / grid for i in range(grid)]
+        grid_list = [as_point(p) for p in itertools.product(axis, repeat=3)]
+        evaluate(grid_list)
+        best = max(grid_list, key=lambda p: scores[p])  # first of equals, in grid order
+        compass = 0.5 / grid
+        while compass >= self.min_step:
+            poll = []
+            for dim, sign in itertools.product(range(3), (1.0, -1.0)):
+                moved = list(best)
+                moved[dim] = min(1.0, max(0.0, moved[dim] + sign * compass))
+                point = as_point(moved)
+                if point != best:
+                    poll.append(point)
+            unscored = [p for p in dict.fromkeys(poll) if p not in scores]
+            if progress["env_steps"] + len(unscored) * candidate_cost > total_steps:
+                break
+            evaluate(unscored)
+            challenger = max(poll, key=lambda p: scores[p]) if poll else best
+            if scores[challenger] > scores[best]:
+                best = challenger
+            else:
+                compass /= 2.0
+
+        record = SearchRecord(
+            action=best,
+            gains=tuple(float(g) for g in np.asarray(best) * config.action_bounds),
+            score=scores[best],
+            training_seeds=tuple(seeds),
+            grid_points=grid,
+            final_step=compass,
+            episodes=progress["episodes"],
+            env_steps=progress["env_steps"],
+            total_steps=int(total_steps),
+            wall_seconds=time.perf_counter() - started,
+            evaluations=tuple((point, score) for point, score in scores.items()),
+        )
+        callback.on_end(progress["env_steps"])
+        return ConstantPolicy(
+            best,
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),
+            env_options=options,
+            info={"search": dataclasses.asdict(record)},
+        )
+
+    def load_policy(self, path: str | Path) -> ConstantPolicy:
+        return _load_reference_policy(self, path, "constant")
