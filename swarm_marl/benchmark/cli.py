@@ -1,0 +1,386 @@
+"""The ``swarm-marl`` command line (also ``python -m swarm_marl``).
+
+Subcommands:
+
+* ``bench SUITE``: run a built-in suite (quick, paper, generalisation) or a suite file, resumably,
+  into ``results/<suite>/``, then write its tables and plots.
+* ``eval POLICY_DIR``: evaluate a saved policy on the held-out protocol.
+* ``report TARGET``: rebuild the tables and plots of a results folder from its finished runs.
+* ``render``: write a GIF or MP4 of one episode of a saved policy or of an algorithm's policy
+  (fixed gains by default).
+
+Exit status: 0 on success, 1 when a run failed (the others are kept; rerun to retry), 2 for a usage
+or configuration error.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+EXAMPLES = """
+examples:
+  swarm-marl bench quick                          # a few minutes; writes results/quick/
+  swarm-marl bench paper --jobs 2 --max-runs 4    # a long suite, a piece at a time (rerun to resume)
+  swarm-marl bench paper --only seed=0 --only algorithm=ddpg,trpo
+  swarm-marl bench my_suite.toml --set eval_episodes=3 --set env.max_cycles=200
+  swarm-marl bench quick --executor ray --jobs 2  # the same sweep as Ray tasks
+  swarm-marl report results/quick
+  swarm-marl eval results/quick/runs/ppo_shared/n16/seed_0/policy --env n_robots=36
+  swarm-marl render --algorithm fixed_gains -o hand_tuned.gif
+"""
+
+
+def _assignments(values: Sequence[str] | None) -> list[tuple[str, Any]]:
+    from swarm_marl.benchmark.suites import parse_assignment
+
+    return [parse_assignment(value) for value in values or ()]
+
+
+def _only(values: Sequence[str] | None) -> dict[str, list[str]]:
+    only: dict[str, list[str]] = {}
+    for text in values or ():
+        key, sep, value = text.partition("=")
+        if not sep or not key or not value:
+            raise ValueError(f"--only {text!r} is invalid: expected KEY=VALUE[,VALUE...], e.g. seed=0,1")
+        only.setdefault(key.strip(), []).extend(v.strip() for v in value.split(",") if v.strip())
+    return only
+
+
+def _int_list(text: str) -> list[int]:
+    try:
+        return [int(part) for part in text.split(",") if part.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(
+            f"{text!r} is invalid: expected comma-separated integers, e.g. 0,1,2"
+        ) from None
+
+
+# ----------------------------------------------------------------------------- bench
+def _bench(args: argparse.Namespace) -> int:
+    from swarm_marl.benchmark.runs import plan_runs, run_status, select_runs
+    from swarm_marl.benchmark.suites import BUILTIN_SUITES, load_suite
+    from swarm_marl.benchmark.sweep import run_sweep
+
+    if args.list:
+        for name, data in BUILTIN_SUITES.items():
+            print(f"{name}: {data.get('description', '')}\n")
+        return 0
+    if args.suite is None:
+        raise ValueError("bench needs a SUITE: a built-in name (quick, paper, generalisation) or a .toml/.yaml file")
+    overrides = _assignments(args.set)
+    if args.seeds is not None:
+        overrides.append(("seeds", args.seeds))
+    if args.eval_episodes is not None:
+        overrides.append(("eval_episodes", args.eval_episodes))
+    suite = load_suite(args.suite, overrides)
+    only = _only(args.only)
+    if args.dry_run:
+        root = Path(args.results) / (args.name or suite.name)
+        plan = plan_runs(suite)
+        selected = {spec.run_id for spec in select_runs(plan, only)}
+        for spec in plan:
+            state = run_status(root, spec)
+            mark = "" if spec.run_id in selected else "  (not selected)"
+            print(f"{state:8s} {spec.run_id:48s} {spec.setting:13s} {spec.total_steps:>9d} env steps{mark}")
+        return 0
+    result = run_sweep(
+        suite,
+        args.results,
+        name=args.name,
+        jobs=args.jobs,
+        executor=args.executor,
+        ray_address=args.ray_address,
+        force=args.force,
+        only=only,
+        max_runs=args.max_runs,
+        quiet=args.quiet,
+        report=not args.no_report,
+        command=["swarm-marl", *sys.argv[1:]] if args.command is None else args.command,
+    )
+    if not args.quiet:
+        print(
+            f"{result.root}: {len(result.executed)} run(s) executed, {result.skipped} skipped as finished, "
+            f"{len(result.failed)} failed; {result.planned} in the suite",
+            file=sys.stderr,
+        )
+        if not args.no_report:
+            print(f"summary: {result.root / 'summary.md'}", file=sys.stderr)
+    return 1 if result.failed else 0
+
+
+# ----------------------------------------------------------------------------- eval
+def _eval(args: argparse.Namespace) -> int:
+    import pandas as pd
+
+    from swarm_marl.algorithms import load_policy, read_policy_metadata
+    from swarm_marl.benchmark.io import atomic_write_csv
+    from swarm_marl.benchmark.protocol import applicability, check_seeds_disjoint, evaluate_policy, evaluation_seeds
+    from swarm_marl.benchmark.runs import RUN_FILE, read_run_file
+    from swarm_marl.benchmark.stats import mean_ci
+    from swarm_marl.benchmark.suites import load_suite, thaw
+    from swarm_marl.rollout import EPISODE_METRICS
+
+    policy_dir = Path(args.policy)
+    metadata = read_policy_metadata(policy_dir)
+    policy = load_policy(policy_dir)
+    train_options = {**metadata.env_options, **dict(_assignments(args.train_env))}
+    scenarios: list[tuple[str, dict[str, Any]]]
+    episodes, base = args.episodes, args.eval_seed_base
+    if args.suite is not None:
+        suite = load_suite(args.suite)
+        scenarios = [(s.name, {**train_options, **thaw(s.env)}) for s in suite.scenarios]
+        episodes = episodes or suite.eval_episodes
+        base = suite.eval_seed_base if base is None else base
+    else:
+        scenarios = [("eval", dict(train_options))]
+    env = dict(_assignments(args.env))
+    scenarios = [(name, {**options, **env}) for name, options in scenarios]
+    episodes = episodes or 10
+    base = 1_000_000 if base is None else base
+    seeds = evaluation_seeds(base, episodes)
+    record = read_run_file(policy_dir.parent) if (policy_dir.parent / RUN_FILE).is_file() else None
+    if record is not None:
+        check_seeds_disjoint([record["run"]["seed"]], seeds)
+    rows = []
+    for name, options in scenarios:
+        reason = applicability(policy.setting, train_options, options)
+        if reason is not None:
+            print(f"{name}: {reason}", file=sys.stderr)
+            continue
+        evaluation = evaluate_policy(policy, options, seeds)
+        for episode, (seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
+            for metric in EPISODE_METRICS:
+                rows.append((metadata.algorithm, policy.setting, name, episode, seed, metric, metrics[metric]))
+    raw = pd.DataFrame(rows, columns=["algorithm", "setting", "scenario", "episode", "eval_seed", "metric", "value"])
+    if args.out:
+        atomic_write_csv(args.out, raw)
+        print(f"wrote {args.out}", file=sys.stderr)
+    print(
+        f"policy {policy_dir} ({metadata.algorithm}, {policy.setting}); {episodes} episodes per scenario, "
+        f"seeds {seeds[0]}..{seeds[-1]}"
+    )
+    print("mean across episodes [95% t-interval]\n")
+    print("| scenario | " + " | ".join(EPISODE_METRICS) + " |")
+    print("|---" * (len(EPISODE_METRICS) + 1) + "|")
+    for name, group in raw.groupby("scenario", sort=False):
+        cells = []
+        for metric in EPISODE_METRICS:
+            mean, low, high = mean_ci(group.loc[group["metric"] == metric, "value"].to_numpy(dtype=float))
+            cells.append(f"{mean:.4g} [{low:.4g}, {high:.4g}]")
+        print(f"| {name} | " + " | ".join(cells) + " |")
+    return 0
+
+
+# ----------------------------------------------------------------------------- report
+def _report(args: argparse.Namespace) -> int:
+    from swarm_marl.benchmark.report import build_report
+
+    target = Path(args.target)
+    root = target if (target / "manifest.json").is_file() else Path(args.results) / args.target
+    build_report(root, quiet=args.quiet, plots=not args.no_plots, lock=True)
+    return 0
+
+
+# ----------------------------------------------------------------------------- render
+def _render(args: argparse.Namespace) -> int:
+    from swarm_marl.algorithms import get_algorithm, load_policy, read_policy_metadata
+    from swarm_marl.benchmark.render import episode_frames, write_video
+    from swarm_marl.rollout import make_env
+
+    env = dict(_assignments(args.env))
+    if args.policy is not None:
+        if args.algorithm is not None:
+            raise ValueError("render takes a POLICY_DIR or --algorithm, not both")
+        policy = load_policy(args.policy)
+        options = {**read_policy_metadata(args.policy).env_options, **env}
+        what = str(args.policy)
+    else:
+        spec = args.algorithm or "fixed_gains"
+        algorithm = get_algorithm(spec, **dict(_assignments(args.hp)))
+        options = env
+
+        def factory() -> Any:
+            return make_env(algorithm.setting, options)
+
+        policy = algorithm.train(factory, args.train_steps, args.train_seed)
+        what = f"{spec} after {args.train_steps} training steps"
+    frames, result = episode_frames(policy, options, args.seed, every=args.every)
+    path = write_video(frames, args.out, fps=args.fps)
+    if not args.quiet:
+        print(
+            f"wrote {path}: {len(frames)} frames of {what}, seed {args.seed}; final polarisation "
+            f"{result.metrics['final_polarisation']:.3f}, return {result.metrics['return']:.2f}",
+            file=sys.stderr,
+        )
+    return 0
+
+
+# ----------------------------------------------------------------------------- parser
+def build_parser() -> argparse.ArgumentParser:
+    from swarm_marl import __version__
+    from swarm_marl.benchmark.executors import EXECUTORS
+    from swarm_marl.benchmark.runs import FILTER_KEYS
+
+    parser = argparse.ArgumentParser(
+        prog="swarm-marl",
+        description="AES robot-swarm flocking as a MARL benchmark: run suites, evaluate, report, render.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"swarm_marl {__version__}")
+    commands = parser.add_subparsers(dest="command_name", metavar="COMMAND", required=True)
+
+    bench = commands.add_parser(
+        "bench",
+        help="run a benchmark suite (resumable) and write its tables and plots",
+        description=(
+            "Run every unfinished run of a suite (algorithms x training conditions x seeds), evaluate each "
+            "trained policy on the held-out protocol, and write results/<suite>/ (raw.csv, learning_curves.csv, "
+            "runtime.csv, summary.csv, summary.md, marl_eval.json, plots/, manifest.json). Finished runs are "
+            "skipped on a rerun; a killed sweep resumes where it stopped."
+        ),
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    bench.add_argument(
+        "suite", nargs="?", help="built-in suite (quick, paper, generalisation) or a .toml/.yaml suite file"
+    )
+    bench.add_argument("--list", action="store_true", help="list the built-in suites and exit")
+    bench.add_argument(
+        "--results",
+        default="results",
+        help="folder of all results (default: results); the suite writes <results>/<name>/",
+    )
+    bench.add_argument("--name", help="output folder name under --results (default: the suite's name)")
+    bench.add_argument(
+        "--set",
+        action="append",
+        metavar="KEY=VALUE",
+        help="override a suite key (dotted path, TOML value): eval_episodes=3, env.max_cycles=200, "
+        "algorithms.ddpg.episodes=5, scenarios.noisy.env.sensing_noise=0.1; repeatable",
+    )
+    bench.add_argument("--seeds", type=_int_list, help="training seeds, e.g. 0,1,2 (replaces the suite's)")
+    bench.add_argument("--eval-episodes", type=int, help="evaluation episodes per policy and scenario")
+    bench.add_argument(
+        "--only",
+        action="append",
+        metavar="KEY=V[,V]",
+        help=f"execute only matching runs (keys: {', '.join(FILTER_KEYS)}); repeatable, all must match; "
+        "the report still covers every finished run",
+    )
+    bench.add_argument(
+        "--max-runs", type=int, help="execute at most this many unfinished runs, then stop (resume later)"
+    )
+    bench.add_argument("--jobs", "-j", type=int, default=1, help="runs in parallel (processes or Ray CPUs; default 1)")
+    bench.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes (default) or Ray tasks")
+    bench.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local Ray)")
+    bench.add_argument("--force", action="store_true", help="rerun selected runs even if they finished")
+    bench.add_argument("--quiet", "-q", action="store_true", help="no progress bars or messages (for logs and CI)")
+    bench.add_argument("--no-report", action="store_true", help="do not rebuild tables and plots after the runs")
+    bench.add_argument(
+        "--dry-run", action="store_true", help="print the runs and their status (finished, pending, stale), run nothing"
+    )
+    bench.set_defaults(handler=_bench, command=None)
+
+    evaluate = commands.add_parser(
+        "eval",
+        help="evaluate a saved policy on the held-out protocol",
+        description=(
+            "Evaluate a saved policy directory (policy.json + weights) on held-out seeds: by default in the env it "
+            "was trained in (policy.json's env_options), or on every scenario of --suite, with --env overrides. "
+            "Prints the mean of each episode metric with a 95%% t-interval across episodes."
+        ),
+    )
+    evaluate.add_argument("policy", help="saved policy directory")
+    evaluate.add_argument("--suite", help="evaluate on this suite's scenarios, episodes and seeds")
+    evaluate.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option of every evaluation env, e.g. n_robots=400"
+    )
+    evaluate.add_argument(
+        "--train-env",
+        action="append",
+        metavar="KEY=VALUE",
+        help="correct the recorded training env options (used for the applicability check)",
+    )
+    evaluate.add_argument("--episodes", type=int, help="evaluation episodes per scenario (default 10, or the suite's)")
+    evaluate.add_argument("--eval-seed-base", type=int, help="first evaluation seed (default 1000000, or the suite's)")
+    evaluate.add_argument("--out", help="write the per-episode rows (long CSV) here")
+    evaluate.set_defaults(handler=_eval)
+
+    report = commands.add_parser(
+        "report",
+        help="rebuild tables and plots from the finished runs of a results folder",
+        description=(
+            "Rebuild raw.csv, learning_curves.csv, runtime.csv, summary.csv/.md, marl_eval.json and plots/ "
+            "from the finished runs under runs/."
+        ),
+    )
+    report.add_argument("target", help="a results folder (holding manifest.json) or a suite name under --results")
+    report.add_argument("--results", default="results", help="folder of all results (default: results)")
+    report.add_argument("--no-plots", action="store_true", help="tables only")
+    report.add_argument("--quiet", "-q", action="store_true")
+    report.set_defaults(handler=_report)
+
+    render = commands.add_parser(
+        "render",
+        help="write a GIF or MP4 of one episode",
+        description=(
+            "Render one episode from reset(seed) of a saved policy (POLICY_DIR, in its training env unless --env "
+            "says otherwise) or of an algorithm's policy (--algorithm SPEC, default fixed_gains: the lab's "
+            "hand-tuned gains) to a GIF (Pillow) or MP4 (imageio-ffmpeg). Needs pygame (swarm_marl[render])."
+        ),
+    )
+    render.add_argument("policy", nargs="?", help="saved policy directory (omit to use --algorithm)")
+    render.add_argument("--algorithm", help="algorithm spec whose policy to render (default fixed_gains)")
+    render.add_argument(
+        "--hp", action="append", metavar="KEY=VALUE", help='hyperparameter of --algorithm, e.g. setting="decentralised"'
+    )
+    render.add_argument(
+        "--train-steps", type=int, default=0, help="train --algorithm for this many env steps first (default 0)"
+    )
+    render.add_argument("--train-seed", type=int, default=0, help="seed of that training (default 0)")
+    render.add_argument(
+        "--env", action="append", metavar="KEY=VALUE", help="env option, e.g. n_robots=25 or max_cycles=500"
+    )
+    render.add_argument(
+        "--seed",
+        type=int,
+        default=1_000_000,
+        help="reset seed of the episode (default 1000000, the first evaluation seed)",
+    )
+    render.add_argument("--every", type=int, default=5, help="draw one frame every this many steps (default 5)")
+    render.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
+    render.add_argument("--out", "-o", default="episode.gif", help="output .gif or .mp4 (default episode.gif)")
+    render.add_argument("--quiet", "-q", action="store_true")
+    render.set_defaults(handler=_render)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``swarm-marl``; returns the exit status."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if args.command_name == "bench" and argv is not None:
+        args.command = ["swarm-marl", *argv]
+    try:
+        return int(args.handler(args))
+    except (ValueError, TypeError, LookupError, FileNotFoundError, ImportError, RuntimeError) as error:
+        # Configuration mistakes (unknown suite key, bad option, unknown algorithm, busy folder) read
+        # best as one line; SWARM_MARL_TRACEBACK=1 shows where they came from.
+        if os.environ.get("SWARM_MARL_TRACEBACK"):
+            raise
+        print(f"swarm-marl {args.command_name}: error: {error}", file=sys.stderr)
+        print("(set SWARM_MARL_TRACEBACK=1 for the traceback)", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print("swarm-marl: interrupted; finished runs are kept, rerun to resume", file=sys.stderr)
+        return 130
+
+
+if __name__ == "__main__":  # pragma: no cover
+    raise SystemExit(main())

@@ -1,0 +1,241 @@
+"""Crash-safe files: every write goes to a temporary file in the same folder, is flushed and fsynced,
+then renamed over its final name with ``os.replace`` (atomic on POSIX), and the folder is fsynced.
+
+So a reader (or a sweep resumed after SIGKILL) sees either the old complete file or the new complete
+one, never half of one. Temporary names start with "." and end with ".tmp"; a writer killed before
+its rename leaves only such a name behind, which :func:`remove_stale_temporaries` clears.
+
+Also here: the sweep lock (one sweep per results folder at a time) and the provenance of results
+(package version, git commit).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import fcntl
+import functools
+import io
+import json
+import os
+import secrets
+import shutil
+import subprocess
+import tarfile
+from collections.abc import Iterator
+from pathlib import Path
+from typing import IO, Any
+
+import numpy as np
+import pandas as pd
+
+TMP_SUFFIX = ".tmp"
+
+
+def fsync_dir(path: str | Path) -> None:
+    """Make a rename inside ``path`` durable (a no-op where the OS cannot open folders)."""
+    try:
+        fd = os.open(path, os.O_RDONLY)
+    except OSError:  # pragma: no cover - platform dependent
+        return
+    try:
+        os.fsync(fd)
+    except OSError:  # pragma: no cover - platform dependent
+        pass
+    finally:
+        os.close(fd)
+
+
+def temporary_name(path: Path) -> Path:
+    """Create a fresh, empty temporary file beside ``path`` (".<name>.<random>.tmp") and return its name.
+
+    Created with mode 0o666 less the umask, like any ``open(path, "w")``, so the renamed result
+    has ordinary permissions (``tempfile.mkstemp`` would make it private).
+    """
+    for _ in range(100):
+        candidate = path.parent / f".{path.name}.{secrets.token_hex(6)}{TMP_SUFFIX}"
+        try:
+            os.close(os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
+        except FileExistsError:  # pragma: no cover - 48 random bits
+            continue
+        return candidate
+    raise FileExistsError(f"no free temporary name beside {path}")  # pragma: no cover
+
+
+@contextlib.contextmanager
+def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
+    """Open a temporary file for writing; on a clean exit it replaces ``path`` atomically.
+
+    On an exception the temporary file is removed and ``path`` is left as it was.
+    """
+    if mode not in ("w", "wb"):
+        raise ValueError(f"mode={mode!r} is invalid: expected 'w' or 'wb'")
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    tmp = temporary_name(path)
+    try:
+        encoding = None if mode == "wb" else "utf-8"
+        newline = None if mode == "wb" else ""
+        with open(tmp, mode, encoding=encoding, newline=newline) as handle:
+            yield handle
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        with contextlib.suppress(FileNotFoundError):
+            os.unlink(tmp)
+        raise
+    fsync_dir(path.parent)
+
+
+def atomic_write_bytes(path: str | Path, data: bytes) -> None:
+    with atomic_writer(path, "wb") as handle:
+        handle.write(data)
+
+
+def atomic_write_text(path: str | Path, text: str) -> None:
+    with atomic_writer(path, "w") as handle:
+        handle.write(text)
+
+
+def atomic_write_json(path: str | Path, data: Any) -> None:
+    """Strict JSON (NaN and infinity are refused, so other tools can read it), indented, sorted keys."""
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n")
+
+
+def atomic_write_csv(path: str | Path, frame: pd.DataFrame) -> None:
+    """CSV without the index; floats written with full precision (repr round-trips)."""
+    with atomic_writer(path, "w") as handle:
+        frame.to_csv(handle, index=False, lineterminator="\n")
+
+
+def atomic_write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
+    with atomic_writer(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)
+
+
+def replace_dir(source: str | Path, destination: str | Path) -> None:
+    """Move the finished folder ``source`` to ``destination``, replacing what was there.
+
+    Each rename is atomic. If ``destination`` exists it is first renamed aside to a temporary name,
+    so a kill between the two renames leaves ``destination`` missing (an unfinished run, redone on
+    resume), never a mixture of the old and new contents.
+    """
+    source, destination = Path(source), Path(destination)
+    destination.parent.mkdir(parents=True, exist_ok=True)
+    old: Path | None = None
+    if destination.exists():
+        old = destination.parent / f".{destination.name}.old.{os.getpid()}{TMP_SUFFIX}"
+        if old.exists():
+            shutil.rmtree(old)
+        os.replace(destination, old)
+    os.replace(source, destination)
+    fsync_dir(destination.parent)
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)
+
+
+def fsync_tree(root: str | Path) -> None:
+    """fsync every file and folder under ``root`` (before the folder is renamed into place)."""
+    for folder, _, files in os.walk(root):
+        for name in files:
+            fd = os.open(os.path.join(folder, name), os.O_RDONLY)
+            try:
+                os.fsync(fd)
+            finally:
+                os.close(fd)
+        fsync_dir(folder)
+
+
+def remove_stale_temporaries(root: str | Path) -> list[Path]:
+    """Delete the temporary files and folders (".*.tmp") that killed writers left under ``root``.
+
+    Call only while holding the :class:`SweepLock` of ``root``: then no live writer owns them.
+    """
+    removed: list[Path] = []
+    root = Path(root)
+    if not root.exists():
+        return removed
+    for folder, dirs, files in os.walk(root, topdown=True):
+        for name in list(dirs):
+            if name.startswith(".") and name.endswith(TMP_SUFFIX):
+                shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
+                removed.append(Path(folder, name))
+                dirs.remove(name)
+        for name in files:
+            if name.startswith(".") and name.endswith(TMP_SUFFIX):
+                with contextlib.suppress(FileNotFoundError):
+                    os.unlink(os.path.join(folder, name))
+                removed.append(Path(folder, name))
+    return removed
+
+
+class SweepLock:
+    """An exclusive ``flock`` on ``<root>/.lock``: one sweep (or report) writes a results folder at a time.
+
+    The OS drops the lock when its process dies, SIGKILL included, so a killed sweep never blocks
+    the next one.
+    """
+
+    def __init__(self, root: str | Path) -> None:
+        self.path = Path(root) / ".lock"
+        self._handle: IO[str] | None = None
+
+    def __enter__(self) -> SweepLock:
+        self.path.parent.mkdir(parents=True, exist_ok=True)
+        handle = open(self.path, "a+", encoding="utf-8")
+        try:
+            fcntl.flock(handle.fileno(), fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            handle.close()
+            raise RuntimeError(
+                f"another swarm-marl process is writing {self.path.parent} (it holds {self.path})"
+            ) from None
+        self._handle = handle
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        if self._handle is not None:
+            fcntl.flock(self._handle.fileno(), fcntl.LOCK_UN)
+            self._handle.close()
+            self._handle = None
+
+
+def pack_dir(path: str | Path) -> bytes:
+    """The folder's files as an in-memory tar archive (a saved policy, sent back from a worker)."""
+    buffer = io.BytesIO()
+    with tarfile.open(fileobj=buffer, mode="w") as archive:
+        archive.add(str(path), arcname=".")
+    return buffer.getvalue()
+
+
+def unpack_dir(data: bytes, path: str | Path) -> None:
+    """Extract an archive made by :func:`pack_dir` into ``path`` (regular files and folders only)."""
+    with tarfile.open(fileobj=io.BytesIO(data), mode="r") as archive:
+        archive.extractall(str(path), filter="data")
+
+
+@functools.cache
+def git_commit(start: str | None = None) -> str:
+    """The commit of the git checkout holding ``start`` (default: this package), with "-dirty" when
+    tracked files have uncommitted changes; "unknown" outside a checkout or without git."""
+    folder = start or str(Path(__file__).resolve().parent)
+    try:
+        sha = subprocess.run(
+            ["git", "-C", folder, "rev-parse", "HEAD"], capture_output=True, text=True, check=True, timeout=30
+        ).stdout.strip()
+        status = subprocess.run(
+            ["git", "-C", folder, "status", "--porcelain", "--untracked-files=no"],
+            capture_output=True,
+            text=True,
+            check=True,
+            timeout=30,
+        ).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return "unknown"
+    return f"{sha}-dirty" if status else sha
+
+
+def package_version() -> str:
+    from swarm_marl import __version__
+
+    return __version__

@@ -1,0 +1,151 @@
+"""The held-out evaluation protocol, the same for every method.
+
+* Evaluation episode e of a scenario starts from ``reset(seed=eval_seed_base + e)``. The seeds are
+  disjoint from every training seed and from the seeds an algorithm may derive from its run seed
+  (``seed + i`` for its i-th parallel env, as SB3's ``VecEnv.seed`` does, for i below
+  :data:`DERIVED_SEED_SPAN`): :func:`check_seeds_disjoint` refuses a suite where they could meet.
+* Every method gets the same initial states: they are drawn once per scenario from a reference env
+  (:func:`initial_states`) and passed to each episode as ``reset(options={"positions", "headings"})``,
+  so two methods' episodes start from identical robots whatever their env's setting or options.
+  The episode's own noise comes from the env's generator, seeded by the same evaluation seed.
+* Each episode is one call of :func:`swarm_marl.rollout.run_episode`, which measures
+  :data:`swarm_marl.rollout.EPISODE_METRICS`; the policy's env options come from
+  :func:`swarm_marl.algorithms.policy_env_options` (its optional ``env_overrides``).
+* A policy is evaluated on a scenario only where the scenario's observation has the shape of its
+  training env's (:func:`applicability`). Per-robot observations do not depend on N, so
+  decentralised policies apply at any N; a centralised policy's image has side ceil(sqrt N), so it
+  applies only at the N with its training image size. This is a rule about observation spaces, the
+  same for every algorithm, not a list of algorithms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from swarm_marl.algorithms.api import Policy, Setting
+from swarm_marl.rollout import EPISODE_METRICS, EpisodeResult, make_env, run_episode
+
+#: An algorithm may seed its parallel training envs with run_seed + i for i < this.
+DERIVED_SEED_SPAN = 10_000
+
+#: Per-step series of an evaluation episode kept for the plots (see ``EpisodeResult.trace``).
+TRACE_KEYS = ("polarisation", "mean_force", "mean_force_unit")
+
+
+def evaluation_seeds(base: int, episodes: int) -> tuple[int, ...]:
+    """The reset seeds of the evaluation episodes: base, base + 1, ..., base + episodes - 1."""
+    return tuple(range(base, base + episodes))
+
+
+def check_seeds_disjoint(train_seeds: Sequence[int], eval_seeds: Sequence[int]) -> None:
+    """Raise ``ValueError`` if an evaluation seed could be a training env's seed.
+
+    A training run with seed s may reset its envs with seeds s .. s + DERIVED_SEED_SPAN - 1.
+    """
+    reserved = [(seed, seed + DERIVED_SEED_SPAN) for seed in train_seeds]
+    clashes = sorted({e for e in eval_seeds for low, high in reserved if low <= e < high})
+    if clashes:
+        raise ValueError(
+            f"evaluation seeds {clashes[:5]}{'...' if len(clashes) > 5 else ''} overlap the training seeds "
+            f"{sorted(train_seeds)} (each reserves seed .. seed + {DERIVED_SEED_SPAN - 1} for its envs): "
+            f"raise eval_seed_base or change the training seeds"
+        )
+
+
+def initial_states(env_options: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, np.ndarray]]:
+    """The initial positions and headings of ``reset(seed)`` for each seed, from a reference env.
+
+    Both settings draw the start from the same core function with the same generator, so the
+    decentralised env serves as the reference for either.
+    """
+    env = make_env("decentralised", env_options)
+    states = []
+    for seed in seeds:
+        env.reset(seed=int(seed))
+        states.append({"positions": np.array(env.positions), "headings": np.array(env.headings)})
+    env.close()
+    return states
+
+
+def observation_shape(setting: Setting, env_options: Mapping[str, Any]) -> tuple[int, ...]:
+    """The shape of what a policy of ``setting`` sees in an env with these options (per robot when
+    decentralised)."""
+    env = make_env(setting, env_options)
+    try:
+        if setting == "centralised":
+            return tuple(env.observation_space.shape)
+        return tuple(env.observation_space(env.possible_agents[0]).shape)
+    finally:
+        env.close()
+
+
+def applicability(setting: Setting, train_options: Mapping[str, Any], eval_options: Mapping[str, Any]) -> str | None:
+    """None when a policy trained with ``train_options`` can act in ``eval_options``; else the reason."""
+    trained, evaluated = observation_shape(setting, train_options), observation_shape(setting, eval_options)
+    if trained == evaluated:
+        return None
+    return f"not applicable: {setting} observation shape {evaluated} differs from the training shape {trained}"
+
+
+@dataclass
+class ScenarioEvaluation:
+    """Every evaluation episode of one policy on one scenario."""
+
+    eval_seeds: tuple[int, ...]
+    metrics: list[dict[str, float]]
+    """Per episode, :data:`EPISODE_METRICS` by name."""
+    traces: dict[str, np.ndarray] = field(default_factory=dict)
+    """Per :data:`TRACE_KEYS` name, (episodes, max_cycles + 1) float32, NaN after an early end."""
+    snapshot_steps: tuple[int, ...] = ()
+    """The steps of ``positions`` and ``headings`` (of the first episode) that the episode reached."""
+    positions: np.ndarray | None = None
+    """(snapshots, N, 2) float32."""
+    headings: np.ndarray | None = None
+    """(snapshots, N) float32."""
+
+
+def evaluate_policy(
+    policy: Policy,
+    env_options: Mapping[str, Any],
+    eval_seeds: Sequence[int],
+    snapshot_steps: Sequence[int] = (),
+    episode_runner: Callable[..., EpisodeResult] = run_episode,
+) -> ScenarioEvaluation:
+    """Run the held-out episodes of one scenario: same seeds and initial states for every policy.
+
+    ``env_options`` are the scenario's options; the policy's ``env_overrides`` are applied on top.
+    Snapshots are kept from the first episode only.
+    """
+    from swarm_marl.algorithms import policy_env_options
+
+    options = policy_env_options(policy, env_options)
+    horizon = int(options.get("max_cycles", 1000))
+    starts = initial_states(options, eval_seeds)
+    wanted = tuple(sorted({int(step) for step in snapshot_steps if 0 <= step <= horizon}))
+    metrics: list[dict[str, float]] = []
+    traces = {key: np.full((len(eval_seeds), horizon + 1), np.nan, dtype=np.float32) for key in TRACE_KEYS}
+    first: EpisodeResult | None = None
+    for index, (seed, start) in enumerate(zip(eval_seeds, starts, strict=True)):
+        result = episode_runner(
+            policy, options, int(seed), reset_options=start, snapshot_steps=wanted if index == 0 else ()
+        )
+        missing = [name for name in EPISODE_METRICS if name not in result.metrics]
+        if missing:
+            raise RuntimeError(f"the episode runner returned no {missing}")
+        metrics.append({name: float(result.metrics[name]) for name in EPISODE_METRICS})
+        for key in TRACE_KEYS:
+            series = np.asarray(result.trace[key], dtype=np.float32)[: horizon + 1]
+            traces[key][index, : series.shape[0]] = series
+        if index == 0:
+            first = result
+    evaluation = ScenarioEvaluation(eval_seeds=tuple(int(s) for s in eval_seeds), metrics=metrics, traces=traces)
+    if first is not None and first.snapshots:
+        reached = tuple(step for step in wanted if step in first.snapshots)
+        evaluation.snapshot_steps = reached
+        evaluation.positions = np.stack([first.snapshots[s][0] for s in reached]).astype(np.float32)
+        evaluation.headings = np.stack([first.snapshots[s][1] for s in reached]).astype(np.float32)
+    return evaluation

@@ -1,0 +1,454 @@
+"""Tables from the finished runs of a results folder: raw rows, curves, runtimes, summaries, export.
+
+Everything here is derived from the run folders alone (``swarm-marl report`` rebuilds it at any time)
+and written atomically, so a report killed half-way leaves the previous complete files.
+
+Files (under ``results/<suite>/``):
+
+* ``raw.csv``: one row per (run, scenario, evaluation episode, metric): columns
+  :data:`~swarm_marl.benchmark.runs.RAW_COLUMNS`.
+* ``learning_curves.csv``: one row per training episode: :data:`~swarm_marl.benchmark.runs.CURVE_COLUMNS`.
+* ``runtime.csv``: one row per run: wall-clock of training and evaluation, env steps, env steps/s.
+* ``summary.csv``: per algorithm, training condition, scenario and metric: ``n_seeds`` (seeds with a
+  finite score), ``n_episodes`` (finite episode values) of ``episodes_total``, the mean across seeds
+  with its t-interval, and the IQM across seeds with its stratified-bootstrap interval. A seed's
+  score is the mean over its evaluation episodes (NaN episodes, e.g. a time to order never
+  reached, left out). Raw values: nothing is normalised.
+* ``summary.md``: the same for the headline metrics, the algorithms' budgets, what was not
+  evaluated and why, and the runtimes.
+* ``marl_eval.json``: the evaluation episodes in marl-eval's raw-data format (see
+  :func:`marl_eval_export`).
+* ``plots/*.png``: see :mod:`swarm_marl.benchmark.plots`.
+"""
+
+from __future__ import annotations
+
+import math
+import zlib
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pandas as pd
+
+from swarm_marl.benchmark.io import SweepLock, atomic_write_csv, atomic_write_json, atomic_write_text
+from swarm_marl.benchmark.runs import (
+    CURVE_COLUMNS,
+    CURVE_FILE,
+    EVAL_FILE,
+    RAW_COLUMNS,
+    RunSpec,
+    plan_runs,
+    read_run_file,
+)
+from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
+from swarm_marl.benchmark.suites import Suite, thaw
+from swarm_marl.rollout import EPISODE_METRICS
+
+GROUP_KEYS = ["algorithm", "setting", "train", "scenario"]
+SUMMARY_COLUMNS = [
+    *GROUP_KEYS,
+    "metric",
+    "n_seeds",
+    "n_episodes",
+    "episodes_total",
+    "mean",
+    "ci_low",
+    "ci_high",
+    "iqm",
+    "iqm_low",
+    "iqm_high",
+]
+RUNTIME_COLUMNS = [
+    "suite",
+    "algorithm",
+    "setting",
+    "train",
+    "seed",
+    "env_steps",
+    "training_episodes",
+    "train_seconds",
+    "eval_seconds",
+    "env_steps_per_second",
+    "host",
+    "started",
+    "finished",
+    "package_version",
+    "git_commit",
+]
+#: Headline metrics of summary.md, with their column titles.
+HEADLINE_METRICS = {
+    "last100_polarisation": "polarisation, last 100 steps",
+    "final_polarisation": "final polarisation",
+    "final_mean_force_unit": "final F at k = 1",
+    "mean_abs_strain": "mean abs strain",
+    "time_to_order": "time to order",
+    "return": "return",
+    "diverged": "diverged",
+}
+MARL_EVAL_ENVIRONMENT = "aes_flock_v0"
+
+
+@dataclass
+class Collected:
+    """The finished runs of a results folder, read back."""
+
+    finished: list[tuple[RunSpec, dict[str, Any]]] = field(default_factory=list)
+    pending: list[str] = field(default_factory=list)
+    raw: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=list(RAW_COLUMNS)))
+    curves: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=list(CURVE_COLUMNS)))
+    runtime: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=RUNTIME_COLUMNS))
+
+
+def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
+    """Read every finished run of ``plan`` (same fingerprint) under ``root``."""
+    collected = Collected()
+    raws, curves, runtimes = [], [], []
+    for spec in plan:
+        record = read_run_file(root / spec.path)
+        if record is None or record.get("fingerprint") != spec.fingerprint:
+            collected.pending.append(spec.run_id)
+            continue
+        collected.finished.append((spec, record))
+        raws.append(pd.read_csv(root / spec.path / EVAL_FILE))
+        curve = pd.read_csv(root / spec.path / CURVE_FILE)
+        if not curve.empty:
+            curves.append(curve)
+        runtimes.append(
+            {
+                "suite": spec.suite,
+                "algorithm": spec.label,
+                "setting": spec.setting,
+                "train": spec.train,
+                "seed": spec.seed,
+                **{key: record.get(key) for key in RUNTIME_COLUMNS[5:]},
+            }
+        )
+    if raws:
+        collected.raw = pd.concat(raws, ignore_index=True)[list(RAW_COLUMNS)]
+    if curves:
+        collected.curves = pd.concat(curves, ignore_index=True)[list(CURVE_COLUMNS)]
+    if runtimes:
+        collected.runtime = pd.DataFrame(runtimes, columns=RUNTIME_COLUMNS)
+    return collected
+
+
+def _group_rng(seed: int, key: tuple[Any, ...]) -> np.random.Generator:
+    """The bootstrap generator of one summary row: from the suite's seed and the row's key, so a
+    row's interval does not change when other rows are added."""
+    return np.random.default_rng([seed, zlib.crc32(repr(key).encode())])
+
+
+def seed_scores(raw: pd.DataFrame) -> pd.DataFrame:
+    """Per (group, metric, seed): the mean over finite episode values, their count and the total."""
+    frame = raw.assign(finite=np.isfinite(raw["value"].astype(float)))
+    grouped = frame.groupby([*GROUP_KEYS, "metric", "seed"], sort=True)
+    return grouped.agg(
+        score=("value", lambda v: float(np.nanmean(v)) if np.isfinite(v).any() else float("nan")),
+        n_episodes=("finite", "sum"),
+        episodes_total=("value", "size"),
+    ).reset_index()
+
+
+def summarise(raw: pd.DataFrame, confidence: float = 0.95, reps: int = 10_000, seed: int = 0) -> pd.DataFrame:
+    """The summary table (:data:`SUMMARY_COLUMNS`) of raw per-episode rows."""
+    if raw.empty:
+        return pd.DataFrame(columns=SUMMARY_COLUMNS)
+    per_seed = seed_scores(raw)
+    rows = []
+    for key, group in per_seed.groupby([*GROUP_KEYS, "metric"], sort=True):
+        scores = group["score"].to_numpy(dtype=float)
+        finite = scores[np.isfinite(scores)]
+        mean, low, high = mean_ci(finite, confidence)
+        if finite.size:
+            centre = float(iqm(finite))
+            iqm_low, iqm_high = stratified_bootstrap_ci(
+                finite[:, None], _group_rng(seed, key), reps=reps, confidence=confidence
+            )
+        else:
+            centre, iqm_low, iqm_high = float("nan"), float("nan"), float("nan")
+        rows.append(
+            [
+                *key,
+                int(finite.size),
+                int(group["n_episodes"].sum()),
+                int(group["episodes_total"].sum()),
+                mean,
+                low,
+                high,
+                centre,
+                iqm_low,
+                iqm_high,
+            ]
+        )
+    summary = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
+    order = {name: index for index, name in enumerate(EPISODE_METRICS)}
+    summary["_order"] = summary["metric"].map(order).fillna(len(order))
+    return (
+        summary.sort_values(["train", "scenario", "algorithm", "_order"]).drop(columns="_order").reset_index(drop=True)
+    )
+
+
+# ----------------------------------------------------------------------------- markdown
+def _number(value: float) -> str:
+    if value is None or not math.isfinite(value):
+        return "–"
+    magnitude = abs(value)
+    if magnitude != 0 and (magnitude >= 1e4 or magnitude < 1e-3):
+        return f"{value:.2e}"
+    if magnitude >= 100:
+        return f"{value:.1f}"
+    return f"{value:.3f}"
+
+
+def _interval(centre: float, low: float, high: float) -> str:
+    if not math.isfinite(low) or not math.isfinite(high):
+        return _number(centre)
+    return f"{_number(centre)} [{_number(low)}, {_number(high)}]"
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(cell).replace("|", "\\|") for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected, summary: pd.DataFrame) -> str:
+    """summary.md: headline metrics per training condition and scenario, budgets, skips, runtimes."""
+    lines = [f"# Benchmark suite `{suite.name}`", ""]
+    if suite.description:
+        lines += [suite.description, ""]
+    finished_ids = {spec.run_id for spec, _ in collected.finished}
+    commits = sorted(set(collected.raw["git_commit"].astype(str))) if not collected.raw.empty else []
+    versions = sorted(set(collected.raw["package_version"].astype(str))) if not collected.raw.empty else []
+    lines += [
+        f"Runs finished: **{len(finished_ids)} of {len(plan)}**"
+        + (
+            f" (pending: {', '.join(collected.pending[:12])}{' ...' if len(collected.pending) > 12 else ''})"
+            if collected.pending
+            else ""
+        )
+        + ".",
+        f"swarm_marl {', '.join(versions) or '–'}; git commit(s) {', '.join(f'`{c}`' for c in commits) or '–'}.",
+        "",
+        f"Protocol: each trained policy is evaluated for {suite.eval_episodes} episodes per scenario, from "
+        f"`reset(seed)` with seeds {suite.eval_seeds[0]}..{suite.eval_seeds[-1]}, disjoint from the training "
+        f"seeds {list(suite.seeds)}; every method starts from the same initial states. A seed's score is the "
+        f"mean over its episodes; tables give the mean across seeds with a {suite.confidence:.0%} t-interval, "
+        f"and the interquartile mean (IQM) with a {suite.confidence:.0%} stratified-bootstrap percentile "
+        f"interval ({suite.bootstrap_reps} resamples), as rliable does. Raw values, not normalised. "
+        f"`seeds` is how many seeds a row holds; time to order averages the episodes that reached "
+        f"polarisation 0.95 for good (`episodes` says how many of all). "
+        f"Full statistics of every metric: `summary.csv`.",
+        "",
+        "## Algorithms",
+        "",
+    ]
+    specs_by_label: dict[str, RunSpec] = {}
+    for spec in plan:
+        specs_by_label.setdefault(spec.label, spec)
+    algorithm_rows = []
+    for entry in suite.algorithms:
+        spec = specs_by_label[entry.label]
+        budget = f"{entry.episodes} episodes ({spec.total_steps})" if entry.episodes is not None else f"{entry.steps}"
+        env = ", ".join(f"{k}={v}" for k, v in thaw(entry.env).items()) or "–"
+        hyper = ", ".join(f"{k}={v}" for k, v in thaw(entry.hyperparameters).items()) or "–"
+        algorithm_rows.append([f"`{entry.label}`", f"`{entry.spec}`", spec.setting, budget, env, hyper])
+    lines += [
+        _table(
+            ["algorithm", "spec", "setting", "budget (env steps)", "env options", "hyperparameters"], algorithm_rows
+        ),
+        "",
+    ]
+    condition_rows = [
+        [c.name, ", ".join(f"{k}={v}" for k, v in {**thaw(suite.env), **thaw(c.env)}.items()) or "defaults"]
+        for c in suite.train
+    ]
+    lines += ["Training conditions:", "", _table(["train", "env options"], condition_rows), ""]
+    scenario_rows = [
+        [s.name, ", ".join(f"{k}={v}" for k, v in thaw(s.env).items()) or "the training env"] for s in suite.scenarios
+    ]
+    lines += [
+        "Evaluation scenarios (on top of the training env):",
+        "",
+        _table(["scenario", "env options"], scenario_rows),
+        "",
+    ]
+
+    for condition in suite.train:
+        for scenario in suite.scenarios:
+            part = summary[(summary["train"] == condition.name) & (summary["scenario"] == scenario.name)]
+            lines += [f"## Trained in `{condition.name}`, evaluated on `{scenario.name}`", ""]
+            if part.empty:
+                lines += ["No finished run has been evaluated here yet.", ""]
+                continue
+            metrics = [m for m in HEADLINE_METRICS if m in set(part["metric"])]
+            for title, (centre, low, high) in (
+                ("Mean across seeds [95% CI]", ("mean", "ci_low", "ci_high")),
+                ("IQM across seeds [95% stratified-bootstrap CI]", ("iqm", "iqm_low", "iqm_high")),
+            ):
+                rows = []
+                for label in [e.label for e in suite.algorithms]:
+                    mine = part[part["algorithm"] == label].set_index("metric")
+                    if mine.empty:
+                        continue
+                    first = mine.iloc[0]
+                    cells = [f"`{label}`", str(first["setting"]), str(int(mine["n_seeds"].max()))]
+                    for metric in metrics:
+                        if metric in mine.index:
+                            row = mine.loc[metric]
+                            cell = _interval(row[centre], row[low], row[high])
+                            if metric == "time_to_order":
+                                cell += f" ({int(row['n_episodes'])}/{int(row['episodes_total'])} ep.)"
+                            cells.append(cell)
+                        else:
+                            cells.append("–")
+                    rows.append(cells)
+                lines += [
+                    f"{title}:",
+                    "",
+                    _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+                    "",
+                ]
+
+    skipped = sorted(
+        {
+            (spec.label, spec.train, scenario.name, scenario.skip_reason)
+            for spec in plan
+            for scenario in spec.scenarios
+            if scenario.skip_reason
+        }
+    )
+    if skipped:
+        lines += [
+            "## Not evaluated",
+            "",
+            _table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
+            "",
+        ]
+    if not collected.runtime.empty:
+        runtime = collected.runtime.copy()
+        runtime["train_seconds"] = runtime["train_seconds"].astype(float)
+        runtime["env_steps_per_second"] = pd.to_numeric(runtime["env_steps_per_second"], errors="coerce")
+        grouped = (
+            runtime.groupby(["algorithm", "train"], sort=False)
+            .agg(
+                runs=("seed", "size"),
+                env_steps=("env_steps", "mean"),
+                train_seconds=("train_seconds", "mean"),
+                eval_seconds=("eval_seconds", "mean"),
+                steps_per_second=("env_steps_per_second", "mean"),
+            )
+            .reset_index()
+        )
+        rows = [
+            [
+                f"`{r.algorithm}`",
+                r.train,
+                str(r.runs),
+                f"{r.env_steps:.0f}",
+                f"{r.train_seconds:.1f}",
+                f"{float(r.eval_seconds):.1f}",
+                _number(r.steps_per_second),
+            ]
+            for r in grouped.itertuples()
+        ]
+        lines += [
+            "## Runtime (means over finished runs; see runtime.csv)",
+            "",
+            _table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
+            "",
+        ]
+    return "\n".join(lines)
+
+
+# ----------------------------------------------------------------------------- marl-eval
+def marl_eval_export(collected: Collected) -> dict[str, Any]:
+    """The evaluation episodes in marl-eval's raw-data JSON layout.
+
+    Mapping: environment ``"aes_flock_v0"``; task ``"<train>-<scenario>"`` (lower case, as marl-eval
+    lower-cases tasks); algorithm: the suite's label; run ``"seed_<seed>"`` (as marl-eval's own
+    JsonLogger names runs); one logging step ``"step_0"`` holding ``step_count`` = env steps trained
+    and ``elapsed_time`` = training seconds, and every metric as the list of its evaluation-episode
+    values; ``"absolute_metrics"`` (the last key of the run, where marl-eval looks) holds the same
+    lists, since the benchmark evaluates the final policy only. ``time_to_order`` is NaN when the
+    swarm never orders, which JSON cannot hold, so it is exported as ``time_to_order_censored``: the
+    step, or the episode length when never reached. Other non-finite values become ``null``.
+    marl-eval asks for the same algorithms, runs and steps in every task of an environment: where
+    a suite leaves cells out (centralised policies at another N), its ``DiagnoseData`` trims them.
+    """
+    if collected.raw.empty:
+        return {MARL_EVAL_ENVIRONMENT: {}}
+    export: dict[str, Any] = {}
+    runtime = {(r.algorithm, r.train, int(r.seed)): r for r in collected.runtime.itertuples()}
+    raw = collected.raw
+    for (label, train, scenario, seed), group in raw.groupby(["algorithm", "train", "scenario", "seed"], sort=True):
+        wide = group.pivot_table(
+            index="episode", columns="metric", values="value", aggfunc="first", dropna=False
+        ).sort_index()
+        metrics: dict[str, list[float | None]] = {}
+        for metric in EPISODE_METRICS:
+            if metric not in wide:
+                continue
+            values = wide[metric].to_numpy(dtype=float)
+            if metric == "time_to_order":
+                lengths = wide["length"].to_numpy(dtype=float)
+                values = np.where(np.isfinite(values), values, lengths)
+                metric = "time_to_order_censored"
+            metrics[metric] = [float(v) if math.isfinite(v) else None for v in values]
+        info = runtime.get((label, train, int(seed)))
+        step = {
+            "step_count": int(info.env_steps) if info is not None else 0,
+            "elapsed_time": float(info.train_seconds) if info is not None else 0.0,
+            **metrics,
+        }
+        task = f"{train}-{scenario}".lower()
+        run = export.setdefault(task, {}).setdefault(str(label), {}).setdefault(f"seed_{int(seed)}", {})
+        run["step_0"] = step
+        run["absolute_metrics"] = {key: list(values) for key, values in metrics.items()}
+    return {MARL_EVAL_ENVIRONMENT: export}
+
+
+# ----------------------------------------------------------------------------- build
+def build_report(
+    root: str | Path,
+    suite: Suite | None = None,
+    plan: Sequence[RunSpec] | None = None,
+    quiet: bool = False,
+    plots: bool = True,
+    lock: bool = False,
+) -> Collected:
+    """Rebuild every table and plot of ``root`` from its finished runs. ``suite`` defaults to the
+    one in the manifest; pass ``lock=True`` when no sweep holds the folder's lock already."""
+    from swarm_marl.benchmark.sweep import suite_of
+
+    root = Path(root)
+    if lock:
+        with SweepLock(root):
+            return build_report(root, suite, plan, quiet=quiet, plots=plots, lock=False)
+    suite = suite or suite_of(root)
+    plan = list(plan) if plan is not None else plan_runs(suite)
+    collected = collect(root, plan)
+    summary = summarise(collected.raw, suite.confidence, suite.bootstrap_reps, suite.bootstrap_seed)
+    atomic_write_csv(root / "raw.csv", collected.raw)
+    atomic_write_csv(root / "learning_curves.csv", collected.curves)
+    atomic_write_csv(root / "runtime.csv", collected.runtime)
+    atomic_write_csv(root / "summary.csv", summary)
+    atomic_write_text(root / "summary.md", summary_markdown(suite, plan, collected, summary) + "\n")
+    atomic_write_json(root / "marl_eval.json", marl_eval_export(collected))
+    if plots:
+        from swarm_marl.benchmark.plots import write_plots
+
+        write_plots(root, suite, collected)
+    if not quiet:
+        import sys
+
+        print(
+            f"wrote {root}/summary.md, summary.csv, raw.csv, learning_curves.csv, runtime.csv, marl_eval.json"
+            + (", plots/" if plots else "")
+            + f" ({len(collected.finished)} of {len(plan)} runs finished)",
+            file=sys.stderr,
+        )
+    return collected

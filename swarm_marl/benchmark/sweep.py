@@ -1,0 +1,196 @@
+"""Resumable sweeps: run what has not finished, store each run as it arrives, rebuild the report.
+
+Layout of ``<results>/<suite>/``::
+
+    manifest.json        the suite (as a mapping), train and evaluation seeds, every run's id and
+                         fingerprint, and every invocation: exact command, executor, jobs, commit
+    runs/<algorithm>/<train>/seed_<s>/
+        run.json         written last inside the folder; its presence marks the run finished
+        eval.csv         raw per-episode rows of this run
+        curve.csv        learning curve of this run
+        traces.npz       polarisation and force over time at evaluation; swarm snapshots
+        policy/          the saved policy (reload with swarm_marl.algorithms.load_policy)
+    failures/<run>.txt   traceback of a run that failed (removed when it later succeeds)
+    raw.csv, learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/
+                         rebuilt from the finished run folders (see swarm_marl.benchmark.report)
+
+A run is skipped when its folder holds a ``run.json`` with the same fingerprint (a hash of
+everything that determines its results); ``force`` reruns it. A finished run whose fingerprint
+differs (the suite was edited) stops the sweep with an error rather than mixing two definitions.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+import shlex
+import socket
+import sys
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from datetime import datetime, timezone
+from pathlib import Path
+from typing import Any
+
+from swarm_marl.benchmark.executors import Executor, run_all
+from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_text, remove_stale_temporaries
+from swarm_marl.benchmark.progress import SweepProgress
+from swarm_marl.benchmark.runs import (
+    RunOutcome,
+    RunSpec,
+    plan_runs,
+    provenance_now,
+    run_status,
+    select_runs,
+    store_run,
+)
+from swarm_marl.benchmark.suites import Suite, suite_from_mapping
+
+MANIFEST_FILE = "manifest.json"
+FAILURES_DIR = "failures"
+
+
+@dataclass
+class SweepResult:
+    """What one invocation of :func:`run_sweep` did."""
+
+    root: Path
+    planned: int
+    selected: int
+    skipped: int
+    executed: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+
+
+def _now() -> str:
+    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+
+
+def read_manifest(root: str | Path) -> dict[str, Any]:
+    file = Path(root) / MANIFEST_FILE
+    if not file.is_file():
+        raise FileNotFoundError(f"{file} does not exist: {root} holds no swarm-marl results")
+    return json.loads(file.read_text(encoding="utf-8"))
+
+
+def suite_of(root: str | Path) -> Suite:
+    """The suite recorded in a results folder's manifest."""
+    return suite_from_mapping(read_manifest(root)["suite"], f"{Path(root) / MANIFEST_FILE}")
+
+
+def _failure_file(root: Path, spec: RunSpec) -> Path:
+    return root / FAILURES_DIR / f"{spec.label}__{spec.train}__seed_{spec.seed}.txt"
+
+
+def write_manifest(root: Path, suite: Suite, plan: Sequence[RunSpec], invocation: Mapping[str, Any]) -> None:
+    """Record the suite and this invocation (appended to the earlier ones) atomically."""
+    previous: list[Any] = []
+    file = root / MANIFEST_FILE
+    if file.is_file():
+        previous = [
+            item
+            for item in json.loads(file.read_text(encoding="utf-8")).get("invocations", [])
+            if item.get("id") != invocation.get("id")
+        ]
+    manifest = {
+        "format": 1,
+        "suite": suite.to_mapping(),
+        "train_seeds": list(suite.seeds),
+        "eval_seeds": list(suite.eval_seeds),
+        "runs": [{"id": spec.run_id, "fingerprint": spec.fingerprint, "path": str(spec.path)} for spec in plan],
+        "invocations": [*previous, dict(invocation)],
+    }
+    atomic_write_json(file, manifest)
+
+
+def run_sweep(
+    suite: Suite,
+    results: str | Path = "results",
+    *,
+    name: str | None = None,
+    jobs: int = 1,
+    executor: Executor = "local",
+    ray_address: str | None = None,
+    force: bool = False,
+    only: Mapping[str, Sequence[str]] | None = None,
+    max_runs: int | None = None,
+    quiet: bool = False,
+    report: bool = True,
+    command: Sequence[str] | None = None,
+) -> SweepResult:
+    """Run the unfinished runs of ``suite`` into ``<results>/<name or suite.name>/``, then rebuild
+    the report from every finished run of the suite.
+
+    ``only`` and ``max_runs`` limit what executes in this invocation (for finishing a long suite in
+    pieces); the report always covers every finished run of the whole suite.
+    """
+    root = Path(results) / (name or suite.name)
+    with SweepLock(root):
+        remove_stale_temporaries(root)
+        plan = plan_runs(suite)
+        status = {spec.run_id: run_status(root, spec) for spec in plan}
+        stale = [run_id for run_id, value in status.items() if value == "stale"]
+        if stale and not force:
+            raise RuntimeError(
+                f"{len(stale)} finished run(s) in {root} were made under a different definition of suite "
+                f"{suite.name!r} (e.g. {stale[0]}); rerun with --force to replace them, or write elsewhere with --name"
+            )
+        selected = select_runs(plan, only or {})
+        todo = [spec for spec in selected if force or status[spec.run_id] != "finished"]
+        if max_runs is not None:
+            if max_runs < 0:
+                raise ValueError(f"max_runs={max_runs} is invalid: expected an integer >= 0")
+            todo = todo[:max_runs]
+        provenance = provenance_now()
+        invocation = {
+            "id": f"{_now()}-{os.getpid()}",
+            "command": shlex.join(command) if command is not None else "python API: swarm_marl.benchmark.run_sweep",
+            "started": _now(),
+            "executor": executor,
+            "jobs": jobs,
+            "force": force,
+            "only": {key: list(values) for key, values in (only or {}).items()},
+            "max_runs": max_runs,
+            "to_run": [spec.run_id for spec in todo],
+            "host": socket.gethostname(),
+            "python": platform.python_version(),
+            "argv0": sys.argv[0] if sys.argv else "",
+            **provenance,
+        }
+        write_manifest(root, suite, plan, invocation)
+        result = SweepResult(root=root, planned=len(plan), selected=len(selected), skipped=len(selected) - len(todo))
+        progress = SweepProgress(len(todo), quiet=quiet, description=f"{suite.name}")
+        if result.skipped:
+            progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
+
+        def on_outcome(spec: RunSpec, outcome: RunOutcome) -> None:
+            failure = _failure_file(root, spec)
+            if outcome.error is None:
+                store_run(root, spec, outcome, provenance)
+                if failure.exists():
+                    failure.unlink()
+                result.executed.append(spec.run_id)
+                rate = outcome.env_steps / outcome.train_seconds if outcome.train_seconds > 0 else float("nan")
+                progress.finished(
+                    spec.run_id,
+                    f"finished {spec.run_id}: {outcome.env_steps} env steps in {outcome.train_seconds:.1f} s "
+                    f"({rate:.0f} steps/s), evaluation {outcome.eval_seconds:.1f} s",
+                )
+            else:
+                atomic_write_text(failure, f"run {spec.run_id} failed at {outcome.finished}\n\n{outcome.error}")
+                result.failed.append(spec.run_id)
+                last = outcome.error.strip().splitlines()[-1] if outcome.error.strip() else "error"
+                progress.finished(spec.run_id, f"FAILED {spec.run_id}: {last} (traceback in {failure})")
+
+        try:
+            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address)
+        finally:
+            progress.close()
+            invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))
+            write_manifest(root, suite, plan, invocation)
+        if report:
+            from swarm_marl.benchmark.report import build_report
+
+            build_report(root, suite, plan, quiet=quiet)
+    return result
