@@ -92,13 +92,13 @@ class HillClimb:
         while steps < total_steps:
             # One episode of the candidate from a training seed (>= 2**31, never a small evaluation seed).
             episode_return, length, forces, done = 0.0, 0, [], False
-            observation, info = env.reset(seed=int(rng.integers(2**31, 2**32)))
+            _, info = env.reset(seed=int(rng.integers(2**31, 2**32)))
             while not done and steps < total_steps:
                 if self.setting == "centralised":
-                    observation, reward, terminated, truncated, info = env.step(candidate)
+                    _, reward, terminated, truncated, info = env.step(candidate)
                 else:
                     agents = env.agents
-                    observation, rewards, terminations, truncations, infos = env.step(dict.fromkeys(agents, candidate))
+                    _, rewards, terminations, truncations, infos = env.step(dict.fromkeys(agents, candidate))
                     reward, info = float(np.mean(list(rewards.values()))), infos[agents[0]]
                     terminated, truncated = terminations[agents[0]], truncations[agents[0]]
                 episode_return += float(reward)

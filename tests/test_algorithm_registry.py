@@ -16,7 +16,6 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import (
     FORMAT_VERSION,
     METADATA_FILE,
@@ -27,14 +26,13 @@ from swarm_marl.algorithms import (
     env_options_of,
     get_algorithm,
     list_algorithms,
-    load_policy,
     load_torch_state,
     policy_env_options,
     read_policy_metadata,
+    references,
     save_policy_metadata,
     save_torch_state,
 )
-from swarm_marl.algorithms import references
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.rollout import make_env, run_episode
 
@@ -250,7 +248,7 @@ def test_saved_policies_reload_through_policy_json_in_a_fresh_process(tmp_path: 
         observations = np.zeros((3, 3, 3, 3)) if policy.setting == "centralised" else np.zeros((3, 50))
         expected[name] = policy.act(observations).tolist()  # the random policy's first draw, as after loading
     environment = {**os.environ, "PYTHONPATH": os.pathsep.join([str(TESTS), os.environ.get("PYTHONPATH", "")])}
-    completed = subprocess.run([sys.executable, "-c", FRESH_PROCESS, json.dumps(paths)], capture_output=True, text=True,
+    completed = subprocess.run([sys.executable, "-c", FRESH_PROCESS, json.dumps(paths)], capture_output=True, text=True, check=False,
                                cwd=tmp_path, env=environment, timeout=120)
     assert completed.returncode == 0, completed.stderr
     loaded = json.loads(completed.stdout)
@@ -266,14 +264,14 @@ def test_saved_policies_reload_through_policy_json_in_a_fresh_process(tmp_path: 
 
 def test_the_package_imports_without_torch_or_sb3() -> None:
     code = "import sys, swarm_marl.algorithms; print(sorted(m for m in ('torch', 'stable_baselines3', 'sb3_contrib') if m in sys.modules))"
-    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    completed = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=False, timeout=60)
     assert completed.returncode == 0, completed.stderr
     assert completed.stdout.strip() == "[]"
 
 
 def test_the_third_party_example_runs_as_a_script_and_beats_the_constant_action() -> None:
     completed = subprocess.run([sys.executable, str(REPO / "examples" / "third_party_algorithm.py")], capture_output=True,
-                               text=True, cwd=REPO, timeout=120)
+                               text=True, check=False, cwd=REPO, timeout=120)
     assert completed.returncode == 0, completed.stderr
     lines = {line.split(":")[0].strip(): line for line in completed.stdout.splitlines()}
     assert f"{REPO / 'examples' / 'third_party_algorithm.py'}:HillClimb" in completed.stdout

@@ -43,15 +43,15 @@ from swarm_marl.algorithms.registry import (
 )
 
 __all__ = [
-    "Algorithm",
     "ENTRY_POINT_GROUP",
-    "EnvFactory",
-    "EpisodeRecord",
     "FORMAT_VERSION",
     "METADATA_FILE",
+    "SETTINGS",
+    "Algorithm",
+    "EnvFactory",
+    "EpisodeRecord",
     "Policy",
     "PolicyMetadata",
-    "SETTINGS",
     "Setting",
     "TrainingCallback",
     "UnknownAlgorithmError",

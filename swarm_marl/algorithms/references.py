@@ -98,7 +98,7 @@ def _checked_budget(total_steps: int, seed: int) -> None:
     if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 0:
         raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 0")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed={seed!r} is invalid: expected an integer")
+        raise TypeError(f"seed={seed!r} is invalid: expected an integer")
 
 
 # ------------------------------------------------------------------------------------ policies
@@ -394,7 +394,8 @@ def static_action_episodes(
     """Run P episodes, pair p holding action ``actions[p]`` fixed from ``reset(seed=seeds[p])``.
 
     Why: a static-gain search evaluates hundreds of (gains, seed) episodes, and the core steps many
-    swarms per call about 8x faster than stepping envs one at a time. For a noise-free config
+    swarms per call up to about 8x faster than stepping envs one at a time (measured at N = 100:
+    about 90k env steps/s for 27-125 swarms per call, 11k for one env). For a noise-free config
     (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through
     :mod:`swarm_marl.core` with the envs' own formulas (the same reset draws, ``reward_terms``,
     ``bounded_reward``, divergence rule and "keep the last finite state"), so every return equals
@@ -542,13 +543,22 @@ class StaticGainSearch:
 
     Search (deterministic given the seed):
 
-    1. Coarse grid: the cell centres ``(i + 0.5) / g``, i = 0 .. g-1, on each axis of [0, 1]^3
-       (g^3 points), with g = ``grid_points``, reduced until the grid takes at most
-       ``grid_fraction`` of the budget (at least g = 1, the centre).
+    1. Coarse grid: the cell centres ``low + (i + 0.5) / g * (high - low)``, i = 0 .. g-1, on each
+       axis of the box [low, high] (default [0, 1]^3; g^3 points), with g = ``grid_points``,
+       reduced until the grid takes at most ``grid_fraction`` of the budget (at least g = 1, the
+       centre).
     2. Compass search (a pattern search; Kolda, Lewis & Torczon, SIAM Review 45, 2003) from the
-       best grid point: poll the 6 points +-step along each axis (clipped to [0, 1]), move to the
-       best one if it beats the current point, otherwise halve the step; start at half the grid
-       spacing, stop when the step falls below ``min_step`` or the next poll would not fit.
+       best grid point: poll the 6 points +-step * (high - low) along each axis (clipped to the
+       box), move to the best one if it beats the current point (ties keep the current one),
+       otherwise halve the step; start at half the grid spacing, stop when the step falls below
+       ``min_step`` or the next poll would not fit.
+
+    Measured at N = 100, 1000 steps: in both presets the best static action in the full box has
+    k = 0 (springs off, so F = 0 and the force terms vanish) and does not flock; in the DDPG
+    preset every k = 0 action ties, so beta and alpha there are arbitrary. Raise ``low[0]`` to
+    search among gains that keep the springs on; measured with ``low=(0.5, 0, 0)``, the best
+    static action by return still does not flock (polarisation about 0.1), although gains in the
+    TRPO box that do (k = 2, beta = 1, alpha = 0.1: polarisation 0.99) exist with a lower return.
 
     A candidate's score is its mean episode return (the env's team reward; the mean local reward
     when ``reward_mode="local"``) over ``n_seeds`` training seeds, the same seeds for every
@@ -567,7 +577,11 @@ class StaticGainSearch:
     grid_fraction: float = 0.5
     """Largest fraction of the budget the coarse grid may use; the rest goes to refinement."""
     min_step: float = 0.01
-    """Compass search stops once its step is below this (in normalised action units)."""
+    """Compass search stops once its step is below this (as a fraction of the box's width)."""
+    low: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    """Lower corner of the searched box of normalised actions, e.g. (0.5, 0, 0) to keep k >= half its bound."""
+    high: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    """Upper corner of the searched box (an axis with low == high is held fixed)."""
     max_batch: int = 256
     """Most swarms stepped together in one core call (bounds memory at large N)."""
 
@@ -581,6 +595,11 @@ class StaticGainSearch:
             raise ValueError(f"grid_fraction={self.grid_fraction!r} is invalid: expected a number in (0, 1]")
         if not 0.0 < self.min_step < 1.0:
             raise ValueError(f"min_step={self.min_step!r} is invalid: expected a number in (0, 1)")
+        low, high = _checked_action(self.low, "low"), _checked_action(self.high, "high")
+        if any(a > b for a, b in zip(low, high)):
+            raise ValueError(f"low={low!r} is invalid: expected low <= high={high!r} on every axis")
+        object.__setattr__(self, "low", low)
+        object.__setattr__(self, "high", high)
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Search within ``total_steps`` env steps on seeds from ``training_seeds(seed, n_seeds)``."""
@@ -633,8 +652,9 @@ class StaticGainSearch:
             # Rounded to float32 like a policy's output, so equal points compare equal.
             return tuple(float(v) for v in np.asarray(values, dtype=np.float32))
 
-        axis = [(i + 0.5) / grid for i in range(grid)]
-        grid_list = [as_point(p) for p in itertools.product(axis, repeat=3)]
+        width = np.asarray(self.high) - np.asarray(self.low)
+        axes = [[self.low[dim] + (i + 0.5) / grid * width[dim] for i in range(grid)] for dim in range(3)]
+        grid_list = [as_point(p) for p in itertools.product(*axes)]
         evaluate(grid_list)
         best = max(grid_list, key=lambda p: scores[p])  # first of equals, in grid order
         compass = 0.5 / grid
@@ -642,7 +662,7 @@ class StaticGainSearch:
             poll = []
             for dim, sign in itertools.product(range(3), (1.0, -1.0)):
                 moved = list(best)
-                moved[dim] = min(1.0, max(0.0, moved[dim] + sign * compass))
+                moved[dim] = min(self.high[dim], max(self.low[dim], moved[dim] + sign * compass * width[dim]))
                 point = as_point(moved)
                 if point != best:
                     poll.append(point)
