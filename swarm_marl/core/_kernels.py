@@ -23,6 +23,16 @@ PARALLEL_THRESHOLD = 20_000
 
 
 @njit(**_JIT)
+def _spring_pull(distance, rest, weight):
+    """Tension per unit offset of one bond at unit stiffness, weight (|r| - l) / |r| with weight = 1 / l.
+
+    The bond's force on its end i is -pull * r, r = x_i - x_j; also used by the batched bond-wise driver
+    (swarm_marl.core.backends.numba_batched), so the spring law is written once.
+    """
+    return weight * (distance - rest) / distance
+
+
+@njit(**_JIT)
 def _unit_force_on(positions, b, i, neighbours, slot_rest, slot_stiffness, out):
     """out[b, i] = sum over i's slots of -(1/l)(|r| - l) r/|r|, r = x_i - x_j (unit stiffness)."""
     fx = 0.0
@@ -38,7 +48,7 @@ def _unit_force_on(positions, b, i, neighbours, slot_rest, slot_stiffness, out):
         ry = yi - positions[b, j, 1]
         distance = math.sqrt(rx * rx + ry * ry)
         if distance > 0.0:
-            pull = weight * (distance - slot_rest[i, s]) / distance
+            pull = _spring_pull(distance, slot_rest[i, s], weight)
             fx -= pull * rx
             fy -= pull * ry
     out[b, i, 0] = fx
@@ -73,6 +83,20 @@ def _integrate_robot(
     params = (h, v0, sensing_noise / sqrt(h), heading_noise * sqrt(h), max_speed, max_turn_rate,
     semi_implicit); limits are +inf when off; the noise arrays are None when that noise is off.
     """
+    theta = headings[b, i]
+    _advance_robot(b, i, sub, math.cos(theta), math.sin(theta), positions, headings, unit_forces, gains,
+                   sensing_angles, heading_eps, params)
+
+
+@njit(**_JIT)
+def _advance_robot(
+    b, i, sub, cos, sin, positions, headings, unit_forces, gains, sensing_angles, heading_eps, params
+):
+    """The body of :func:`_integrate_robot`, given cos and sin of the robot's current heading.
+
+    Returns (new heading before wrapping, cos, sin used to move): the batched driver caches the
+    heading's cos and sin between steps with it (bitwise the same values, half the trig calls).
+    """
     h, v0, sensing_scale, heading_scale, max_speed, max_turn_rate, semi_implicit = params
     g = i if gains.shape[1] > 1 else 0
     k = gains[b, g, 0]
@@ -85,8 +109,6 @@ def _integrate_robot(
         gx += sensing_scale * math.cos(angle)
         gy += sensing_scale * math.sin(angle)
     theta = headings[b, i]
-    cos = math.cos(theta)
-    sin = math.sin(theta)
     turn_rate = beta * (cos * gy - sin * gx)  # g . n_perp with n_perp = (-sin, cos)
     turn_rate = min(max(turn_rate, -max_turn_rate), max_turn_rate)
     theta = theta + h * turn_rate
@@ -100,6 +122,7 @@ def _integrate_robot(
     positions[b, i, 0] += h * speed * cos
     positions[b, i, 1] += h * speed * sin
     headings[b, i] = _wrap(theta)
+    return theta, cos, sin
 
 
 @njit(**_JIT)

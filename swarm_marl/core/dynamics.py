@@ -120,11 +120,35 @@ def step(
         raise ValueError(f"gains must have shape (B, N, 3) or (B, 1, 3) for B={batch}, N={n}; got {gains.shape}")
     if gains.shape[0] != batch:
         gains = np.ascontiguousarray(np.broadcast_to(gains, (batch,) + gains.shape[1:]))
-    h = config.substep_length
+    angles, eps = draw_step_noise(config, rng, batch, n)
+    params = step_params(config)
+    positions = state.positions.copy()
+    headings = state.headings.copy()
+    unit_forces = state.unit_forces.copy()
+    kernel = _driver(_kernels.step_serial, _kernels.step_parallel, batch, n)
+    kernel(positions, headings, unit_forces, gains, angles, eps, params, config.substeps,
+           lattice.neighbours, lattice.slot_rest_lengths, lattice.slot_stiffness)
+    return SwarmState(positions, headings, unit_forces)
+
+
+def draw_step_noise(
+    config: AESFlockConfig, rng: np.random.Generator, batch: int, n: int
+) -> tuple[np.ndarray | None, np.ndarray | None]:
+    """The random draws of one :func:`step`, in its documented order: sensing-noise angles, then heading noise.
+
+    Each is (substeps, batch, n), or None when that noise is off.
+    """
     noise_shape = (config.substeps, batch, n)
     angles = rng.uniform(-np.pi, np.pi, size=noise_shape) if config.sensing_noise > 0.0 else None
     eps = rng.standard_normal(noise_shape) if config.heading_noise > 0.0 else None
-    params = (
+    return angles, eps
+
+
+def step_params(config: AESFlockConfig) -> tuple[float, float, float, float, float, float, float]:
+    """The scalar parameters of the step kernels: (h, v0, D_r / sqrt h, D_theta sqrt h, max speed,
+    max turn rate, 1.0 for semi-implicit Euler else 0.0); limits are +inf when off."""
+    h = config.substep_length
+    return (
         h,
         config.v0,
         config.sensing_noise / np.sqrt(h),
@@ -133,13 +157,6 @@ def step(
         np.inf if config.max_turn_rate is None else float(config.max_turn_rate),
         1.0 if config.integrator == "semi_implicit" else 0.0,
     )
-    positions = state.positions.copy()
-    headings = state.headings.copy()
-    unit_forces = state.unit_forces.copy()
-    kernel = _driver(_kernels.step_serial, _kernels.step_parallel, batch, n)
-    kernel(positions, headings, unit_forces, gains, angles, eps, params, config.substeps,
-           lattice.neighbours, lattice.slot_rest_lengths, lattice.slot_stiffness)
-    return SwarmState(positions, headings, unit_forces)
 
 
 def is_diverged(state: SwarmState, lattice: Lattice, config: AESFlockConfig) -> np.ndarray:

@@ -55,16 +55,37 @@ def local_observations(
     draw of c's angle per robot, (B, N) from U[-pi, pi)). Invariant to translating or rotating the
     whole swarm.
     """
+    batch, n = np.shape(headings)
+    noise_scale = sensing_noise_scale(sensing_noise, substep_length)
+    angles = rng.uniform(-np.pi, np.pi, size=(batch, n)) if noise_scale > 0.0 else None
+    return local_observations_with_noise(positions, headings, unit_forces, lattice, noise_scale, angles)
+
+
+def sensing_noise_scale(sensing_noise: float, substep_length: float) -> float:
+    """D_r / sqrt(h), the magnitude of the sensing-noise vector added to an observed force (0 when off)."""
+    return sensing_noise / np.sqrt(substep_length) if sensing_noise > 0.0 else 0.0
+
+
+def local_observations_with_noise(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    unit_forces: np.ndarray,
+    lattice: Lattice,
+    noise_scale: float,
+    noise_angles: np.ndarray | None,
+) -> np.ndarray:
+    """:func:`local_observations` with its random draw given: ``noise_angles`` (B, N) or None when off.
+
+    For callers that draw each swarm's noise from its own generator (``swarm_marl.vector``).
+    """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
-    noise_scale = sensing_noise / np.sqrt(substep_length) if sensing_noise > 0.0 else 0.0
-    angles = rng.uniform(-np.pi, np.pi, size=(batch, n)) if noise_scale > 0.0 else None
     out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
     big = batch * n >= _kernels.PARALLEL_THRESHOLD
     kernel = _kernels.local_observations_parallel if big else _kernels.local_observations_serial
     kernel(positions, headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
-           lattice.slot_rest_lengths, lattice.slot_mask, angles, noise_scale, RELATIVE_POSITION_BOUND,
+           lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
            STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out)
     return out
 

@@ -1,0 +1,294 @@
+"""In-place step of B swarms, bitwise equal to :func:`swarm_marl.core.dynamics.step`, about 2x faster.
+
+:func:`swarm_marl.core.dynamics.step` is pure (it copies the state) and evaluates every spring from
+both of its ends with four trig calls per robot. For many swarms stepped every control step this
+driver keeps the state in place and saves work without changing a single bit of the result:
+
+* **Bonds once, SIMD.** The lattices are filled row by row, so every bond (i, j > i) has one of a
+  few index offsets o = j - i (4 on the square and hex lattices: 1, side - 1, side, side + 1). For
+  each offset the tensions of all bonds (i, i + o) are one contiguous, auto-vectorised loop (AVX2
+  sqrt and divide) that calls the core's own spring law ``_kernels._spring_pull``. Each robot then
+  adds its bond terms in the same order as the slot loop of ``_kernels._unit_force_on`` (neighbours
+  by increasing index): a bond's term on its upper end is the exact negation of the term on its
+  lower end (IEEE negation is exact), and a missing bond adds +0.0, which changes no partial sum.
+  So the forces are bitwise those of the slot loop, at half the square roots and divisions.
+* **Trig cached.** The heading's cos and sin are kept from the step that set the heading (the
+  semi-implicit move already computed them); they are recomputed only when wrapping changed the
+  angle. The per-robot update itself is ``_kernels._advance_robot``, the same function the core's
+  own drivers call, so the dynamics are written once.
+* **Per swarm in L1.** For small N each swarm's whole sub-step (integrate, then forces) runs in one
+  pass that stays in L1 cache, and threads split the swarms; for large N (a single swarm of
+  10^4 - 10^5 robots) threads split the robots of each phase instead.
+
+Lattices whose bonds do not fall into few offset classes (never the case for the built-in ones) use
+the core's slot loop for the forces.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from swarm_marl.core import _kernels
+from swarm_marl.core.lattice import Lattice
+
+_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+
+#: Most offset classes for which the bond-wise force driver is used (else the slot loop).
+MAX_OFFSET_CLASSES = 16
+#: Robots per swarm from which the threads split one swarm's robots instead of whole swarms.
+SPLIT_SWARM_FROM = 4096
+#: Robots per work chunk when one swarm is split across threads.
+CHUNK = 2048
+
+
+class BondStencil:
+    """A lattice's bonds grouped by index offset: bond (i, i + offsets[q]) has weight[q, i] = 1/l (0: none)."""
+
+    def __init__(self, lattice: Lattice) -> None:
+        n = lattice.n_robots
+        lower, upper = lattice.bonds[:, 0], lattice.bonds[:, 1]
+        offsets, cls = np.unique(upper - lower, return_inverse=True)
+        self.offsets = offsets.astype(np.int64)
+        self.usable = len(offsets) <= MAX_OFFSET_CLASSES
+        self.weight = np.zeros((len(offsets), n))
+        self.rest = np.ones((len(offsets), n))
+        # The weight is the slot's own 1/l (bitwise the value _unit_force_on uses at either end).
+        slot_of = {}
+        for i, s in zip(*np.nonzero(lattice.slot_mask)):
+            slot_of[(int(i), int(lattice.neighbours[i, s]))] = (int(i), int(s))
+        for e in range(len(lower)):
+            i, s = slot_of[(int(lower[e]), int(upper[e]))]
+            self.weight[cls[e], lower[e]] = lattice.slot_stiffness[i, s]
+            self.rest[cls[e], lower[e]] = lattice.slot_rest_lengths[i, s]
+        for array in (self.offsets, self.weight, self.rest):
+            array.setflags(write=False)
+
+
+# ------------------------------------------------------------------------------------ forces
+@njit(**_JIT)
+def _bond_terms(xi, yi, xj, yj, weight, rest, tx, ty):
+    """t = pull (x_i - x_j) for bonds (i, j) laid out contiguously; 0.0 where there is no bond."""
+    for k in range(xi.shape[0]):
+        rx = xi[k] - xj[k]
+        ry = yi[k] - yj[k]
+        distance = math.sqrt(rx * rx + ry * ry)
+        pull = _kernels._spring_pull(distance, rest[k], weight[k])
+        ok = (weight[k] != 0.0) & (distance > 0.0)
+        tx[k] = pull * rx if ok else 0.0
+        ty[k] = pull * ry if ok else 0.0
+
+
+@njit(**_JIT)
+def _add_into(out, terms):
+    for k in range(out.shape[0]):
+        out[k] = out[k] + terms[k]
+
+
+@njit(**_JIT)
+def _subtract_from(out, terms):
+    for k in range(out.shape[0]):
+        out[k] = out[k] - terms[k]
+
+
+@njit(**_JIT)
+def _bond_phase(lo, hi, offsets, weight, rest, x, y, tx, ty):
+    """tx[q, i], ty[q, i] = terms of the bonds (i, i + offsets[q]) with lower end i in [lo, hi)."""
+    n = x.shape[0]
+    for q in range(offsets.shape[0]):
+        o = offsets[q]
+        top = min(hi, n - o)
+        if top > lo:
+            _bond_terms(x[lo:top], y[lo:top], x[lo + o:top + o], y[lo + o:top + o],
+                        weight[q, lo:top], rest[q, lo:top], tx[q, lo:top], ty[q, lo:top])
+
+
+@njit(**_JIT)
+def _accumulate_phase(b, lo, hi, unit_forces, offsets, tx, ty, fx, fy):
+    """unit_forces[b, lo:hi] from the bond terms, summed in the slot loop's order (see the module doc)."""
+    n = fx.shape[0]
+    q_count = offsets.shape[0]
+    fx[lo:hi] = 0.0
+    fy[lo:hi] = 0.0
+    for r in range(q_count):  # neighbours below, by increasing index: largest offset first
+        q = q_count - 1 - r
+        o = offsets[q]
+        first = max(lo, o)
+        if hi > first:
+            _add_into(fx[first:hi], tx[q, first - o:hi - o])
+            _add_into(fy[first:hi], ty[q, first - o:hi - o])
+    for q in range(q_count):  # neighbours above
+        o = offsets[q]
+        top = min(hi, n - o)
+        if top > lo:
+            _subtract_from(fx[lo:top], tx[q, lo:top])
+            _subtract_from(fy[lo:top], ty[q, lo:top])
+    for i in range(lo, hi):
+        unit_forces[b, i, 0] = fx[i]
+        unit_forces[b, i, 1] = fy[i]
+
+
+@njit(**_JIT)
+def _load_xy(positions, b, lo, hi, x, y):
+    for i in range(lo, hi):
+        x[i] = positions[b, i, 0]
+        y[i] = positions[b, i, 1]
+
+
+# --------------------------------------------------------------------------------- integrate
+@njit(**_JIT)
+def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                     heading_eps, params):
+    for i in range(lo, hi):
+        theta, cos, sin = _kernels._advance_robot(b, i, sub, unit_headings[b, i, 0], unit_headings[b, i, 1],
+                                                  positions, headings, unit_forces, gains, sensing_angles,
+                                                  heading_eps, params)
+        stored = headings[b, i]
+        if params[6] > 0.0 and stored == theta and stored != 0.0:  # unwrapped and not a signed zero
+            unit_headings[b, i, 0] = cos
+            unit_headings[b, i, 1] = sin
+        else:
+            unit_headings[b, i, 0] = math.cos(stored)
+            unit_headings[b, i, 1] = math.sin(stored)
+
+
+# ------------------------------------------------------------------------------------ drivers
+@njit(**_JIT)
+def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps, params,
+                substeps, offsets, weight, rest):
+    n = positions.shape[1]
+    x = np.empty(n)
+    y = np.empty(n)
+    fx = np.empty(n)
+    fy = np.empty(n)
+    tx = np.empty((offsets.shape[0], n))
+    ty = np.empty((offsets.shape[0], n))
+    for sub in range(substeps):
+        _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                         heading_eps, params)
+        _load_xy(positions, b, 0, n, x, y)
+        _bond_phase(0, n, offsets, weight, rest, x, y, tx, ty)
+        _accumulate_phase(b, 0, n, unit_forces, offsets, tx, ty, fx, fy)
+
+
+@njit(**_JIT)
+def step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                       params, substeps, offsets, weight, rest):
+    """Advance in place every swarm b with active[b]; unit_headings (B, N, 2) is the cos/sin cache."""
+    for b in range(positions.shape[0]):
+        if active[b]:
+            _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                        params, substeps, offsets, weight, rest)
+
+
+@njit(parallel=True, **_JIT)
+def step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                         params, substeps, offsets, weight, rest):
+    for b in prange(positions.shape[0]):
+        if active[b]:
+            _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                        params, substeps, offsets, weight, rest)
+
+
+@njit(parallel=True, **_JIT)
+def step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                        params, substeps, offsets, weight, rest, chunk):
+    """Large swarms: threads split each phase over chunks of robots (the phases are the barriers)."""
+    batch, n = headings.shape
+    chunks = (n + chunk - 1) // chunk
+    x = np.empty((batch, n))
+    y = np.empty((batch, n))
+    fx = np.empty((batch, n))
+    fy = np.empty((batch, n))
+    tx = np.empty((batch, offsets.shape[0], n))
+    ty = np.empty((batch, offsets.shape[0], n))
+    for sub in range(substeps):
+        for item in prange(batch * chunks):
+            b = item // chunks
+            if active[b]:
+                lo = (item % chunks) * chunk
+                hi = min(n, lo + chunk)
+                _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains,
+                                 sensing_angles, heading_eps, params)
+                _load_xy(positions, b, lo, hi, x[b], y[b])
+        for item in prange(batch * chunks):
+            b = item // chunks
+            if active[b]:
+                lo = (item % chunks) * chunk
+                _bond_phase(lo, min(n, lo + chunk), offsets, weight, rest, x[b], y[b], tx[b], ty[b])
+        for item in prange(batch * chunks):
+            b = item // chunks
+            if active[b]:
+                lo = (item % chunks) * chunk
+                _accumulate_phase(b, lo, min(n, lo + chunk), unit_forces, offsets, tx[b], ty[b], fx[b], fy[b])
+
+
+@njit(**_JIT)
+def _slot_forces_into(active, positions, neighbours, slot_rest, slot_stiffness, out):
+    for b in range(positions.shape[0]):
+        if active[b]:
+            for i in range(positions.shape[1]):
+                _kernels._unit_force_on(positions, b, i, neighbours, slot_rest, slot_stiffness, out)
+
+
+@njit(**_JIT)
+def step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
+                      params, substeps, neighbours, slot_rest, slot_stiffness):
+    """Fallback for lattices without a usable bond stencil: the core's slot loop for the forces."""
+    n = positions.shape[1]
+    for sub in range(substeps):
+        for b in range(positions.shape[0]):
+            if active[b]:
+                _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains,
+                                 sensing_angles, heading_eps, params)
+        _slot_forces_into(active, positions, neighbours, slot_rest, slot_stiffness, unit_forces)
+
+
+@njit(**_JIT)
+def unit_headings_into(headings, active, out):
+    """out[b] = (cos, sin) of headings[b] for active swarms (fills the cache after a reset)."""
+    for b in range(headings.shape[0]):
+        if active[b]:
+            for i in range(headings.shape[1]):
+                out[b, i, 0] = math.cos(headings[b, i])
+                out[b, i, 1] = math.sin(headings[b, i])
+
+
+def step_in_place(
+    positions: np.ndarray,
+    headings: np.ndarray,
+    unit_headings: np.ndarray,
+    unit_forces: np.ndarray,
+    gains: np.ndarray,
+    sensing_angles: np.ndarray | None,
+    heading_eps: np.ndarray | None,
+    params: tuple,
+    substeps: int,
+    lattice: Lattice,
+    stencil: BondStencil,
+    active: np.ndarray,
+    parallel_threshold: int | None = None,
+) -> None:
+    """One control step of the swarms with ``active[b]``, in place; same arguments as the core's drivers.
+
+    ``gains`` (B, 1, 3) or (B, N, 3) float64 C-contiguous; noise arrays (substeps, B, N) or None;
+    ``params`` as built by :func:`swarm_marl.core.dynamics.step_params`. Threads are used when
+    B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``).
+    """
+    batch, n = headings.shape
+    threshold = _kernels.PARALLEL_THRESHOLD if parallel_threshold is None else parallel_threshold
+    if not stencil.usable:
+        step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                          heading_eps, params, substeps, lattice.neighbours, lattice.slot_rest_lengths,
+                          lattice.slot_stiffness)
+    elif batch * n < threshold:
+        step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                           heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest)
+    elif n >= SPLIT_SWARM_FROM and batch < 4:
+        step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                            heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest, CHUNK)
+    else:
+        step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
+                             heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest)

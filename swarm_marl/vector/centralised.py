@@ -1,0 +1,199 @@
+"""``AESFlockVectorEnv``: B centralised AES tasks as one Gymnasium ``VectorEnv`` over the batched core.
+
+Equal, swarm by swarm, to ``gymnasium.vector.SyncVectorEnv`` over B
+:class:`swarm_marl.envs.centralised.AESFlockCentralisedEnv` (same observations, rewards, reward
+terms, metrics, divergence and truncation rules, seeds ``s + b``), but stepped as one array
+operation: no Python object per swarm, one kernel call per step.
+
+Autoreset follows Gymnasium 1.x and is declared in ``metadata["autoreset_mode"]``:
+
+* ``AutoresetMode.NEXT_STEP`` (default, as ``SyncVectorEnv``): a swarm whose episode ended in step t
+  is reset by step t + 1, which ignores its action and returns its reset observation with reward 0,
+  ``terminated = truncated = False`` and its reset info.
+* ``AutoresetMode.SAME_STEP``: the ended swarm is reset within step t; its last observation and
+  info are in ``info["final_obs"]`` (object array) and ``info["final_info"]``, and the returned
+  observation and top-level info are those of the reset.
+
+``info`` is Gymnasium's vector form: one (B,) array per key with a boolean ``"_key"`` mask; the
+keys are those of the single env. (``mean_gains`` is a (B, 3) float array; ``SyncVectorEnv`` would
+hold the single env's lists in an object array.) ``reset(options={"reset_mask": mask})`` resets
+only some swarms; ``options["positions"]`` (N, 2) or (B, N, 2) and ``options["headings"]`` set
+exact states.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from gymnasium.error import ResetNeeded
+from gymnasium.vector import AutoresetMode, VectorEnv
+from gymnasium.vector.utils import batch_space
+
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core.observations import image_bound
+from swarm_marl.vector._batch import BatchedSwarms, SeedLike, swarm_seeds
+
+
+class AESFlockVectorEnv(VectorEnv):
+    """B copies of ``swarm_marl/AESFlock-v0`` stepped together (see the module docstring).
+
+    Arguments: ``num_envs`` (B), ``autoreset_mode`` (NEXT_STEP or SAME_STEP), ``rng_mode``
+    ("per_swarm": parity with single envs; "shared": one generator), ``parallel_threshold``
+    (B x N from which threads are used; default the core's), and every
+    :class:`swarm_marl.config.AESFlockConfig` option.
+    """
+
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+
+    def __init__(
+        self,
+        num_envs: int,
+        *,
+        autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        rng_mode: str = "per_swarm",
+        parallel_threshold: int | None = None,
+        **options: Any,
+    ) -> None:
+        autoreset_mode = AutoresetMode(autoreset_mode)
+        if autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
+            raise ValueError(f"autoreset_mode={autoreset_mode!r} is invalid: expected NEXT_STEP or SAME_STEP")
+        self.config = AESFlockConfig.from_kwargs(**options)
+        if self.config.reward_mode != "team":
+            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
+        self.num_envs = self.swarms.num_swarms
+        self.autoreset_mode = autoreset_mode
+        self.metadata = {**type(self).metadata, "autoreset_mode": autoreset_mode}
+        self.render_mode = None
+        side, bound = self.config.side, image_bound(self.config.n_robots)
+        self.single_observation_space = spaces.Box(
+            -bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        self.single_action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        self.observation_space = batch_space(self.single_observation_space, self.num_envs)
+        self.action_space = batch_space(self.single_action_space, self.num_envs)
+        self._autoreset = np.zeros(self.num_envs, dtype=bool)
+        self._started = False
+
+    # ------------------------------------------------------------------------------- API
+    def reset(
+        self, *, seed: SeedLike = None, options: dict[str, Any] | None = None
+    ) -> tuple[np.ndarray, dict[str, Any]]:
+        options = dict(options or {})
+        mask = options.pop("reset_mask", None)
+        if mask is None:
+            mask = np.ones(self.num_envs, dtype=bool)
+        elif not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_
+                  and mask.any()):
+            raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) with a True")
+        index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), options.get("positions"),
+                                  options.get("headings"))
+        self._started = True
+        self._autoreset[index] = False
+        infos = _merge({}, _reset_columns(self.swarms), mask)
+        return self.swarms.centralised_images(), infos
+
+    def step(self, actions: Any) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, dict[str, Any]]:
+        if not self._started:
+            raise ResetNeeded("Cannot call step() before calling reset()")
+        swarms = self.swarms
+        actions = np.asarray(actions, dtype=np.float64)
+        if self.autoreset_mode == AutoresetMode.NEXT_STEP:
+            resetting = self._autoreset.copy()
+            active = ~resetting
+            if resetting.any():
+                actions = np.where(resetting[:, None], 0.5, actions) if actions.shape == (self.num_envs, 3) else actions
+            outcome = swarms.step(actions, active) if active.any() else None
+            if resetting.any():
+                swarms.reset(resetting)
+            observations = swarms.centralised_images()
+            rewards = np.zeros(self.num_envs)
+            terminated = np.zeros(self.num_envs, dtype=bool)
+            truncated = np.zeros(self.num_envs, dtype=bool)
+            infos: dict[str, Any] = {}
+            if outcome is not None:
+                rewards[active] = outcome["reward_terms"]["total"][active]
+                terminated[active] = outcome["terminated"][active]
+                truncated[active] = outcome["truncated"][active]
+                _merge(infos, _step_infos(swarms, outcome), active)
+            if resetting.any():
+                _merge(infos, _reset_columns(swarms), resetting)
+            self._autoreset = terminated | truncated
+            return observations, rewards, terminated, truncated, infos
+
+        outcome = swarms.step(actions)
+        rewards = outcome["reward_terms"]["total"].copy()
+        terminated, truncated = outcome["terminated"].copy(), outcome["truncated"].copy()
+        observations = swarms.centralised_images()
+        infos = {}
+        step_infos = _step_infos(swarms, outcome)
+        done = terminated | truncated
+        if done.any():
+            final_obs = np.full(self.num_envs, None, dtype=object)
+            for b in np.flatnonzero(done):
+                final_obs[b] = observations[b].copy()
+            infos["final_obs"], infos["_final_obs"] = final_obs, done.copy()
+            infos["final_info"], infos["_final_info"] = _merge({}, step_infos, done), done.copy()
+            swarms.reset(done)
+            observations = swarms.centralised_images()
+            live = ~done
+            if live.any():
+                _merge(infos, step_infos, live)
+            _merge(infos, _reset_columns(swarms), done)
+        else:
+            _merge(infos, step_infos, np.ones(self.num_envs, dtype=bool))
+        return observations, rewards, terminated, truncated, infos
+
+    def close_extras(self, **kwargs: Any) -> None:
+        pass
+
+    # ---------------------------------------------------------------- exact-state views
+    @property
+    def positions(self) -> np.ndarray:
+        """(B, N, 2) read-only robot positions."""
+        return _readonly(self.swarms.positions)
+
+    @property
+    def headings(self) -> np.ndarray:
+        """(B, N) read-only headings in (-pi, pi]."""
+        return _readonly(self.swarms.headings)
+
+
+# ------------------------------------------------------------------------------ infos
+def _readonly(array: np.ndarray) -> np.ndarray:
+    view = array.view()
+    view.setflags(write=False)
+    return view
+
+
+def _reset_columns(swarms: BatchedSwarms) -> dict[str, Any]:
+    """The single env's reset info (metrics and step 0) as (B,) columns (valid for the swarms just reset)."""
+    return swarms.metrics_columns(swarms.summary())
+
+
+def _step_infos(swarms: BatchedSwarms, outcome: dict[str, Any]) -> dict[str, Any]:
+    """The single env's step info as full (B,) columns (masks are added by :func:`_merge`)."""
+    columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
+    columns["reward_terms"] = dict(outcome["reward_terms"])
+    columns["diverged"] = outcome["terminated"]
+    columns["n_clipped_actions"] = outcome["n_clipped_actions"]
+    columns["mean_gains"] = outcome["mean_action"] * swarms.action_bounds
+    return columns
+
+
+def _merge(infos: dict[str, Any], columns: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
+    """Write ``columns[key][mask]`` into ``infos`` in Gymnasium's vector-info form (value + ``_key`` mask)."""
+    for key, value in columns.items():
+        if isinstance(value, dict):
+            _merge(infos.setdefault(key, {}), value, mask)
+        else:
+            value = np.asarray(value)
+            if key not in infos:
+                infos[key] = np.zeros_like(value)
+                infos[f"_{key}"] = np.zeros(len(mask), dtype=bool)
+            infos[key][mask] = value[mask]
+            infos[f"_{key}"] = infos[f"_{key}"] | mask
+            continue
+        infos[f"_{key}"] = infos.get(f"_{key}", np.zeros(len(mask), dtype=bool)) | mask
+    return infos

@@ -1,0 +1,188 @@
+"""Stable-Baselines3 ``VecEnv`` adapters over the batched core: SB3 and sb3-contrib train on them directly.
+
+* :class:`AESFlockSB3VecEnv` — B centralised swarms, ``num_envs = B``; equal, swarm by swarm, to
+  SB3's ``DummyVecEnv`` over B :class:`swarm_marl.envs.centralised.AESFlockCentralisedEnv`.
+* :class:`AESFlockRobotVecEnv` — the batched per-robot API: B swarms of N robots as
+  ``num_envs = B * N`` agents for parameter sharing (what SuperSuit's
+  ``pettingzoo_env_to_vec_env_v1`` + ``concat_vec_envs_v1`` give, without one Python env object per
+  swarm or per robot). Row ``b * N + i`` is robot i of swarm b; its observation is robot i's
+  observation in ``aes_flock_v0`` (one kernel call for all B x N robots), its reward the team
+  reward of swarm b or, with ``reward_mode="local"``, its own. Equal to B ``aes_flock_v0``
+  ParallelEnvs with seeds ``s + b``.
+
+Both follow SB3's conventions: a finished swarm is reset in the same step (SB3 has no other mode);
+its last observation is in ``infos[k]["terminal_observation"]`` and
+``infos[k]["TimeLimit.truncated"]`` is True when the episode was cut by ``max_cycles`` rather than
+ended by divergence. ``seed(s)`` then ``reset()`` seeds swarm b with ``s + b``.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium import spaces
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core import _kernels
+from swarm_marl.core.observations import image_bound, local_observation_bounds
+from swarm_marl.vector._batch import BatchedSwarms
+
+
+class _BatchedVecEnv(VecEnv):
+    """What both adapters share: seeds, options, attribute access, no sub-env objects."""
+
+    swarms: BatchedSwarms
+    config: AESFlockConfig
+    render_mode = None
+
+    def _reset_all(self) -> None:
+        options = self._options[0] if self._options and self._options[0] else {}
+        # Swarm b takes the seed of row b (seed(s) gives s + b, as for B single envs).
+        seeds = list(self._seeds)[: self.swarms.num_swarms]
+        self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"))
+        self._reset_seeds()
+        self._reset_options()
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = actions
+
+    def close(self) -> None:
+        pass
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        value = getattr(self.config, attr_name) if hasattr(self.config, attr_name) else getattr(self, attr_name)
+        return [value for _ in self._get_indices(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        raise AttributeError(f"{type(self).__name__} has no per-env attributes to set ({attr_name!r})")
+
+    def env_method(self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **method_kwargs: Any) -> list[Any]:
+        raise AttributeError(f"{type(self).__name__} holds no sub-env objects to call {method_name!r} on")
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None for _ in range(self.num_envs)]
+
+
+class AESFlockSB3VecEnv(_BatchedVecEnv):
+    """B centralised AES tasks as one SB3 ``VecEnv`` (see the module docstring)."""
+
+    def __init__(self, num_envs: int, *, rng_mode: str = "per_swarm", parallel_threshold: int | None = None,
+                 **options: Any) -> None:
+        self.config = AESFlockConfig.from_kwargs(**options)
+        if self.config.reward_mode != "team":
+            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
+        side, bound = self.config.side, image_bound(self.config.n_robots)
+        observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        super().__init__(num_envs, observation_space, spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+
+    def reset(self) -> np.ndarray:
+        self._reset_all()
+        summary = self.swarms.summary()
+        self.reset_infos = _info_rows(self.swarms.metrics_columns(summary), self.num_envs)
+        return self.swarms.centralised_images()
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        swarms = self.swarms
+        outcome = swarms.step(np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 3))
+        observations = swarms.centralised_images()
+        terminated, truncated = outcome["terminated"], outcome["truncated"]
+        columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
+        infos = _info_rows(columns, self.num_envs)
+        terms = outcome["reward_terms"]
+        gains = (outcome["mean_action"] * swarms.action_bounds).tolist()
+        clipped = outcome["n_clipped_actions"].tolist()
+        term_rows = _info_rows(terms, self.num_envs)
+        for b, info in enumerate(infos):
+            info["reward_terms"] = term_rows[b]
+            info["diverged"] = bool(terminated[b])
+            info["n_clipped_actions"] = clipped[b]
+            info["mean_gains"] = gains[b]
+            info["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
+        done = terminated | truncated
+        if done.any():
+            index = np.flatnonzero(done)
+            for b in index:
+                infos[b]["terminal_observation"] = observations[b].copy()
+            swarms.reset(done)
+            observations = swarms.centralised_images()
+            reset_rows = _info_rows(swarms.metrics_columns(swarms.summary()), self.num_envs)
+            for b in index:
+                self.reset_infos[b] = reset_rows[b]
+        rewards = terms["total"].astype(np.float32)
+        return observations, rewards, done.copy(), infos
+
+
+class AESFlockRobotVecEnv(_BatchedVecEnv):
+    """B swarms x N robots as one SB3 ``VecEnv`` of B * N agents (see the module docstring).
+
+    ``infos`` are B * N dicts, empty except, for the robots of a swarm that just finished,
+    ``terminal_observation`` and ``TimeLimit.truncated``; the swarm-level metrics of the last
+    step are in ``swarm_infos`` (dict of (B,) arrays), so that no per-robot dict is filled.
+    """
+
+    def __init__(self, num_swarms: int, *, rng_mode: str = "per_swarm", parallel_threshold: int | None = None,
+                 **options: Any) -> None:
+        self.config = AESFlockConfig.from_kwargs(**options)
+        self.swarms = BatchedSwarms(self.config, num_swarms, per_robot_gains=True, rng_mode=rng_mode,
+                                    parallel_threshold=parallel_threshold)
+        self.num_swarms = self.swarms.num_swarms
+        self.n_robots = self.config.n_robots
+        low, high = local_observation_bounds(self.swarms.lattice.max_degree)
+        super().__init__(self.num_swarms * self.n_robots, spaces.Box(low, high, dtype=np.float32),
+                         spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+        self.swarm_infos: dict[str, np.ndarray] = {}
+
+    def reset(self) -> np.ndarray:
+        self._reset_all()
+        self.swarm_infos = self.swarms.metrics_columns(self.swarms.summary())
+        self.reset_infos = [{} for _ in range(self.num_envs)]
+        return self._flat(self.swarms.local_observations())
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        swarms, b_count, n = self.swarms, self.num_swarms, self.n_robots
+        actions = np.asarray(self._actions, dtype=np.float64).reshape(b_count, n, 3)
+        local = self.config.reward_mode == "local"
+        outcome = swarms.step(actions, want_local_reward=local)
+        observations = swarms.local_observations()
+        terminated, truncated = outcome["terminated"], outcome["truncated"]
+        if local:
+            rewards = outcome["local_reward"].astype(np.float32).reshape(-1)
+        else:
+            rewards = np.repeat(outcome["reward_terms"]["total"].astype(np.float32), n)
+        self.swarm_infos = swarms.metrics_columns(outcome["summary"])
+        self.swarm_infos.update({f"reward_{k}": v for k, v in outcome["reward_terms"].items()},
+                                diverged=terminated.copy(), n_clipped_actions=outcome["n_clipped_actions"])
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        done = terminated | truncated
+        if done.any():
+            index = np.flatnonzero(done)
+            cut = truncated & ~terminated
+            for b in index:
+                for i in range(b * n, (b + 1) * n):
+                    infos[i]["terminal_observation"] = observations[b, i - b * n].copy()
+                    infos[i]["TimeLimit.truncated"] = bool(cut[b])
+            swarms.reset(done)
+            fresh = swarms.local_observations(index)
+            observations[index] = fresh[index]
+        return self._flat(observations), rewards, np.repeat(done, n), infos
+
+    @staticmethod
+    def _flat(observations: np.ndarray) -> np.ndarray:
+        return observations.reshape(-1, observations.shape[-1])
+
+
+def _info_rows(columns: dict[str, np.ndarray], count: int) -> list[dict[str, Any]]:
+    """One dict of Python scalars per env from (B,) columns."""
+    keys = list(columns)
+    values = [np.asarray(columns[k]).tolist() for k in keys]
+    return [dict(zip(keys, row)) for row in zip(*values)] if keys else [{} for _ in range(count)]
+
+
+__all__ = ["AESFlockRobotVecEnv", "AESFlockSB3VecEnv"]
