@@ -55,14 +55,12 @@ class BondStencil:
         self.usable = len(offsets) <= MAX_OFFSET_CLASSES
         self.weight = np.zeros((len(offsets), n))
         self.rest = np.ones((len(offsets), n))
-        # The weight is the slot's own 1/l (bitwise the value _unit_force_on uses at either end).
-        slot_of = {}
-        for i, s in zip(*np.nonzero(lattice.slot_mask)):
-            slot_of[(int(i), int(lattice.neighbours[i, s]))] = (int(i), int(s))
-        for e in range(len(lower)):
-            i, s = slot_of[(int(lower[e]), int(upper[e]))]
-            self.weight[cls[e], lower[e]] = lattice.slot_stiffness[i, s]
-            self.rest[cls[e], lower[e]] = lattice.slot_rest_lengths[i, s]
+        # The weight is the lower end's own slot value 1/l (bitwise what _unit_force_on uses at either end).
+        match = (lattice.neighbours[lower] == upper[:, None]) & lattice.slot_mask[lower]
+        slot = np.argmax(match, axis=1)
+        assert match[np.arange(len(lower)), slot].all()
+        self.weight[cls, lower] = lattice.slot_stiffness[lower, slot]
+        self.rest[cls, lower] = lattice.slot_rest_lengths[lower, slot]
         for array in (self.offsets, self.weight, self.rest):
             array.setflags(write=False)
 
