@@ -27,7 +27,8 @@ def _spring_pull(distance, rest, weight):
     """Tension per unit offset of one bond at unit stiffness, weight (|r| - l) / |r| with weight = 1 / l.
 
     The bond's force on its end i is -pull * r, r = x_i - x_j; also used by the batched bond-wise driver
-    (swarm_marl.core.backends.numba_batched), so the spring law is written once.
+    (swarm_marl.core.backends.numba_batched) and, as ``_spring_pull.py_func`` on tensors, by the torch
+    backend, so the spring law is written once.
     """
     return weight * (distance - rest) / distance
 
@@ -75,6 +76,19 @@ def _wrap(angle):
 
 
 @njit(**_JIT)
+def _turn_rate(beta, cos, sin, gx, gy):
+    """beta (g . n_perp), n_perp = (-sin, cos): the commanded turn rate. Pure arithmetic, so the torch
+    backend evaluates this same function (``_turn_rate.py_func``) on tensors."""
+    return beta * (cos * gy - sin * gx)
+
+
+@njit(**_JIT)
+def _speed(v0, alpha, cos, sin, gx, gy):
+    """v0 + alpha (g . n): the forward speed (shared with the torch backend like ``_turn_rate``)."""
+    return v0 + alpha * (cos * gx + sin * gy)
+
+
+@njit(**_JIT)
 def _integrate_robot(
     b, i, sub, positions, headings, unit_forces, gains, sensing_angles, heading_eps, params
 ):
@@ -109,7 +123,7 @@ def _advance_robot(
         gx += sensing_scale * math.cos(angle)
         gy += sensing_scale * math.sin(angle)
     theta = headings[b, i]
-    turn_rate = beta * (cos * gy - sin * gx)  # g . n_perp with n_perp = (-sin, cos)
+    turn_rate = _turn_rate(beta, cos, sin, gx, gy)
     turn_rate = min(max(turn_rate, -max_turn_rate), max_turn_rate)
     theta = theta + h * turn_rate
     if heading_eps is not None:
@@ -117,7 +131,7 @@ def _advance_robot(
     if semi_implicit > 0.0:
         cos = math.cos(theta)
         sin = math.sin(theta)
-    speed = v0 + alpha * (cos * gx + sin * gy)
+    speed = _speed(v0, alpha, cos, sin, gx, gy)
     speed = min(max(speed, -max_speed), max_speed)
     positions[b, i, 0] += h * speed * cos
     positions[b, i, 1] += h * speed * sin
