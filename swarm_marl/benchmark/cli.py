@@ -16,6 +16,7 @@ or configuration error.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 import sys
 from collections.abc import Sequence
@@ -152,7 +153,7 @@ def _eval(args: argparse.Namespace) -> int:
         if reason is not None:
             print(f"{name}: {reason}", file=sys.stderr)
             continue
-        evaluation = evaluate_policy(policy, options, seeds)
+        evaluation = evaluate_policy(functools.partial(load_policy, policy_dir), options, seeds)
         for episode, (seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
             for metric in EPISODE_METRICS:
                 rows.append((metadata.algorithm, policy.setting, name, episode, seed, metric, metrics[metric]))

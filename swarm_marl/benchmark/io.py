@@ -97,9 +97,9 @@ def atomic_write_text(path: str | Path, text: str) -> None:
         handle.write(text)
 
 
-def atomic_write_json(path: str | Path, data: Any) -> None:
-    """Strict JSON (NaN and infinity are refused, so other tools can read it), indented, sorted keys."""
-    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=True, allow_nan=False) + "\n")
+def atomic_write_json(path: str | Path, data: Any, sort_keys: bool = True) -> None:
+    """Strict JSON (NaN and infinity are refused, so other tools can read it), indented."""
+    atomic_write_text(path, json.dumps(data, indent=2, sort_keys=sort_keys, allow_nan=False) + "\n")
 
 
 def atomic_write_csv(path: str | Path, frame: pd.DataFrame) -> None:

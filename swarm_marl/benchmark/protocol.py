@@ -109,33 +109,39 @@ class ScenarioEvaluation:
 
 
 def evaluate_policy(
-    policy: Policy,
+    make_policy: Callable[[], Policy],
     env_options: Mapping[str, Any],
     eval_seeds: Sequence[int],
     snapshot_steps: Sequence[int] = (),
-    episode_runner: Callable[..., EpisodeResult] = run_episode,
 ) -> ScenarioEvaluation:
     """Run the held-out episodes of one scenario: same seeds and initial states for every policy.
 
-    ``env_options`` are the scenario's options; the policy's ``env_overrides`` are applied on top.
-    Snapshots are kept from the first episode only.
+    ``make_policy`` is called once per episode (the benchmark passes ``load_policy`` of the saved
+    policy): so every episode starts from the same policy state, even for a policy with internal
+    state such as a random-action stream, and an episode's numbers depend only on the saved policy,
+    the options and its seed (``swarm-marl eval`` reproduces any of them). ``env_options`` are the
+    scenario's options; the policy's ``env_overrides`` are applied on top. Snapshots are kept from
+    the first episode only.
     """
     from swarm_marl.algorithms import policy_env_options
 
-    options = policy_env_options(policy, env_options)
-    horizon = int(options.get("max_cycles", 1000))
-    starts = initial_states(options, eval_seeds)
-    wanted = tuple(sorted({int(step) for step in snapshot_steps if 0 <= step <= horizon}))
     metrics: list[dict[str, float]] = []
-    traces = {key: np.full((len(eval_seeds), horizon + 1), np.nan, dtype=np.float32) for key in TRACE_KEYS}
+    traces: dict[str, np.ndarray] = {}
+    starts: list[dict[str, np.ndarray]] = []
     first: EpisodeResult | None = None
-    for index, (seed, start) in enumerate(zip(eval_seeds, starts, strict=True)):
-        result = episode_runner(
-            policy, options, int(seed), reset_options=start, snapshot_steps=wanted if index == 0 else ()
+    wanted: tuple[int, ...] = ()
+    horizon = 0
+    for index, seed in enumerate(eval_seeds):
+        policy = make_policy()
+        options = policy_env_options(policy, env_options)
+        if index == 0:
+            horizon = int(options.get("max_cycles", 1000))
+            starts = initial_states(options, eval_seeds)
+            wanted = tuple(sorted({int(step) for step in snapshot_steps if 0 <= step <= horizon}))
+            traces = {key: np.full((len(eval_seeds), horizon + 1), np.nan, dtype=np.float32) for key in TRACE_KEYS}
+        result = run_episode(
+            policy, options, int(seed), reset_options=starts[index], snapshot_steps=wanted if index == 0 else ()
         )
-        missing = [name for name in EPISODE_METRICS if name not in result.metrics]
-        if missing:
-            raise RuntimeError(f"the episode runner returned no {missing}")
         metrics.append({name: float(result.metrics[name]) for name in EPISODE_METRICS})
         for key in TRACE_KEYS:
             series = np.asarray(result.trace[key], dtype=np.float32)[: horizon + 1]

@@ -437,7 +437,8 @@ def build_report(
     atomic_write_csv(root / "runtime.csv", collected.runtime)
     atomic_write_csv(root / "summary.csv", summary)
     atomic_write_text(root / "summary.md", summary_markdown(suite, plan, collected, summary) + "\n")
-    atomic_write_json(root / "marl_eval.json", marl_eval_export(collected))
+    # Key order matters to marl-eval (it reads a run's last key as its absolute metrics).
+    atomic_write_json(root / "marl_eval.json", marl_eval_export(collected), sort_keys=False)
     if plots:
         from swarm_marl.benchmark.plots import write_plots
 

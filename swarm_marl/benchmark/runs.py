@@ -291,7 +291,7 @@ def single_thread() -> Iterator[None]:
 
 def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
     """Train and evaluate one run; never raises for a failing algorithm (the outcome holds the error)."""
-    from swarm_marl.algorithms import get_algorithm
+    from swarm_marl.algorithms import get_algorithm, load_policy
 
     outcome = RunOutcome(run_id=spec.run_id, started=_now(), host=socket.gethostname())
     try:
@@ -307,15 +307,21 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
             outcome.records = list(callback.records)
             outcome.env_steps = callback.env_steps or spec.total_steps
             with tempfile.TemporaryDirectory(prefix="swarm_marl_policy_") as folder:
-                policy.save(Path(folder) / POLICY_DIR)
-                outcome.policy_archive = pack_dir(Path(folder) / POLICY_DIR)
-            start = time.perf_counter()
-            for scenario in spec.scenarios:
-                if scenario.skip_reason is None:
-                    outcome.evaluations[scenario.name] = evaluate_policy(
-                        policy, thaw(scenario.options), spec.eval_seeds, spec.snapshot_steps
-                    )
-            outcome.eval_seconds = time.perf_counter() - start
+                saved = Path(folder) / POLICY_DIR
+                policy.save(saved)
+                outcome.policy_archive = pack_dir(saved)
+                # What is evaluated is the saved policy, reloaded for every episode: the tables
+                # describe the artefact in the run folder, and `swarm-marl eval` reproduces them.
+                start = time.perf_counter()
+                for scenario in spec.scenarios:
+                    if scenario.skip_reason is None:
+                        outcome.evaluations[scenario.name] = evaluate_policy(
+                            functools.partial(load_policy, saved),
+                            thaw(scenario.options),
+                            spec.eval_seeds,
+                            spec.snapshot_steps,
+                        )
+                outcome.eval_seconds = time.perf_counter() - start
     except Exception:  # noqa: BLE001 - one failing run must not stop the sweep
         outcome.error = traceback.format_exc()
     outcome.finished = _now()

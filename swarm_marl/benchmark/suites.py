@@ -451,37 +451,84 @@ def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = ()) -> 
 
 
 # ----------------------------------------------------------------------------- built-ins
-def _reference_algorithms(preset: str, setting: str, search_episodes: int) -> list[dict[str, Any]]:
-    """The static-gain references in one preset's box; labels carry the preset when it matters."""
+# Every algorithm of a suite is trained and evaluated in its own reward preset: the centralised
+# learners in the paper's (DDPG "ddpg", TRPO "trpo"); the decentralised learners in the preset of
+# their centralised counterpart of the same family (off-policy td3_shared with DDPG, on-policy
+# ppo_shared with TRPO), on the same env-step budget; the static search once in each preset's box.
+# The references act per robot ("decentralised" setting: one action for all robots), so they apply
+# at any N; random actions are drawn per swarm, as a centralised agent would.
+def _paper_algorithms(search_episodes: int) -> list[dict[str, Any]]:
     return [
+        {"label": "ddpg", "spec": "ddpg", "episodes": 100, "env": {"preset": "ddpg"}},
+        {"label": "trpo", "spec": "trpo", "episodes": 270, "env": {"preset": "trpo"}},
+        {"label": "td3_shared", "spec": "td3_shared", "episodes": 100, "env": {"preset": "ddpg"}},
+        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 270, "env": {"preset": "trpo"}},
+        {"label": "fixed_gains", "spec": "fixed_gains", "steps": 0, "hyperparameters": {"setting": "decentralised"}},
         {
-            "label": f"static_search_{preset}",
+            "label": "static_search_ddpg",
             "spec": "static_search",
             "episodes": search_episodes,
-            "hyperparameters": {"setting": setting},
-            "env": {"preset": preset},
+            "hyperparameters": {"setting": "decentralised"},
+            "env": {"preset": "ddpg"},
         },
+        {
+            "label": "static_search_trpo",
+            "spec": "static_search",
+            "episodes": search_episodes,
+            "hyperparameters": {"setting": "decentralised"},
+            "env": {"preset": "trpo"},
+        },
+        {"label": "random", "spec": "random", "steps": 0, "env": {"preset": "ddpg"}},
     ]
 
 
 BUILTIN_SUITES: dict[str, dict[str, Any]] = {}
-"""Built-in suites by name, as the plain mappings a suite file would hold (filled below)."""
+"""Built-in suites by name, as the plain mappings a suite file would hold."""
 
 BUILTIN_SUITES["quick"] = {
     "name": "quick",
     "description": (
-        "Smoke benchmark, a few minutes on 2 cores: every kind of algorithm once (centralised and "
-        "decentralised learners, static references, random and constant actions) on tiny budgets, "
-        "N = 16, 100-step episodes, 2 seeds; evaluated at the training N, under sensing and heading "
-        "noise, and at N = 36 (where centralised policies do not apply)."
+        "Smoke benchmark, a few minutes on 2 cores: every kind of algorithm once (the centralised DDPG and "
+        "TRPO, the decentralised shared-parameter TD3 and PPO, the hand-tuned gains, the static-gain "
+        "search, random and constant actions) on tiny budgets (3 or 4 training episodes of 100 steps), "
+        "N = 16, 2 seeds, 2 evaluation episodes; evaluated at the training N, under sensing and heading "
+        "noise, and at N = 36, where the centralised policies do not apply. Its numbers show that the "
+        "harness works, not how well anything learns."
     ),
     "seeds": [0, 1],
     "env": {"n_robots": 16, "max_cycles": 100},
-    "algorithms": [],
+    "algorithms": [
+        {
+            "label": "ddpg",
+            "spec": "ddpg",
+            "episodes": 3,
+            "env": {"preset": "ddpg"},
+            "hyperparameters": {"learning_starts": 100, "buffer_size": 10_000},
+        },
+        {
+            "label": "trpo",
+            "spec": "trpo",
+            "episodes": 4,
+            "env": {"preset": "trpo"},
+            "hyperparameters": {"batch_size": 200, "n_envs": 2},
+        },
+        {"label": "td3_shared", "spec": "td3_shared", "episodes": 3, "env": {"preset": "ddpg"}},
+        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 4, "env": {"preset": "trpo"}},
+        {"label": "fixed_gains", "spec": "fixed_gains", "steps": 0, "hyperparameters": {"setting": "decentralised"}},
+        {
+            "label": "static_search",
+            "spec": "static_search",
+            "episodes": 40,
+            "hyperparameters": {"setting": "decentralised", "grid_points": 3},
+            "env": {"preset": "ddpg"},
+        },
+        {"label": "random", "spec": "random", "steps": 0, "env": {"preset": "ddpg"}},
+        {"label": "constant", "spec": "constant", "steps": 0, "env": {"preset": "ddpg"}},
+    ],
     "train": [{"name": "n16", "env": {}}],
     "scenarios": [
         {"name": "nominal", "env": {}},
-        {"name": "noisy", "env": {"sensing_noise": 0.05, "heading_noise": 0.05}},
+        {"name": "noisy", "env": {"sensing_noise": 0.05, "heading_noise": 0.02}},
         {"name": "n36", "env": {"n_robots": 36}},
     ],
     "eval_episodes": 2,
@@ -492,15 +539,16 @@ BUILTIN_SUITES["quick"] = {
 BUILTIN_SUITES["paper"] = {
     "name": "paper",
     "description": (
-        "The seed paper's setup: N = 100, 1000-step episodes; centralised DDPG (100 episodes, ddpg "
-        "preset) and TRPO (270 episodes, trpo preset); the decentralised learners on the same env-step "
-        "budget as their centralised counterpart of the same family (off-policy td3_shared with DDPG's, "
-        "on-policy ppo_shared with TRPO's); the lab's hand-tuned gains, the best static gains in each "
-        "preset's box, and random actions; 5 seeds, 10 held-out evaluation episodes each."
+        "The seed paper's setup: N = 100, 1000-step episodes; centralised DDPG (100 episodes, ddpg preset) "
+        "and TRPO (270 episodes, trpo preset); the decentralised shared-parameter learners on the env-step "
+        "budget of their centralised counterpart of the same family (td3_shared with DDPG's, ppo_shared "
+        "with TRPO's); the lab's hand-tuned gains (k = 1, beta = 0.816, alpha = 0.181, at model level), the "
+        "best static gains found inside each preset's box (600 search episodes), and random actions; "
+        "5 seeds, 10 held-out evaluation episodes per policy."
     ),
     "seeds": [0, 1, 2, 3, 4],
     "env": {"n_robots": 100, "max_cycles": 1000},
-    "algorithms": [],
+    "algorithms": _paper_algorithms(search_episodes=600),
     "train": [{"name": "n100", "env": {}}],
     "scenarios": [{"name": "nominal", "env": {}}],
     "eval_episodes": 10,
@@ -510,21 +558,23 @@ BUILTIN_SUITES["paper"] = {
 BUILTIN_SUITES["generalisation"] = {
     "name": "generalisation",
     "description": (
-        "Train at N = 25 and N = 100; evaluate at N = 25, 100 and 400 and under sensing and heading "
-        "noise at the training N. Decentralised policies act per robot, so they apply at any N. A "
-        "centralised policy sees an image of side ceil(sqrt N), so it is evaluated only where that "
-        "image has its training shape: the tables list the other cells as not applicable."
+        "Train at N = 25 and N = 100 (the paper's budgets, as in the paper suite); evaluate at N = 25, 100 "
+        "and 400, and at the training N under sensing noise (D_r = 0.05) and heading noise "
+        "(D_theta = 0.02). Decentralised policies act per robot on a per-robot observation, so they apply "
+        "at any N. A centralised policy sees an image of side ceil(sqrt N): it is evaluated only where "
+        "that image has its training shape (its training N here), and the tables list the other cells "
+        "as not applicable rather than padding or cropping the image."
     ),
     "seeds": [0, 1, 2, 3, 4],
     "env": {"max_cycles": 1000},
-    "algorithms": [],
+    "algorithms": [entry for entry in _paper_algorithms(search_episodes=600) if entry["label"] != "random"],
     "train": [{"name": "n25", "env": {"n_robots": 25}}, {"name": "n100", "env": {"n_robots": 100}}],
     "scenarios": [
         {"name": "n25", "env": {"n_robots": 25}},
         {"name": "n100", "env": {"n_robots": 100}},
         {"name": "n400", "env": {"n_robots": 400}},
         {"name": "sensing_noise", "env": {"sensing_noise": 0.05}},
-        {"name": "heading_noise", "env": {"heading_noise": 0.05}},
+        {"name": "heading_noise", "env": {"heading_noise": 0.02}},
     ],
     "eval_episodes": 10,
     "snapshot_steps": [0, 500, 1000],

@@ -1,0 +1,165 @@
+"""Suite definitions: strict keys, files, overrides, frozen values, the seed rule, built-ins."""
+
+from __future__ import annotations
+
+import dataclasses
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from swarm_marl.benchmark import protocol
+from swarm_marl.benchmark.suites import (
+    BUILTIN_SUITES,
+    apply_overrides,
+    builtin_suite,
+    freeze,
+    load_suite,
+    parse_assignment,
+    suite_from_mapping,
+    thaw,
+)
+
+TOML = """
+name = "tiny"
+seeds = [0, 1]
+eval_episodes = 2
+snapshot_steps = [0, 10]
+
+[env]
+n_robots = 9
+max_cycles = 20
+
+[[algorithms]]
+label = "const"
+spec = "constant"
+episodes = 3
+env = { preset = "trpo" }
+hyperparameters = { setting = "decentralised", action = [0.1, 0.2, 0.3] }
+
+[[scenarios]]
+name = "nominal"
+
+[[scenarios]]
+name = "noisy"
+env = { sensing_noise = 0.1 }
+"""
+
+
+def _mapping(**changes: Any) -> dict[str, Any]:
+    data: dict[str, Any] = {
+        "name": "tiny",
+        "seeds": [0],
+        "env": {"n_robots": 9, "max_cycles": 20},
+        "algorithms": [{"label": "const", "spec": "constant", "steps": 40}],
+    }
+    data.update(changes)
+    return data
+
+
+def test_a_toml_suite_loads_with_its_options_in_order(tmp_path: Path) -> None:
+    file = tmp_path / "tiny.toml"
+    file.write_text(TOML)
+    suite = load_suite(str(file))
+    entry = suite.algorithm("const")
+    train = suite.train_options(entry, suite.train[0])
+    assert train == {"n_robots": 9, "max_cycles": 20, "preset": "trpo"}
+    assert entry.budget(train) == 60
+    assert suite.eval_options(entry, suite.train[0], suite.scenarios[1])["sensing_noise"] == 0.1
+    assert thaw(entry.hyperparameters) == {"setting": "decentralised", "action": [0.1, 0.2, 0.3]}
+    assert suite.eval_seeds == (1_000_000, 1_000_001)
+    assert suite_from_mapping(suite.to_mapping()) == suite
+
+
+def test_a_yaml_suite_loads_the_same(tmp_path: Path) -> None:
+    yaml = pytest.importorskip("yaml", reason="pyyaml is not installed (YAML suites are optional)")
+    import tomllib
+
+    file = tmp_path / "tiny.yaml"
+    file.write_text(yaml.safe_dump(tomllib.loads(TOML)))
+    toml_file = tmp_path / "tiny.toml"
+    toml_file.write_text(TOML)
+    assert load_suite(str(file)) == load_suite(str(toml_file))
+
+
+@pytest.mark.parametrize(
+    "data, message",
+    [
+        (_mapping(evaluation_episodes=3), r"unknown key\(s\) \['evaluation_episodes'\]"),
+        (
+            _mapping(algorithms=[{"label": "c", "spec": "constant", "steps": 1, "budget": 3}]),
+            r"unknown key\(s\) \['budget'\]",
+        ),
+        (_mapping(scenarios=[{"name": "s", "environment": {}}]), r"unknown key\(s\) \['environment'\]"),
+        (_mapping(env={"n_robot": 9}), r"unknown env option\(s\) \['n_robot'\]"),
+        (
+            _mapping(algorithms=[{"label": "c", "spec": "constant", "steps": 1, "episodes": 2}]),
+            "exactly one of episodes and steps",
+        ),
+        (_mapping(algorithms=[{"label": "c", "spec": "constant"}]), "exactly one of episodes and steps"),
+        (_mapping(env={"n_robots": 1}), "n_robots=1 is invalid"),
+        (_mapping(seeds=[0, 0]), "duplicates"),
+        (_mapping(seeds=[]), "non-empty list"),
+        (_mapping(eval_seed_base=5), "overlap the training seeds"),
+        (_mapping(name="a/b"), "is invalid"),
+        (_mapping(algorithms=[{"label": "c", "spec": "constant", "steps": 1}] * 2), "duplicate algorithm label"),
+    ],
+)
+def test_invalid_suites_fail_loudly(data: dict[str, Any], message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        suite_from_mapping(data)
+
+
+def test_suites_are_frozen_and_hashable() -> None:
+    suite = suite_from_mapping(_mapping())
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        suite.seeds = (1,)  # type: ignore[misc]
+    assert hash(suite) == hash(suite_from_mapping(_mapping()))
+    nested = freeze({"a": [1, {"b": 2}], "c": {"d": [3]}})
+    assert thaw(nested) == {"a": [1, {"b": 2}], "c": {"d": [3]}}
+
+
+def test_overrides_edit_nested_keys_and_list_entries_by_label() -> None:
+    data = _mapping(scenarios=[{"name": "nominal"}, {"name": "noisy", "env": {"heading_noise": 0.1}}])
+    edited = apply_overrides(
+        data,
+        [
+            parse_assignment("eval_episodes=3"),
+            parse_assignment("env.max_cycles=50"),
+            parse_assignment("algorithms.const.steps=7"),
+            parse_assignment("scenarios.noisy.env.heading_noise=0.2"),
+            parse_assignment("description=two words"),
+        ],
+    )
+    suite = suite_from_mapping(edited)
+    assert suite.eval_episodes == 3 and thaw(suite.env)["max_cycles"] == 50
+    assert suite.algorithm("const").steps == 7
+    assert thaw(suite.scenarios[1].env) == {"heading_noise": 0.2}
+    assert suite.description == "two words"
+    assert data["env"]["max_cycles"] == 20  # the original is untouched
+    with pytest.raises(ValueError, match="no entry 'nope'"):
+        apply_overrides(data, [("algorithms.nope.steps", 1)])
+    with pytest.raises(ValueError, match="expected KEY=VALUE"):
+        parse_assignment("eval_episodes")
+
+
+def test_evaluation_seeds_must_avoid_every_seed_a_training_run_may_derive() -> None:
+    protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN + 1, 5))
+    with pytest.raises(ValueError, match="overlap"):
+        protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN, 5))
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_SUITES))
+def test_builtin_suites_are_valid(name: str) -> None:
+    suite = builtin_suite(name)
+    assert suite.name == name and suite.algorithms and len(suite.seeds) >= 2
+    if name in ("paper", "generalisation"):
+        assert len(suite.seeds) >= 5
+
+
+def test_the_paper_suite_has_the_papers_budgets() -> None:
+    suite = builtin_suite("paper")
+    steps = {e.label: e.budget(suite.train_options(e, suite.train[0])) for e in suite.algorithms}
+    assert thaw(suite.env)["n_robots"] == 100
+    assert steps["ddpg"] == 100 * 1000 and steps["trpo"] == 270 * 1000
+    assert steps["td3_shared"] == steps["ddpg"] and steps["ppo_shared"] == steps["trpo"]
