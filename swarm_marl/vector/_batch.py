@@ -197,8 +197,7 @@ class BatchedSwarms:
             robot = f", robot {where[1]}" if self.per_robot_gains else ""
             row = actions[where[:-1]]
             raise ValueError(f"action of swarm {where[0]}{robot} is not finite: {row.tolist()} (component {where[-1]})")
-        outside = (actions < 0.0) | (actions > 1.0)
-        n_clipped = outside.reshape(batch, -1).sum(axis=1)
+        n_clipped = np.count_nonzero(clipped != actions, axis=tuple(range(1, actions.ndim)))
         gains_input = clipped if self.per_robot_gains else clipped[:, None, :]
         gains = gains_input * self.action_bounds  # (B, 1 or N, 3), as the single env's actions[None] * bounds
 
@@ -215,8 +214,13 @@ class BatchedSwarms:
                 np.isfinite(self.positions).all(axis=(1, 2)) & np.isfinite(self.headings).all(axis=1)))
             for backup, array in zip(self._backup, (self.positions, self.headings, self.unit_headings, self.unit_forces)):
                 array[blown] = backup[blown]  # keep the last finite state, as the single env does
-        self.steps[active] += 1
-        self.stiffness[active] = gains[active, :, 0]
+        everyone = bool(active.all())
+        if everyone:
+            self.steps += 1
+            self.stiffness[...] = gains[:, :, 0]
+        else:
+            self.steps[active] += 1
+            self.stiffness[active] = gains[active, :, 0]
         summary = self.summary()
         force = summary[:, 1]
         mean_action = clipped.mean(axis=1) if self.per_robot_gains else clipped  # (B, 3)
@@ -229,7 +233,10 @@ class BatchedSwarms:
                 robot_force, self.previous_robot_force, local_alignment(self.headings, self.lattice),
                 clipped.mean(axis=-1), config.reward_preset)["total"]
             self.previous_robot_force[active] = robot_force[active]
-        self.previous_force[active] = force[active]
+        if everyone:
+            self.previous_force[...] = force
+        else:
+            self.previous_force[active] = force[active]
         truncated = (self.steps >= config.max_cycles) & ~diverged & active
         outcome.update(
             summary=summary,

@@ -184,16 +184,17 @@ def _step_infos(swarms: BatchedSwarms, outcome: dict[str, Any]) -> dict[str, Any
 
 def _merge(infos: dict[str, Any], columns: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """Write ``columns[key][mask]`` into ``infos`` in Gymnasium's vector-info form (value + ``_key`` mask)."""
+    everyone = bool(mask.all())
     for key, value in columns.items():
         if isinstance(value, dict):
             _merge(infos.setdefault(key, {}), value, mask)
+        elif everyone and key not in infos:  # the common case: a copy, no masked writes
+            infos[key] = np.array(value)
         else:
             value = np.asarray(value)
             if key not in infos:
                 infos[key] = np.zeros_like(value)
-                infos[f"_{key}"] = np.zeros(len(mask), dtype=bool)
             infos[key][mask] = value[mask]
-            infos[f"_{key}"] = infos[f"_{key}"] | mask
-            continue
-        infos[f"_{key}"] = infos.get(f"_{key}", np.zeros(len(mask), dtype=bool)) | mask
+        previous = infos.get(f"_{key}")
+        infos[f"_{key}"] = mask.copy() if previous is None else previous | mask
     return infos
