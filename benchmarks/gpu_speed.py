@@ -27,10 +27,10 @@ import torch
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import swarm_marl  # noqa: E402
-from swarm_marl.config import AESFlockConfig  # noqa: E402
-from swarm_marl.core import build_lattice, dynamics, initial_state  # noqa: E402
-from swarm_marl.core.torch_backend import TorchCore  # noqa: E402
+import swarm_marl
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core import build_lattice, dynamics, initial_state
+from swarm_marl.core.torch_backend import TorchCore
 
 GAINS = (1.0, 2.0, 0.05)
 

@@ -1,3 +1,4 @@
+# ruff: noqa: B023 - the timed lambdas run inside the loop iteration that defines them
 """Simulation speed of swarm_marl, in one run, against a plain numpy implementation and VMAS.
 
     python benchmarks/speed.py                 # full table, writes results/performance/speed.{csv,md}
@@ -43,12 +44,12 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-import swarm_marl  # noqa: E402
-from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0  # noqa: E402
-from swarm_marl.config import AESFlockConfig  # noqa: E402
-from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state  # noqa: E402
-from swarm_marl.core.backends import numba_batched  # noqa: E402
-from swarm_marl.core.observations import centralised_image, local_observations  # noqa: E402
+import swarm_marl
+from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state
+from swarm_marl.core.backends import numba_batched
+from swarm_marl.core.observations import centralised_image, local_observations
 
 GAINS = np.array([1.0, 2.0, 0.05])  # physical (k, beta, alpha) used for every core timing
 ACTION = np.array([0.5, 0.5, 0.5], dtype=np.float32)
@@ -152,13 +153,13 @@ def machine_meta(argv: list[str]) -> dict[str, str]:
     def version(module: str) -> str:
         try:
             return __import__(module).__version__
-        except Exception:  # noqa: BLE001 - a missing optional package is reported as such
+        except (ImportError, AttributeError):
             return "not installed"
 
     try:
         commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
                                 check=True).stdout.strip()
-    except Exception:  # noqa: BLE001
+    except (OSError, subprocess.CalledProcessError):
         commit = "unknown"
     model = platform.processor() or "unknown"
     try:
@@ -501,8 +502,8 @@ def write(table: Table, summary: list[tuple[str, str, str, str]], out_dir: Path)
              f"Command: `{table.meta['command']}` (from the repository root).", "",
              "| machine | |", "|---|---|"]
     lines += [f"| {k} | {v} |" for k, v in table.meta.items() if k != "command"]
-    lines += ["", "Every figure is the median of timed blocks; the machine may be shared with other work, "
-              "see the load averages.", "", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
+    lines += ["", ("Every figure is the median of timed blocks; the machine may be shared with other work, "
+                   "see the load averages."), "", "## Targets", "", "| target | measured | met |", "|---|---|---|"]
     lines += [f"| {a} | {b} | {c} |" + (f" {d}" if d else "") for a, b, c, d in summary]
     lines += ["", "## All rows", "",
               "| section | case | N | B | us/call | robot-steps/s | ns/robot-step | note |",

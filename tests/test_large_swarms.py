@@ -41,11 +41,11 @@ def run_both(config: AESFlockConfig, batch: int, steps: int, per_robot: bool, th
 @pytest.mark.parametrize(
     ("options", "batch", "steps", "per_robot", "threshold"),
     [
-        (dict(), 6, 120, False, None),  # serial, per-swarm fused pass
-        (dict(), 6, 60, True, 0),  # threads over swarms
-        (dict(n_robots=37, lattice="hex", sensing_noise=0.1, heading_noise=0.1, substeps=3), 4, 100, True, None),
-        (dict(n_robots=30, integrator="explicit", max_speed=0.05, max_turn_rate=0.2), 3, 100, False, None),
-        (dict(n_robots=9000, heading_noise=0.05), 2, 8, False, 0),  # threads split one swarm's robots
+        ({}, 6, 120, False, None),  # serial, per-swarm fused pass
+        ({}, 6, 60, True, 0),  # threads over swarms
+        ({"n_robots": 37, "lattice": "hex", "sensing_noise": 0.1, "heading_noise": 0.1, "substeps": 3}, 4, 100, True, None),
+        ({"n_robots": 30, "integrator": "explicit", "max_speed": 0.05, "max_turn_rate": 0.2}, 3, 100, False, None),
+        ({"n_robots": 9000, "heading_noise": 0.05}, 2, 8, False, 0),  # threads split one swarm's robots
     ],
 )
 def test_batched_driver_is_bitwise_the_core_step(options, batch, steps, per_robot, threshold) -> None:

@@ -7,20 +7,20 @@ import pytest
 
 torch = pytest.importorskip("torch", reason="the torch backend is optional; install torch to test it")
 
-from swarm_marl.config import AESFlockConfig  # noqa: E402
-from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state  # noqa: E402
-from swarm_marl.core.observations import centralised_image, local_observations_with_noise  # noqa: E402
-from swarm_marl.core.torch_backend import TorchCore  # noqa: E402
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state
+from swarm_marl.core.observations import centralised_image, local_observations_with_noise
+from swarm_marl.core.torch_backend import TorchCore
 
 # Rounding differences (torch's vectorised cos/sin and sums against libm and sequential loops) grow
 # about 100x per 100 steps while the swarm is disordered; 1e-9 bounds them over this horizon.
 TOL64 = 1e-9
 
 CASES = {
-    "noise_off": dict(n_robots=49),
-    "shared_noise": dict(n_robots=49, sensing_noise=0.1, heading_noise=0.1, substeps=2),
-    "hex_explicit_limits": dict(n_robots=40, lattice="hex", integrator="explicit", max_speed=0.05, max_turn_rate=0.3,
-                                heading_noise=0.05, image_channels=4),
+    "noise_off": {"n_robots": 49},
+    "shared_noise": {"n_robots": 49, "sensing_noise": 0.1, "heading_noise": 0.1, "substeps": 2},
+    "hex_explicit_limits": {"n_robots": 40, "lattice": "hex", "integrator": "explicit", "max_speed": 0.05, "max_turn_rate": 0.3,
+                                "heading_noise": 0.05, "image_channels": 4},
 }
 
 

@@ -22,11 +22,11 @@ TOL = 1e-12
 # Small swarms, noise on, short episodes (autoresets inside the horizon); one diverging setup so that
 # terminations interleave with truncations.
 CONFIGS = {
-    "noisy": dict(n_robots=25, sensing_noise=0.05, heading_noise=0.05, max_cycles=6),
-    "hex_explicit_substeps": dict(n_robots=30, lattice="hex", integrator="explicit", substeps=2, heading_noise=0.02,
-                                  preset="trpo", image_channels=4, max_cycles=5),
-    "diverging": dict(n_robots=16, v0=2.0, divergence_factor=1.5, max_cycles=9),
-    "default_n100": dict(max_cycles=4),
+    "noisy": {"n_robots": 25, "sensing_noise": 0.05, "heading_noise": 0.05, "max_cycles": 6},
+    "hex_explicit_substeps": {"n_robots": 30, "lattice": "hex", "integrator": "explicit", "substeps": 2, "heading_noise": 0.02,
+                                  "preset": "trpo", "image_channels": 4, "max_cycles": 5},
+    "diverging": {"n_robots": 16, "v0": 2.0, "divergence_factor": 1.5, "max_cycles": 9},
+    "default_n100": {"max_cycles": 4},
 }
 
 
@@ -168,7 +168,7 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_single_envs() -> None:
 
 @pytest.mark.parametrize("reward_mode", ["team", "local"])
 def test_robot_vec_env_equals_parallel_envs(reward_mode: str) -> None:
-    options = dict(n_robots=20, sensing_noise=0.1, heading_noise=0.05, max_cycles=4, reward_mode=reward_mode)
+    options = {"n_robots": 20, "sensing_noise": 0.1, "heading_noise": 0.05, "max_cycles": 4, "reward_mode": reward_mode}
     swarms, n = 3, 20
     ours = AESFlockRobotVecEnv(swarms, **options)
     assert ours.num_envs == swarms * n

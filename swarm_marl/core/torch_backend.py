@@ -123,7 +123,7 @@ class TorchCore:
                    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """Noise of one step drawn on the device: angles U[-pi, pi) and eps N(0, 1), (substeps, B, N)."""
         shape = (self.config.substeps, batch, self.lattice.n_robots)
-        kwargs = dict(generator=generator, device=self.device, dtype=self.dtype)
+        kwargs = {"generator": generator, "device": self.device, "dtype": self.dtype}
         angles = (torch.rand(shape, **kwargs) * (2.0 * math.pi) - math.pi) if self.config.sensing_noise > 0 else None
         eps = torch.randn(shape, **kwargs) if self.config.heading_noise > 0 else None
         return angles, eps

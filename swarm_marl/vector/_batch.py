@@ -320,4 +320,4 @@ def _checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int) -
     return array
 
 
-__all__ = ["BatchedSwarms", "REWARD_TERMS", "RNG_MODES", "swarm_seeds"]
+__all__ = ["REWARD_TERMS", "RNG_MODES", "BatchedSwarms", "swarm_seeds"]

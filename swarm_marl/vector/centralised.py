@@ -45,7 +45,7 @@ class AESFlockVectorEnv(VectorEnv):
     :class:`swarm_marl.config.AESFlockConfig` option.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012 - Gymnasium's form
 
     def __init__(
         self,

@@ -26,7 +26,6 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core import _kernels
 from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.vector._batch import BatchedSwarms
 
