@@ -426,3 +426,21 @@ def test_the_ray_executor_runs_the_same_sweep(tmp_path: Path, plugin_dir: Path) 
     here = pd.read_csv(tmp_path / "local" / "tiny" / "raw.csv").drop(columns="git_commit")
     pd.testing.assert_frame_equal(on_ray, here)
     assert (tmp_path / "ray" / "tiny" / "runs" / "plugin0" / "default" / "seed_0" / "policy" / "policy.json").is_file()
+
+
+def test_bench_lists_suites_and_dry_runs_without_running(
+    tmp_path: Path, plugin_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert main(["bench", "--list"]) == 0
+    listing = capsys.readouterr().out
+    assert all(name in listing for name in ("quick:", "paper:", "generalisation:"))
+    suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite())
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run", "--only", "seed=1"]) == 0
+    lines = capsys.readouterr().out.splitlines()
+    assert len(lines) == 6 and all(line.startswith("pending") for line in lines)
+    assert sum("(not selected)" in line for line in lines) == 3
+    assert not (tmp_path / "tiny").exists()
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--set", "eval_episode=3"]) == 2
+    assert "unknown key(s) ['eval_episode']" in capsys.readouterr().err
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run", "--only", "algorithm=nope"]) == 2
+    assert "matches no run" in capsys.readouterr().err

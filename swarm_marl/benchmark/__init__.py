@@ -25,7 +25,7 @@ from swarm_marl.benchmark.protocol import (
     evaluation_seeds,
     initial_states,
 )
-from swarm_marl.benchmark.report import build_report, marl_eval_export, summarise
+from swarm_marl.benchmark.report import build_report, marl_eval_export, suite_of, summarise
 from swarm_marl.benchmark.runs import CURVE_COLUMNS, RAW_COLUMNS, RunSpec, execute_run, plan_runs
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
 from swarm_marl.benchmark.suites import (
@@ -37,7 +37,7 @@ from swarm_marl.benchmark.suites import (
     load_suite,
     suite_from_mapping,
 )
-from swarm_marl.benchmark.sweep import SweepResult, run_sweep, suite_of
+from swarm_marl.benchmark.sweep import SweepResult, run_sweep
 
 __all__ = [
     "AlgorithmEntry",

@@ -23,6 +23,7 @@ Files (under ``results/<suite>/``):
 
 from __future__ import annotations
 
+import json
 import math
 import zlib
 from collections.abc import Sequence
@@ -44,7 +45,7 @@ from swarm_marl.benchmark.runs import (
     read_run_file,
 )
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
-from swarm_marl.benchmark.suites import Suite, thaw
+from swarm_marl.benchmark.suites import Suite, suite_from_mapping, thaw
 from swarm_marl.rollout import EPISODE_METRICS
 
 GROUP_KEYS = ["algorithm", "setting", "train", "scenario"]
@@ -89,6 +90,20 @@ HEADLINE_METRICS = {
     "diverged": "diverged",
 }
 MARL_EVAL_ENVIRONMENT = "aes_flock_v0"
+MANIFEST_FILE = "manifest.json"
+
+
+def read_manifest(root: str | Path) -> dict[str, Any]:
+    """The ``manifest.json`` of a results folder (see :mod:`swarm_marl.benchmark.sweep`)."""
+    file = Path(root) / MANIFEST_FILE
+    if not file.is_file():
+        raise FileNotFoundError(f"{file} does not exist: {root} holds no swarm-marl results")
+    return json.loads(file.read_text(encoding="utf-8"))
+
+
+def suite_of(root: str | Path) -> Suite:
+    """The suite recorded in a results folder's manifest."""
+    return suite_from_mapping(read_manifest(root)["suite"], f"{Path(root) / MANIFEST_FILE}")
 
 
 @dataclass
@@ -422,8 +437,6 @@ def build_report(
 ) -> Collected:
     """Rebuild every table and plot of ``root`` from its finished runs. ``suite`` defaults to the
     one in the manifest; pass ``lock=True`` when no sweep holds the folder's lock already."""
-    from swarm_marl.benchmark.sweep import suite_of
-
     root = Path(root)
     if lock:
         with SweepLock(root):

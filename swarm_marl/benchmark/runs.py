@@ -220,6 +220,13 @@ def select_runs(plan: Sequence[RunSpec], only: Mapping[str, Sequence[str]]) -> l
     def value(spec: RunSpec, key: str) -> str:
         return str({"algorithm": spec.label, "train": spec.train, "seed": spec.seed, "setting": spec.setting}[key])
 
+    for key, values in only.items():
+        known = sorted({value(spec, key) for spec in plan})
+        missing = sorted({str(v) for v in values} - set(known))
+        if missing:
+            raise ValueError(
+                f"--only {key}={','.join(missing)} matches no run of the suite; its {key} values are {known}"
+            )
     return [spec for spec in plan if all(value(spec, key) in {str(v) for v in values} for key, values in only.items())]
 
 

@@ -55,6 +55,7 @@ from typing import Any
 
 import tomllib
 
+from swarm_marl.benchmark.protocol import check_seeds_disjoint, evaluation_seeds
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
 
 #: A frozen mapping: sorted (key, value) pairs, values frozen recursively (lists become tuples,
@@ -157,8 +158,6 @@ class Suite:
     confidence: float = 0.95
 
     def __post_init__(self) -> None:
-        from swarm_marl.benchmark.protocol import check_seeds_disjoint, evaluation_seeds
-
         def fail(message: str) -> None:
             raise ValueError(f"suite {self.name!r}: {message}")
 
@@ -239,8 +238,6 @@ class Suite:
 
     @property
     def eval_seeds(self) -> tuple[int, ...]:
-        from swarm_marl.benchmark.protocol import evaluation_seeds
-
         return evaluation_seeds(self.eval_seed_base, self.eval_episodes)
 
     def algorithm(self, label: str) -> AlgorithmEntry:
@@ -490,8 +487,8 @@ BUILTIN_SUITES["quick"] = {
     "description": (
         "Smoke benchmark, a few minutes on 2 cores: every kind of algorithm once (the centralised DDPG and "
         "TRPO, the decentralised shared-parameter TD3 and PPO, the hand-tuned gains, the static-gain "
-        "search, random and constant actions) on tiny budgets (3 or 4 training episodes of 100 steps), "
-        "N = 16, 2 seeds, 2 evaluation episodes; evaluated at the training N, under sensing and heading "
+        "search, random and constant actions) on tiny budgets (8 training episodes of 100 steps), "
+        "N = 16, 2 seeds, 3 evaluation episodes; evaluated at the training N, under sensing and heading "
         "noise, and at N = 36, where the centralised policies do not apply. Its numbers show that the "
         "harness works, not how well anything learns."
     ),
@@ -501,19 +498,31 @@ BUILTIN_SUITES["quick"] = {
         {
             "label": "ddpg",
             "spec": "ddpg",
-            "episodes": 3,
+            "episodes": 8,
             "env": {"preset": "ddpg"},
             "hyperparameters": {"learning_starts": 100, "buffer_size": 10_000},
         },
         {
             "label": "trpo",
             "spec": "trpo",
-            "episodes": 4,
+            "episodes": 8,
             "env": {"preset": "trpo"},
-            "hyperparameters": {"batch_size": 200, "n_envs": 2},
+            "hyperparameters": {"batch_size": 200, "n_envs": 2, "value_batch_size": 100},
         },
-        {"label": "td3_shared", "spec": "td3_shared", "episodes": 3, "env": {"preset": "ddpg"}},
-        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 4, "env": {"preset": "trpo"}},
+        {
+            "label": "td3_shared",
+            "spec": "td3_shared",
+            "episodes": 8,
+            "env": {"preset": "ddpg"},
+            "hyperparameters": {"learning_starts": 100},
+        },
+        {
+            "label": "ppo_shared",
+            "spec": "ppo_shared",
+            "episodes": 8,
+            "env": {"preset": "trpo"},
+            "hyperparameters": {"n_steps": 100},
+        },
         {"label": "fixed_gains", "spec": "fixed_gains", "steps": 0, "hyperparameters": {"setting": "decentralised"}},
         {
             "label": "static_search",
@@ -531,7 +540,7 @@ BUILTIN_SUITES["quick"] = {
         {"name": "noisy", "env": {"sensing_noise": 0.05, "heading_noise": 0.02}},
         {"name": "n36", "env": {"n_robots": 36}},
     ],
-    "eval_episodes": 2,
+    "eval_episodes": 3,
     "snapshot_steps": [0, 50, 100],
     "bootstrap_reps": 2000,
 }

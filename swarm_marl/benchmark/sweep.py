@@ -36,6 +36,7 @@ from typing import Any
 from swarm_marl.benchmark.executors import Executor, run_all
 from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_text, remove_stale_temporaries
 from swarm_marl.benchmark.progress import SweepProgress
+from swarm_marl.benchmark.report import MANIFEST_FILE, build_report
 from swarm_marl.benchmark.runs import (
     RunOutcome,
     RunSpec,
@@ -45,9 +46,8 @@ from swarm_marl.benchmark.runs import (
     select_runs,
     store_run,
 )
-from swarm_marl.benchmark.suites import Suite, suite_from_mapping
+from swarm_marl.benchmark.suites import Suite
 
-MANIFEST_FILE = "manifest.json"
 FAILURES_DIR = "failures"
 
 
@@ -65,18 +65,6 @@ class SweepResult:
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def read_manifest(root: str | Path) -> dict[str, Any]:
-    file = Path(root) / MANIFEST_FILE
-    if not file.is_file():
-        raise FileNotFoundError(f"{file} does not exist: {root} holds no swarm-marl results")
-    return json.loads(file.read_text(encoding="utf-8"))
-
-
-def suite_of(root: str | Path) -> Suite:
-    """The suite recorded in a results folder's manifest."""
-    return suite_from_mapping(read_manifest(root)["suite"], f"{Path(root) / MANIFEST_FILE}")
 
 
 def _failure_file(root: Path, spec: RunSpec) -> Path:
@@ -190,7 +178,5 @@ def run_sweep(
             invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))
             write_manifest(root, suite, plan, invocation)
         if report:
-            from swarm_marl.benchmark.report import build_report
-
             build_report(root, suite, plan, quiet=quiet)
     return result
