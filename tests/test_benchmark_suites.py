@@ -147,6 +147,8 @@ def test_evaluation_seeds_must_avoid_every_seed_a_training_run_may_derive() -> N
     protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN + 1, 5))
     with pytest.raises(ValueError, match="overlap"):
         protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN, 5))
+    with pytest.raises(ValueError, match="2\\*\\*31"):
+        protocol.check_seeds_disjoint([0], protocol.evaluation_seeds(2**31 - 1, 2))
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_SUITES))

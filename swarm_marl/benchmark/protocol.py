@@ -1,9 +1,10 @@
 """The held-out evaluation protocol, the same for every method.
 
 * Evaluation episode e of a scenario starts from ``reset(seed=eval_seed_base + e)``. The seeds are
-  disjoint from every training seed and from the seeds an algorithm may derive from its run seed
+  disjoint from every training seed, from the seeds an algorithm may derive from its run seed
   (``seed + i`` for its i-th parallel env, as SB3's ``VecEnv.seed`` does, for i below
-  :data:`DERIVED_SEED_SPAN`): :func:`check_seeds_disjoint` refuses a suite where they could meet.
+  :data:`DERIVED_SEED_SPAN`) and from the bundled algorithms' training episode seeds (>= 2**31):
+  :func:`check_seeds_disjoint` refuses a suite where they could meet.
 * Every method gets the same initial states: they are drawn once per scenario from a reference env
   (:func:`initial_states`) and passed to each episode as ``reset(options={"positions", "headings"})``,
   so two methods' episodes start from identical robots whatever their env's setting or options.
@@ -44,8 +45,18 @@ def evaluation_seeds(base: int, episodes: int) -> tuple[int, ...]:
 def check_seeds_disjoint(train_seeds: Sequence[int], eval_seeds: Sequence[int]) -> None:
     """Raise ``ValueError`` if an evaluation seed could be a training env's seed.
 
-    A training run with seed s may reset its envs with seeds s .. s + DERIVED_SEED_SPAN - 1.
+    A training run with seed s may reset its envs with seeds s .. s + DERIVED_SEED_SPAN - 1, and the
+    bundled algorithms draw their training episodes' seeds from [2**31, 2**32)
+    (``swarm_marl.algorithms.references.TRAINING_SEED_BASE``), so evaluation seeds stay below 2**31.
     """
+    from swarm_marl.algorithms.references import TRAINING_SEED_BASE
+
+    too_high = [seed for seed in eval_seeds if seed >= TRAINING_SEED_BASE]
+    if too_high:
+        raise ValueError(
+            f"evaluation seeds {too_high[:3]} are >= 2**31, where the bundled algorithms draw their training "
+            f"episode seeds: keep eval_seed_base + eval_episodes below {TRAINING_SEED_BASE}"
+        )
     reserved = [(seed, seed + DERIVED_SEED_SPAN) for seed in train_seeds]
     clashes = sorted({e for e in eval_seeds for low, high in reserved if low <= e < high})
     if clashes:
