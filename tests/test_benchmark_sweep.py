@@ -323,7 +323,11 @@ def test_a_failing_run_is_recorded_and_retried(tmp_path: Path, plugin_dir: Path)
     assert result.failed == ["broken/default/seed_0"] and len(result.executed) == 3
     failure = tmp_path / "tiny" / "failures" / "broken__default__seed_0.txt"
     assert "ValueError" in failure.read_text()
-    assert "Runs finished: **3 of 4**" in (tmp_path / "tiny" / "summary.md").read_text()
+    markdown = (tmp_path / "tiny" / "summary.md").read_text()
+    assert (
+        "Runs finished: **3 of 4**" in markdown
+        and "last attempt (tracebacks in `failures/`): broken/default/seed_0" in markdown
+    )
 
 
 # ----------------------------------------------------------------------------- resume after a kill

@@ -41,6 +41,7 @@ from swarm_marl.benchmark.runs import (
     EVAL_FILE,
     RAW_COLUMNS,
     RunSpec,
+    failure_file,
     plan_runs,
     read_run_file,
 )
@@ -112,6 +113,8 @@ class Collected:
 
     finished: list[tuple[RunSpec, dict[str, Any]]] = field(default_factory=list)
     pending: list[str] = field(default_factory=list)
+    failed: list[str] = field(default_factory=list)
+    """Pending runs whose last attempt failed (traceback in ``failures/``)."""
     raw: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=list(RAW_COLUMNS)))
     curves: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=list(CURVE_COLUMNS)))
     runtime: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=RUNTIME_COLUMNS))
@@ -125,6 +128,8 @@ def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
         record = read_run_file(root / spec.path)
         if record is None or record.get("fingerprint") != spec.fingerprint:
             collected.pending.append(spec.run_id)
+            if failure_file(root, spec).is_file():
+                collected.failed.append(spec.run_id)
             continue
         collected.finished.append((spec, record))
         raws.append(pd.read_csv(root / spec.path / EVAL_FILE))
@@ -245,7 +250,12 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
             if collected.pending
             else ""
         )
-        + ".",
+        + "."
+        + (
+            f" Failed at their last attempt (tracebacks in `failures/`): {', '.join(collected.failed)}."
+            if collected.failed
+            else ""
+        ),
         f"swarm_marl {', '.join(versions) or '–'}; git commit(s) {', '.join(f'`{c}`' for c in commits) or '–'}.",
         "",
         f"Protocol: each trained policy is evaluated for {suite.eval_episodes} episodes per scenario, from "

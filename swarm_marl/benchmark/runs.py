@@ -82,6 +82,7 @@ EVAL_FILE = "eval.csv"
 CURVE_FILE = "curve.csv"
 TRACES_FILE = "traces.npz"
 POLICY_DIR = "policy"
+FAILURES_DIR = "failures"
 RUN_FORMAT = 1
 
 RunStatus = Literal["finished", "pending", "stale"]
@@ -228,6 +229,11 @@ def select_runs(plan: Sequence[RunSpec], only: Mapping[str, Sequence[str]]) -> l
                 f"--only {key}={','.join(missing)} matches no run of the suite; its {key} values are {known}"
             )
     return [spec for spec in plan if all(value(spec, key) in {str(v) for v in values} for key, values in only.items())]
+
+
+def failure_file(root: Path, spec: RunSpec) -> Path:
+    """Where the traceback of ``spec``'s last failed attempt is kept (removed when it succeeds)."""
+    return root / FAILURES_DIR / f"{spec.label}__{spec.train}__seed_{spec.seed}.txt"
 
 
 def read_run_file(run_dir: Path) -> dict[str, Any] | None:

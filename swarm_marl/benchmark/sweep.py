@@ -40,6 +40,7 @@ from swarm_marl.benchmark.report import MANIFEST_FILE, build_report
 from swarm_marl.benchmark.runs import (
     RunOutcome,
     RunSpec,
+    failure_file,
     plan_runs,
     provenance_now,
     run_status,
@@ -47,8 +48,6 @@ from swarm_marl.benchmark.runs import (
     store_run,
 )
 from swarm_marl.benchmark.suites import Suite
-
-FAILURES_DIR = "failures"
 
 
 @dataclass
@@ -65,10 +64,6 @@ class SweepResult:
 
 def _now() -> str:
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
-
-
-def _failure_file(root: Path, spec: RunSpec) -> Path:
-    return root / FAILURES_DIR / f"{spec.label}__{spec.train}__seed_{spec.seed}.txt"
 
 
 def write_manifest(root: Path, suite: Suite, plan: Sequence[RunSpec], invocation: Mapping[str, Any]) -> None:
@@ -153,7 +148,7 @@ def run_sweep(
             progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
 
         def on_outcome(spec: RunSpec, outcome: RunOutcome) -> None:
-            failure = _failure_file(root, spec)
+            failure = failure_file(root, spec)
             if outcome.error is None:
                 store_run(root, spec, outcome, provenance)
                 if failure.exists():
