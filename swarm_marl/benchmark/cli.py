@@ -368,8 +368,12 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command_name == "bench" and argv is not None:
         args.command = ["swarm-marl", *argv]
+    from swarm_marl.benchmark.runs import single_thread
+
     try:
-        return int(args.handler(args))
+        # torch on one thread, as in the sweep's runs: several times faster for these small nets.
+        with single_thread():
+            return int(args.handler(args))
     except (ValueError, TypeError, LookupError, FileNotFoundError, ImportError, RuntimeError) as error:
         # Configuration mistakes (unknown suite key, bad option, unknown algorithm, busy folder) read
         # best as one line; SWARM_MARL_TRACEBACK=1 shows where they came from.
