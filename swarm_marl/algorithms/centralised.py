@@ -1,0 +1,364 @@
+"""The paper's centralised learners: DDPG (SB3) and TRPO (sb3-contrib) on ``swarm_marl/AESFlock-v0``.
+
+Both see the whole swarm as a (3, side, side) float image and choose one normalised (k, beta, alpha)
+in [0, 1]^3 for every robot. The networks are the paper's (see :mod:`swarm_marl.algorithms.networks`):
+conv 3x3 (8 channels) -> conv 2x2 (16 channels) -> flatten -> FC 200 -> FC 200 -> output, ReLU.
+SB3's image assumptions do not apply: the observation is a float32 Box (SB3 treats only uint8
+boxes as images), ``normalize_images=False`` is passed anyway, and the features extractor is
+:class:`~swarm_marl.algorithms.networks.PaperCNN`, not NatureCNN (whose 8x8 stride-4 filter does
+not fit a 10 x 10 image). SB3 advises [-1, 1] action boxes and larger images; the paper's spaces
+are kept as they are.
+
+Choices where the paper is silent or contradicts itself (each is a field below, so it can be changed):
+
+* DDPG momentum 0.5: the paper states 0.3 "in both actor and critic networks unless stated
+  otherwise" and then, in the DDPG paragraph, 0.5 "for both actor and critic networks in DDPG";
+  the specific statement is the "stated otherwise".
+* DDPG batch normalisation off: the image is already z-scored per channel at every step (what
+  batch norm on the input buys in the DDPG paper, whose inputs had mixed units); with batches of 32
+  it makes the actor's training-mode output depend on the batch and differ from its eval-mode
+  output, and it measured about 20% slower per update here. ``batch_norm=True`` adds BatchNorm2d
+  after both convolutions.
+* DDPG exploration: Ornstein-Uhlenbeck noise with the DDPG paper's theta = 0.15, sigma = 0.2 and
+  unit time step, added in SB3's [-1, 1] action scale (stationary std 0.38 there, 0.19 in [0, 1]
+  units; correlation time about 7 steps) and reset at each episode; the first ``learning_starts``
+  steps use uniform random actions (SB3's warm-up).
+* DDPG output: SB3's tanh rescaled to the box, a = (tanh(z) + 1) / 2 = sigmoid(2 z).
+* DDPG replay buffer: the whole default budget (100 000 transitions); the paper gives no size.
+* TRPO mean: sigmoid-bounded (:class:`~swarm_marl.algorithms.networks.SigmoidGaussianPolicy`) and
+  initial log-std log(0.2), so that about 1% of the first actions land on the box bounds instead
+  of the ~62% that SB3's unbounded mean with log-std 0 gives (see the README for the measurement).
+* TRPO's value function has its own copy of the features extractor (``share_features_extractor=
+  False``), so that the value fit and its L2 penalty do not move the policy outside the KL step.
+  L2 1e-3: Adam ``weight_decay`` on the value function's parameters only (the actor's parameters
+  have no gradient during the value steps), i.e. the penalty (1e-3 / 2) ||theta_v||^2.
+
+Speed (see ``benchmarks/training_speed.py``): torch runs on one thread; DDPG uses SB3's update
+with less overhead (:class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`, same
+parameters); TRPO steps ``n_envs`` swarms in parallel with ``n_steps = batch_size // n_envs``, so
+each update still uses a batch of 512 transitions.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from dataclasses import dataclass
+from pathlib import Path
+from typing import ClassVar, Literal
+
+import numpy as np
+import torch as th
+from gymnasium import spaces
+from sb3_contrib import TRPO
+from stable_baselines3 import DDPG
+from stable_baselines3.common.noise import (
+    ActionNoise,
+    NormalActionNoise,
+    OrnsteinUhlenbeckActionNoise,
+    VectorizedActionNoise,
+)
+from stable_baselines3.common.policies import BasePolicy
+from stable_baselines3.common.vec_env import DummyVecEnv
+from torch import nn
+
+from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
+from swarm_marl.algorithms.registry import algorithm_spec
+from swarm_marl.algorithms.sb3_common import (
+    EpisodeRecorder,
+    GaussianFisherTRPOMixin,
+    LeanTD3TrainMixin,
+    PolicySpec,
+    SB3Policy,
+    as_int_tuple,
+    check_positive,
+    checked_budget,
+    constant_schedule,
+    load_sb3_policy,
+    run_learner,
+    seed_training_envs,
+    torch_threads,
+    training_env_options,
+)
+
+NoiseKind = Literal["ou", "normal", "none"]
+
+
+class LeanDDPG(LeanTD3TrainMixin, DDPG):
+    """SB3's DDPG with :class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`'s update."""
+
+
+class FisherTRPO(GaussianFisherTRPOMixin, TRPO):
+    """sb3-contrib's TRPO with :class:`~swarm_marl.algorithms.sb3_common.GaussianFisherTRPOMixin`'s curvature."""
+
+
+def _centralised_vec_env(env_factory: EnvFactory, n_envs: int) -> EpisodeRecorder:
+    """``n_envs`` envs from the factory in a DummyVecEnv (stepped in turn, in this process)."""
+    return EpisodeRecorder(DummyVecEnv([env_factory] * n_envs))
+
+
+# ------------------------------------------------------------------------------------- DDPG
+@dataclass(frozen=True)
+class PaperDDPG:
+    """The paper's centralised DDPG: SB3 DDPG with the paper's networks and SGD with momentum."""
+
+    name: ClassVar[str] = "ddpg"
+    setting: ClassVar[Setting] = "centralised"
+    #: The paper's budget: 100 episodes of 1000 steps.
+    default_total_steps: ClassVar[int] = 100_000
+
+    channels: tuple[int, int] = (8, 8)
+    """Output channels of the 3x3 and the 2x2 convolution (the paper gives none)."""
+    hidden: tuple[int, int] = (200, 200)
+    """Widths of the two fully connected layers of the actor and of the critic."""
+    batch_norm: bool = False
+    """BatchNorm2d after each convolution (the paper mentions batch norm; off, see the module doc)."""
+    learning_rate: float = 1e-3
+    """SGD learning rate of actor and critic."""
+    momentum: float = 0.5
+    """SGD momentum of actor and critic (the paper says 0.5 for DDPG, 0.3 elsewhere)."""
+    batch_size: int = 32
+    """Minibatch size of each gradient step."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.001
+    """Soft target-update coefficient."""
+    buffer_size: int = 100_000
+    """Replay buffer capacity in transitions (capped at the run's budget)."""
+    learning_starts: int = 1000
+    """Steps of uniform random actions before the first update."""
+    noise: NoiseKind = "ou"
+    """Exploration noise: "ou" (Ornstein-Uhlenbeck), "normal" (i.i.d. Gaussian) or "none"."""
+    noise_sigma: float = 0.2
+    """Noise scale in SB3's [-1, 1] action units (half of it in the env's [0, 1] units)."""
+    noise_theta: float = 0.15
+    """Mean-reversion rate of the OU noise per step (time step 1)."""
+    train_freq: int = 1
+    """Environment steps (per env) between update phases."""
+    gradient_steps: int = 1
+    """Gradient steps per update phase; train_freq * n_envs / gradient_steps = 1 is the paper's one update per step."""
+    n_envs: int = 1
+    """Swarms stepped in parallel."""
+    torch_threads: int = 1
+    """torch intra-op threads during training (1 was fastest for these networks here)."""
+
+    def __post_init__(self) -> None:
+        as_int_tuple(self, "channels", "hidden")
+        check_positive(
+            self,
+            "learning_rate",
+            "batch_size",
+            "gamma",
+            "tau",
+            "buffer_size",
+            "train_freq",
+            "gradient_steps",
+            "n_envs",
+            "torch_threads",
+        )
+        if not 0 <= self.momentum < 1:
+            raise ValueError(f"momentum={self.momentum!r} is invalid: expected a number in [0, 1)")
+        if self.noise not in ("ou", "normal", "none"):
+            raise ValueError(f"noise={self.noise!r} is invalid: expected 'ou', 'normal' or 'none'")
+
+    def policy_spec(self) -> PolicySpec:
+        """SB3 policy class and keyword arguments (the same for training and for loading)."""
+        return PaperTD3Policy, {
+            "net_arch": list(self.hidden),
+            "activation_fn": nn.ReLU,
+            "features_extractor_class": PaperCNN,
+            "features_extractor_kwargs": {"channels": self.channels, "batch_norm": self.batch_norm},
+            "normalize_images": False,
+            "optimizer_class": th.optim.SGD,
+            # foreach: one fused update over all tensors, the same arithmetic as the per-tensor loop.
+            "optimizer_kwargs": {"momentum": self.momentum, "foreach": True},
+            "n_critics": 1,
+            "share_features_extractor": False,
+        }
+
+    def action_noise(self, n_envs: int) -> ActionNoise | None:
+        """The exploration noise, one independent process per parallel env."""
+        if self.noise == "none":
+            return None
+        zeros, sigma = np.zeros(3), np.full(3, self.noise_sigma)
+        if self.noise == "ou":
+            base: ActionNoise = OrnsteinUhlenbeckActionNoise(zeros, sigma, theta=self.noise_theta, dt=1.0)
+        else:
+            base = NormalActionNoise(zeros, sigma)
+        return base if n_envs == 1 else VectorizedActionNoise(base, n_envs)
+
+    def train(
+        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
+    ) -> SB3Policy:
+        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
+        checked_budget(total_steps, seed)
+        env_options = training_env_options(env_factory, self.setting)
+        with torch_threads(self.torch_threads):
+            recorder = _centralised_vec_env(env_factory, self.n_envs)
+            policy_class, policy_kwargs = self.policy_spec()
+            model = LeanDDPG(
+                policy_class,
+                recorder,
+                learning_rate=self.learning_rate,
+                buffer_size=max(self.batch_size, min(self.buffer_size, total_steps)),
+                learning_starts=self.learning_starts,
+                batch_size=self.batch_size,
+                tau=self.tau,
+                gamma=self.gamma,
+                train_freq=self.train_freq,
+                gradient_steps=self.gradient_steps,
+                action_noise=self.action_noise(self.n_envs),
+                policy_kwargs=policy_kwargs,
+                seed=int(seed),
+                device="cpu",
+            )
+            seed_training_envs(recorder, seed)
+            run_learner(model, recorder, total_steps, callback)
+        return SB3Policy(
+            model.policy,
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),
+            env_options=env_options,
+            model=model,
+        )
+
+    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
+        policy_class, policy_kwargs = self.policy_spec()
+        return policy_class(observation_space, action_space, constant_schedule(self.learning_rate), **policy_kwargs)
+
+    def load_policy(self, path: str | Path) -> SB3Policy:
+        """Load a policy saved by a PaperDDPG policy's ``save`` (tensors only, no pickle)."""
+        return load_sb3_policy(self, path, self.build_policy)
+
+
+# ------------------------------------------------------------------------------------- TRPO
+@dataclass(frozen=True)
+class PaperTRPO:
+    """The paper's centralised TRPO: sb3-contrib TRPO, sigmoid-bounded Gaussian, the paper's CNN."""
+
+    name: ClassVar[str] = "trpo"
+    setting: ClassVar[Setting] = "centralised"
+    #: The paper's budget: 270 episodes of 1000 steps.
+    default_total_steps: ClassVar[int] = 270_000
+
+    channels: tuple[int, int] = (8, 8)
+    """Output channels of the 3x3 and the 2x2 convolution (the paper gives none)."""
+    hidden: tuple[int, int] = (200, 200)
+    """Widths of the two fully connected layers of the policy and of the value function."""
+    gamma: float = 0.995
+    """Discount factor."""
+    gae_lambda: float = 0.97
+    """GAE lambda."""
+    max_kl: float = 0.01
+    """Maximum mean KL divergence between the old and new joint (3-D) action distributions per update."""
+    batch_size: int = 512
+    """Transitions per policy update, over all parallel envs (n_steps * n_envs)."""
+    n_envs: int = 8
+    """Swarms stepped in parallel; must divide batch_size."""
+    value_l2: float = 1e-3
+    """L2 penalty value_l2 * ||theta_v||^2 added to the value loss (Adam weight_decay = 2 * value_l2)."""
+    value_learning_rate: float = 1e-3
+    """Adam learning rate of the value function."""
+    value_epochs: int = 10
+    """Passes over the batch to fit the value function after each policy update."""
+    value_batch_size: int = 128
+    """Minibatch size of the value-function fit."""
+    cg_max_steps: int = 10
+    """Conjugate-gradient iterations for the natural-gradient direction."""
+    cg_damping: float = 0.1
+    """Damping added to the Fisher-vector product."""
+    line_search_max_iter: int = 10
+    """Backtracking steps of the line search."""
+    normalize_advantage: bool = True
+    """Standardise advantages within each batch."""
+    sigmoid_mean: bool = True
+    """Bound the Gaussian mean with a sigmoid (the paper's output); False: SB3's linear mean."""
+    log_std_init: float = -1.6
+    """Initial log standard deviation of the Gaussian (std 0.2 in [0, 1] action units)."""
+    torch_threads: int = 1
+    """torch intra-op threads during training."""
+
+    def __post_init__(self) -> None:
+        as_int_tuple(self, "channels", "hidden")
+        check_positive(
+            self,
+            "gamma",
+            "max_kl",
+            "batch_size",
+            "n_envs",
+            "value_learning_rate",
+            "value_epochs",
+            "value_batch_size",
+            "cg_max_steps",
+            "line_search_max_iter",
+            "torch_threads",
+        )
+        if self.batch_size % self.n_envs:
+            raise ValueError(f"n_envs={self.n_envs} must divide batch_size={self.batch_size}")
+        if not 0 <= self.gae_lambda <= 1:
+            raise ValueError(f"gae_lambda={self.gae_lambda!r} is invalid: expected a number in [0, 1]")
+
+    def policy_spec(self) -> PolicySpec:
+        """SB3 policy class and keyword arguments (the same for training and for loading)."""
+        return SigmoidGaussianPolicy, {
+            "sigmoid_mean": self.sigmoid_mean,
+            "net_arch": {"pi": list(self.hidden), "vf": list(self.hidden)},
+            "activation_fn": nn.ReLU,
+            "features_extractor_class": PaperCNN,
+            "features_extractor_kwargs": {"channels": self.channels},
+            "normalize_images": False,
+            "share_features_extractor": False,
+            "log_std_init": self.log_std_init,
+            "optimizer_kwargs": {"weight_decay": 2.0 * self.value_l2},
+        }
+
+    def train(
+        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
+    ) -> SB3Policy:
+        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
+        checked_budget(total_steps, seed)
+        env_options = training_env_options(env_factory, self.setting)
+        with torch_threads(self.torch_threads):
+            recorder = _centralised_vec_env(env_factory, self.n_envs)
+            policy_class, policy_kwargs = self.policy_spec()
+            model = FisherTRPO(
+                policy_class,
+                recorder,
+                learning_rate=self.value_learning_rate,
+                n_steps=self.batch_size // self.n_envs,
+                batch_size=self.value_batch_size,
+                gamma=self.gamma,
+                gae_lambda=self.gae_lambda,
+                cg_max_steps=self.cg_max_steps,
+                cg_damping=self.cg_damping,
+                line_search_max_iter=self.line_search_max_iter,
+                n_critic_updates=self.value_epochs,
+                normalize_advantage=self.normalize_advantage,
+                # sb3-contrib averages the KL over the action dimensions too; the paper's max KL
+                # (like the TRPO code its settings come from) bounds the KL of the joint distribution.
+                target_kl=self.max_kl / recorder.action_space.shape[0],
+                policy_kwargs=policy_kwargs,
+                seed=int(seed),
+                device="cpu",
+            )
+            seed_training_envs(recorder, seed)
+            run_learner(model, recorder, total_steps, callback)
+        return SB3Policy(
+            model.policy,
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),
+            env_options=env_options,
+            model=model,
+        )
+
+    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
+        policy_class, policy_kwargs = self.policy_spec()
+        return policy_class(
+            observation_space, action_space, constant_schedule(self.value_learning_rate), **policy_kwargs
+        )
+
+    def load_policy(self, path: str | Path) -> SB3Policy:
+        """Load a policy saved by a PaperTRPO policy's ``save`` (tensors only, no pickle)."""
+        return load_sb3_policy(self, path, self.build_policy)
