@@ -1,0 +1,90 @@
+"""Parameter-shared PPO on the per-robot AES flocking task (SuperSuit -> SB3), as one readable script (CleanRL style).
+
+    python baselines/ppo_shared.py                          # N=100, 100 x 1000 steps, as centralised DDPG
+    python baselines/ppo_shared.py --total-steps 2000 --n-robots 25 --max-cycles 200
+    python baselines/ppo_shared.py --help                   # every flag, with its default
+
+Flow: build the env factory -> train :class:`swarm_marl.algorithms.decentralised.SharedPPO` (SB3 PPO,
+one network shared by all robots, through the SuperSuit adapter; all hyperparameters are flags) -> evaluate the deterministic
+policy with :func:`swarm_marl.rollout.run_episode` on held-out initial states -> save the policy,
+the learning curve and the evaluation under ``--output-dir``.
+
+Seeds: ``--seed`` seeds torch, numpy and Python's ``random`` (SB3's ``set_random_seed``, inside
+``train``) and, through ``references.training_seeds``, the training envs (all >= 2**31). The
+evaluation seeds ``--eval-seed + k`` lie below 2**31, so they are never training states.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import asdict, dataclass
+from pathlib import Path
+
+from _cli import PrintingCallback, command_line, parse_args, write_learning_curve
+
+from swarm_marl import aes_flock_v0
+from swarm_marl.algorithms.decentralised import SharedPPO
+from swarm_marl.rollout import run_episode
+
+
+@dataclass
+class Args:
+    seed: int = 0
+    """seed of the run (torch, numpy, and the training envs' seeds derived from it)"""
+    total_steps: int = SharedPPO.default_total_steps
+    """training budget in environment steps (control steps of the swarm)"""
+    n_robots: int = 100
+    """number of robots N"""
+    max_cycles: int = 1000
+    """control steps per episode"""
+    preset: str = "ddpg"
+    """action bounds and reward weights: "ddpg" or "trpo"."""
+    eval_seed: int = 1_000_000
+    """first held-out evaluation seed (below 2**31, so never a training seed)"""
+    eval_episodes: int = 3
+    """evaluation episodes, seeds eval_seed, eval_seed + 1, ..."""
+    output_dir: str = "runs/ppo_shared"
+    """where the policy, learning_curve.csv and evaluation.json are written"""
+    print_every: int = 1
+    """print every n-th training episode"""
+
+
+def main(argv: list[str] | None = None) -> dict:
+    args, algorithm = parse_args(Args, SharedPPO, argv, description=__doc__.splitlines()[0])
+    env_options = {"n_robots": args.n_robots, "max_cycles": args.max_cycles, "preset": args.preset}
+    output = Path(args.output_dir)
+
+    # 1. The env factory: the learner builds its training envs from it.
+    def make_env() -> aes_flock_v0.AESFlockEnv:
+        return aes_flock_v0.parallel_env(**env_options)
+
+    # 2. Train through the plug-in API (what the benchmark harness does too).
+    callback = PrintingCallback(args.print_every)
+    policy = algorithm.train(make_env, args.total_steps, args.seed, callback)
+
+    # 3. Evaluate the deterministic policy on held-out initial states (every robot acts from its own observation).
+    results = [run_episode(policy, env_options, seed=args.eval_seed + k).metrics for k in range(args.eval_episodes)]
+    for k, metrics in enumerate(results):
+        print(
+            f"eval seed {args.eval_seed + k}: return {metrics['return']:.3f}  final psi {metrics['final_polarisation']:.3f}  "
+            f"final F {metrics['final_mean_force']:.4f}  F(k=1) {metrics['final_mean_force_unit']:.4f}",
+            flush=True,
+        )
+
+    # 4. Save: the policy (policy.json + weights.pt, no pickle), the curve, the evaluation.
+    policy.save(output / "policy")
+    write_learning_curve(callback.records, output / "learning_curve.csv")
+    summary = {
+        "command": command_line(),
+        "args": asdict(args),
+        "hyperparameters": asdict(algorithm),
+        "env_options": env_options,
+        "evaluation": results,
+    }
+    (output / "evaluation.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    print(f"saved to {output}", flush=True)
+    return summary
+
+
+if __name__ == "__main__":
+    main()
