@@ -273,21 +273,38 @@ def radius_of_gyration(positions):
 
 
 @njit(**_JIT)
+def _divergence_of(positions, headings, b, radius_limit):
+    """(diverged, finite) for swarm b: diverged when a coordinate or heading is not finite, or when
+    the radius of gyration exceeds ``radius_limit``."""
+    finite = True
+    for i in range(positions.shape[1]):
+        if not (math.isfinite(positions[b, i, 0]) and math.isfinite(positions[b, i, 1]) and math.isfinite(headings[b, i])):
+            finite = False
+            break
+    return not (finite and _radius_of_gyration_of(positions, b) <= radius_limit), finite
+
+
+@njit(**_JIT)
 def diverged(positions, headings, radius_limit):
     """(B,) bool: any non-finite coordinate or heading, or a radius of gyration above the limit."""
     out = np.empty(positions.shape[0], dtype=np.bool_)
     for b in range(positions.shape[0]):
-        finite = True
-        for i in range(positions.shape[1]):
-            if not (math.isfinite(positions[b, i, 0]) and math.isfinite(positions[b, i, 1]) and math.isfinite(headings[b, i])):
-                finite = False
-                break
-        out[b] = not (finite and _radius_of_gyration_of(positions, b) <= radius_limit)
+        out[b] = _divergence_of(positions, headings, b, radius_limit)[0]
     return out
 
 
 #: Columns of :func:`swarm_summary`.
 SUMMARY_COLUMNS = ("polarisation", "mean_force", "mean_force_unit", "mean_abs_strain", "radius_of_gyration")
+
+
+@njit(**_JIT)
+def _summary_into(out, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths):
+    """out[b, :5] = the metrics of SUMMARY_COLUMNS of swarm b; ``unit`` is a (B, 1) array of ones."""
+    out[b, 0] = _polarisation_of(headings, b)
+    out[b, 1] = _mean_force_of(unit_forces, stiffness, b)
+    out[b, 2] = _mean_force_of(unit_forces, unit, b)
+    out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
+    out[b, 4] = _radius_of_gyration_of(positions, b)
 
 
 @njit(**_JIT)
@@ -297,12 +314,46 @@ def swarm_summary(positions, headings, unit_forces, stiffness, bonds, rest_lengt
     out = np.empty((batch, 5))
     unit = np.ones((batch, 1))
     for b in range(batch):
-        out[b, 0] = _polarisation_of(headings, b)
-        out[b, 1] = _mean_force_of(unit_forces, stiffness, b)
-        out[b, 2] = _mean_force_of(unit_forces, unit, b)
-        out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
-        out[b, 4] = _radius_of_gyration_of(positions, b)
+        _summary_into(out, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths)
     return out
+
+
+# ------------------------------------------------------------------------------------ rewards
+#: Rewards handed to learners are clipped into [-REWARD_BOUND, REWARD_BOUND] (NaN -> -REWARD_BOUND).
+REWARD_BOUND = 1.0e6
+
+
+@njit(**_JIT)
+def _reward_terms(force, previous_force, alignment, mean_action, w_force, w_polarisation, w_force_change, w_action):
+    """The weighted terms of -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a) and their total.
+
+    Pure arithmetic: compiled here for the envs' fused step, and evaluated elementwise on floats or
+    numpy arrays as ``_reward_terms.py_func`` by ``swarm_marl.core.rewards.reward_terms``, so the
+    formula is written once.
+    """
+    force_term = -w_force * force
+    polarisation_term = w_polarisation * alignment
+    change_term = w_force_change * (previous_force - force)
+    action_term = w_action * mean_action
+    return force_term, polarisation_term, change_term, action_term, force_term + polarisation_term + change_term + action_term
+
+
+@njit(**_JIT)
+def _bounded_reward(value):
+    """One reward clipped into [-REWARD_BOUND, REWARD_BOUND]; NaN -> -REWARD_BOUND, +-inf -> +-REWARD_BOUND."""
+    if math.isnan(value):
+        return -REWARD_BOUND
+    return min(max(value, -REWARD_BOUND), REWARD_BOUND)
+
+
+@njit(**_JIT)
+def bounded_rewards(values):
+    """A new array of :func:`_bounded_reward` applied elementwise (values float64, any shape)."""
+    flat = values.ravel()
+    out = np.empty(flat.shape[0])
+    for index in range(flat.shape[0]):
+        out[index] = _bounded_reward(flat[index])
+    return out.reshape(values.shape)
 
 
 # ------------------------------------------------------------------------------- observations
@@ -390,7 +441,8 @@ def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot
 
 
 @njit(**_JIT)
-def _unit_headings(headings):
+def unit_headings(headings):
+    """(B, N, 2): cos and sin of every heading."""
     out = np.empty(headings.shape + (2,))
     for b in range(headings.shape[0]):
         for i in range(headings.shape[1]):
@@ -400,20 +452,19 @@ def _unit_headings(headings):
 
 
 @njit(**_JIT)
-def local_observations_serial(positions, headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                              noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+    """All robots' observations given the (B, N, 2) cos/sin of the headings (e.g. the batched driver's cache)."""
     n = positions.shape[1]
-    unit_headings = _unit_headings(headings)
     for index in range(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
                        noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)
 
 
 @njit(parallel=True, **_JIT)
-def local_observations_parallel(positions, headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                                noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
+                     noise_scale, position_bound, strain_low, strain_high, force_bound, out):
     n = positions.shape[1]
-    unit_headings = _unit_headings(headings)
     for index in prange(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
                        noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)

@@ -73,18 +73,23 @@ def local_observations_with_noise(
     lattice: Lattice,
     noise_scale: float,
     noise_angles: np.ndarray | None,
+    unit_headings: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`local_observations` with its random draw given: ``noise_angles`` (B, N) or None when off.
 
-    For callers that draw each swarm's noise from its own generator (``swarm_marl.vector``).
+    For callers that draw each swarm's noise from its own generator (the batched episode engine).
+    ``unit_headings`` (B, N, 2), optional: cos and sin of ``headings`` when the caller keeps them
+    (the batched driver's cache; bitwise the same values), so they are not computed again.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
+    if unit_headings is None:
+        unit_headings = _kernels.unit_headings(headings)
     out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
     big = batch * n >= _kernels.PARALLEL_THRESHOLD
-    kernel = _kernels.local_observations_parallel if big else _kernels.local_observations_serial
-    kernel(positions, headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
+    kernel = _kernels.observe_parallel if big else _kernels.observe_serial
+    kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
            lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
            STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out)
     return out
