@@ -1,8 +1,9 @@
-"""One swarm's episode, shared by the per-robot and the centralised environment.
+"""One swarm's episode for the single envs: the episode engine with B = 1, in Python scalars.
 
-This holds what both env classes need around the pure core: the current state, the step count, the
-gains applied last, the previous step's force (for the reward's force-change term), input checks,
-and the divergence rule. The env classes only translate to and from their APIs.
+All episode rules (reset options, action checks and clipping, step, divergence, reward, truncation)
+live in :class:`swarm_marl.envs._engine.BatchedSwarms`; :class:`SwarmEpisode` holds one with a
+single swarm, hands it the env's own generator, and turns its rows into the single envs' infos
+(Python floats, ints and bools).
 """
 
 from __future__ import annotations
@@ -16,9 +17,10 @@ from gymnasium.error import ResetNeeded
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
-from swarm_marl.core.lattice import Lattice, build_lattice
-from swarm_marl.core.observations import centralised_image
-from swarm_marl.core.rewards import bounded_reward, local_alignment, reward_terms
+from swarm_marl.core.lattice import Lattice
+from swarm_marl.envs._engine import REWARD_KEYS, BatchedSwarms, checked_option
+
+_SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 
 
 @dataclass(frozen=True)
@@ -26,9 +28,9 @@ class StepOutcome:
     """What one control step produced, for one swarm."""
 
     team_reward: dict[str, Any]
-    """The weighted reward terms and their ``"total"``."""
+    """The weighted reward terms and their bounded ``"total"``."""
     local_reward: np.ndarray | None
-    """(N,) per-robot rewards when requested, else None."""
+    """(N,) bounded per-robot rewards when requested, else None."""
     terminated: bool
     truncated: bool
     info: dict[str, Any]
@@ -41,147 +43,104 @@ def readonly(array: np.ndarray) -> np.ndarray:
 
 
 class SwarmEpisode:
-    """The mutable part of one environment: a batch-of-one swarm state and its bookkeeping."""
+    """The mutable part of one environment: the engine with one swarm."""
 
-    def __init__(self, config: AESFlockConfig) -> None:
+    def __init__(self, config: AESFlockConfig, per_robot_gains: bool, action_names: Sequence[str]) -> None:
         self.config = config
-        self.lattice: Lattice = build_lattice(config)
-        self.state: dynamics.SwarmState | None = None
-        self.steps = 0
-        self.ended = False
-        self.stiffness = np.ones((1, 1))  # k applied last, (1, 1) or (1, N); unit before the first step
-        self.previous_force = 0.0
-        self.previous_robot_force = np.zeros(config.n_robots)
+        self.engine = BatchedSwarms(config, 1, per_robot_gains=per_robot_gains, action_names=action_names)
+
+    @property
+    def lattice(self) -> Lattice:
+        return self.engine.lattice
+
+    @property
+    def stiffness(self) -> np.ndarray:
+        """The k applied last, (1, 1) or (1, N); unit before the first step."""
+        return self.engine.stiffness
+
+    @property
+    def steps(self) -> int:
+        return int(self.engine.steps[0])
+
+    @property
+    def state(self) -> dynamics.SwarmState | None:
+        """The current state as a batch of one (the engine's arrays, updated in place), or None before reset."""
+        engine = self.engine
+        if not engine.has_state[0]:
+            return None
+        return dynamics.SwarmState(engine.positions, engine.headings, engine.unit_forces)
 
     # ----------------------------------------------------------------------------------- reset
     def reset(self, rng: np.random.Generator, options: Mapping[str, Any] | None) -> dict[str, Any]:
         """Start a new episode; ``options`` may set "positions" (N, 2) and "headings" (N,)."""
-        state = dynamics.initial_state(self.lattice, self.config, rng)
-        options = dict(options or {})
-        if "positions" in options or "headings" in options:
-            positions = state.positions[0]
-            headings = state.headings[0]
-            if "positions" in options:
-                positions = self._checked_option(options["positions"], "positions", (self.config.n_robots, 2))
-            if "headings" in options:
-                headings = self._checked_option(options["headings"], "headings", (self.config.n_robots,))
-            state = dynamics.make_state(positions[None], headings[None], self.lattice)
-        self.state = state
-        self.steps = 0
-        self.ended = False
-        self.stiffness = np.ones((1, 1))
-        info = self.metrics_info()
-        self.previous_force = info["mean_force"]
-        self.previous_robot_force = np.hypot(state.unit_forces[0, :, 0], state.unit_forces[0, :, 1])
+        n = self.config.n_robots
+        options = options or {}
+        exact = {
+            name: checked_option(np.array(options[name], dtype=np.float64), name, shape, 1, per_swarm=False)
+            for name, shape in (("positions", (n, 2)), ("headings", (n,)))
+            if name in options
+        }
+        engine = self.engine
+        engine.rngs[0] = rng
+        engine.reset(positions=exact.get("positions"), headings=exact.get("headings"))
+        info: dict[str, Any] = dict(zip(_SUMMARY_COLUMNS, engine.summary()[0].tolist()))
+        info["step"] = 0
         return info
-
-    @staticmethod
-    def _checked_option(value: Any, name: str, shape: tuple[int, ...]) -> np.ndarray:
-        array = np.array(value, dtype=np.float64)
-        if array.shape != shape:
-            raise ValueError(f"options[{name!r}] must have shape {shape}, got {array.shape}")
-        if not np.isfinite(array).all():
-            raise ValueError(f"options[{name!r}] must be finite")
-        return array
 
     # ------------------------------------------------------------------------------------ step
     def check_can_step(self) -> None:
-        if self.state is None:
-            raise ResetNeeded("Cannot call step() before calling reset()")
-        if self.ended:
-            raise ResetNeeded("The episode has ended (terminated or truncated); call reset() before step()")
+        self.engine.check_can_step()
 
-    def clip_actions(self, actions: np.ndarray, names: Sequence[str]) -> tuple[np.ndarray, int]:
-        """Reject non-finite actions (naming the robot), clip finite ones into [0, 1]."""
-        clipped, n_clipped, bad = _kernels.clip_unit_box(np.ascontiguousarray(actions, dtype=np.float64))
-        if bad >= 0:
-            row, col = divmod(bad, actions.shape[1])
-            raise ValueError(f"action of {names[row]} is not finite: {actions[row].tolist()} (component {col})")
-        return clipped, n_clipped
-
-    def advance(
-        self, actions: np.ndarray, n_clipped: int, rng: np.random.Generator, want_local_reward: bool = False
-    ) -> StepOutcome:
-        """One control step with normalised actions (N, 3) or (1, 3) already checked and clipped."""
-        config, lattice, state = self.config, self.lattice, self.state
-        assert state is not None
-        gains = actions[None] * config.action_bounds  # (1, N or 1, 3)
-        new_state = dynamics.step(state, gains, lattice, config, rng)
-        diverged = bool(dynamics.is_diverged(new_state, lattice, config)[0])
-        if diverged and not (np.isfinite(new_state.positions).all() and np.isfinite(new_state.headings).all()):
-            new_state = state  # keep the last finite state so no NaN reaches an observation or reward
-        self.state = new_state
-        self.steps += 1
-        self.stiffness = np.ascontiguousarray(gains[..., 0])  # (1, 1) or (1, N)
-        info = self.metrics_info()
-
-        # F is measured on the new state at the k just applied, as in the paper.
-        preset = config.reward_preset
-        force = info["mean_force"]
-        mean_action = actions[0] if len(actions) == 1 else actions.mean(axis=0)  # (3,)
-        team_reward = reward_terms(force, self.previous_force, info["polarisation"], float(mean_action.sum()) / 3.0, preset)
-        local = None
-        if want_local_reward:
-            robot_force = np.abs(self.stiffness) * np.hypot(new_state.unit_forces[0, :, 0], new_state.unit_forces[0, :, 1])
-            local = reward_terms(
-                robot_force,
-                self.previous_robot_force,
-                local_alignment(new_state.headings, lattice)[0],
-                actions.mean(axis=-1),
-                preset,
-            )["total"].reshape(-1)
-            local = bounded_reward(local)
-            self.previous_robot_force = robot_force
-        self.previous_force = force
-
-        truncated = self.steps >= config.max_cycles and not diverged
-        self.ended = diverged or truncated
-        team_reward["total"] = float(bounded_reward(team_reward["total"]))
+    def step(self, actions: np.ndarray, rng: np.random.Generator, want_local_reward: bool = False) -> StepOutcome:
+        """One control step with normalised actions (1, 3) or (1, N, 3) (checked and clipped by the engine)."""
+        engine = self.engine
+        engine.rngs[0] = rng
+        table, flags, n_clipped, local = engine.advance(actions, want_local_reward=want_local_reward)
+        row = table[0].tolist()
+        terminated, truncated = flags[0].tolist()
+        info: dict[str, Any] = dict(zip(_SUMMARY_COLUMNS, row[0:5]))
+        info["step"] = int(engine.steps[0])
+        team_reward = dict(zip(REWARD_KEYS, row[5:10]))
         info["reward_terms"] = team_reward
-        info["diverged"] = diverged
-        info["n_clipped_actions"] = n_clipped
-        info["mean_gains"] = (mean_action * config.action_bounds).tolist()
-        return StepOutcome(team_reward, local, terminated=diverged, truncated=truncated, info=info)
+        info["diverged"] = terminated
+        info["n_clipped_actions"] = int(n_clipped[0])
+        info["mean_gains"] = row[13:16]
+        return StepOutcome(team_reward, None if local is None else local[0], terminated, truncated, info)
 
-    # --------------------------------------------------------------------------------- metrics
-    def metrics_info(self) -> dict[str, Any]:
-        """Cheap swarm-level metrics of the current state, as Python floats (one compiled pass)."""
-        state = self.state
-        assert state is not None
-        summary = _kernels.swarm_summary(
-            state.positions, state.headings, state.unit_forces, self.stiffness, self.lattice.bonds, self.lattice.rest_lengths
-        )[0]
-        info: dict[str, Any] = dict(zip(_kernels.SUMMARY_COLUMNS, summary.tolist()))
-        info["step"] = self.steps
-        return info
-
+    # ---------------------------------------------------------------------------- observations
     def image(self) -> np.ndarray:
         """The centralised observation of the current state, (C, side, side) float32."""
         self._require_state()
-        state = self.state
-        return centralised_image(state.positions, state.headings, self.lattice, self.config.image_channels)[0]
+        return self.engine.centralised_images()[0]
+
+    def observations(self, rng: np.random.Generator) -> np.ndarray:
+        """(N, 6D + 2) float32 per-robot observations; the sensing noise is drawn from ``rng``."""
+        engine = self.engine
+        engine.rngs[0] = rng
+        return engine.local_observations()[0]
 
     # ------------------------------------------------------------------------ read-only views
+    # Copies: the engine steps its arrays in place, and a view handed out must not change later.
     @property
     def positions(self) -> np.ndarray:
         self._require_state()
-        return readonly(self.state.positions[0])
+        return readonly(self.engine.positions[0].copy())
 
     @property
     def headings(self) -> np.ndarray:
         self._require_state()
-        return readonly(self.state.headings[0])
+        return readonly(self.engine.headings[0].copy())
 
     @property
     def forces(self) -> np.ndarray:
         """(N, 2) spring forces at the gains applied in the last step (unit stiffness before it)."""
         self._require_state()
-        forces = self.stiffness.reshape(-1, 1) * self.state.unit_forces[0]
+        forces = self.engine.stiffness.reshape(-1, 1) * self.engine.unit_forces[0]
         forces.setflags(write=False)
         return forces
 
     def _require_state(self) -> None:
-        if self.state is None:
+        if not self.engine.has_state[0]:
             raise ResetNeeded("The environment has no state before reset()")
 
 

@@ -132,11 +132,7 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import (
-    image_bound,
-    local_observation_bounds,
-    local_observations,
-)
+from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
 
 AgentID = str
@@ -157,8 +153,8 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
         self.config = AESFlockConfig.from_kwargs(**options)
         self.render_mode = render_mode
-        self._episode = SwarmEpisode(self.config)
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
+        self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
         self.agents: list[AgentID] = []
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
         low, high = local_observation_bounds(self._episode.lattice.max_degree)
@@ -203,9 +199,8 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
     ]:
         self._episode.check_can_step()
         stacked = self._stack_actions(actions)
-        clipped, n_clipped = self._episode.clip_actions(stacked, self.agents)
         local = self.config.reward_mode == "local"
-        outcome = self._episode.advance(clipped, n_clipped, self._np_random, want_local_reward=local)
+        outcome = self._episode.step(stacked[None], self._np_random, want_local_reward=local)
         agents = self.agents
         observations = self._observations()
         if local:
@@ -243,17 +238,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         return stacked
 
     def _observations(self) -> dict[AgentID, np.ndarray]:
-        state, config = self._episode.state, self.config
-        observations = local_observations(
-            state.positions,
-            state.headings,
-            state.unit_forces,
-            self._episode.lattice,
-            config.sensing_noise,
-            config.substep_length,
-            self._np_random,
-        )[0]
-        return dict(zip(self.possible_agents, observations))
+        return dict(zip(self.possible_agents, self._episode.observations(self._np_random)))
 
     def state(self) -> np.ndarray:
         """The global state: the paper's centralised image, (C, side, side) float32."""

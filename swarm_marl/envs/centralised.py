@@ -15,7 +15,7 @@
 The swarm of ``aes_flock_v0`` seen as one agent, as in "Learning to Flock with Policy Gradients":
 the agent sees every robot's (x, y, theta) as a 10 x 10 x 3 image and chooses one set of gains
 (k, beta, alpha) for all robots each step. Same dynamics, metrics and reward as the per-robot env
-(both are adapters over :mod:`swarm_marl.core`).
+(both are adapters over one episode engine, :mod:`swarm_marl.envs._engine`, over :mod:`swarm_marl.core`).
 
 ### Observation
 
@@ -93,7 +93,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         if self.config.reward_mode != "team":
             raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
         self.render_mode = render_mode
-        self._episode = SwarmEpisode(self.config)
+        self._episode = SwarmEpisode(self.config, per_robot_gains=False, action_names=["the swarm"])
         side, bound = self.config.side, image_bound(self.config.n_robots)
         self.observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
         self.action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
@@ -109,8 +109,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         array = np.asarray(action, dtype=np.float64)
         if array.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {array.shape}")
-        clipped, n_clipped = self._episode.clip_actions(array[None], ["the swarm"])
-        outcome = self._episode.advance(clipped, n_clipped, self.np_random)
+        outcome = self._episode.step(array[None], self.np_random)
         if self.render_mode == "human":
             self.render()
         return self._observation(), outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info

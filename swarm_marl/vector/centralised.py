@@ -33,7 +33,7 @@ from gymnasium.vector.utils import batch_space
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound
-from swarm_marl.vector._batch import BatchedSwarms, SeedLike, swarm_seeds
+from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
 
 
 class AESFlockVectorEnv(VectorEnv):
@@ -178,7 +178,7 @@ def _step_infos(swarms: BatchedSwarms, outcome: dict[str, Any]) -> dict[str, Any
     columns["reward_terms"] = dict(outcome["reward_terms"])
     columns["diverged"] = outcome["terminated"]
     columns["n_clipped_actions"] = outcome["n_clipped_actions"]
-    columns["mean_gains"] = outcome["mean_action"] * swarms.action_bounds
+    columns["mean_gains"] = outcome["mean_gains"]
     return columns
 
 

@@ -27,7 +27,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound, local_observation_bounds
-from swarm_marl.vector._batch import BatchedSwarms
+from swarm_marl.envs._engine import BatchedSwarms
 
 
 class _BatchedVecEnv(VecEnv):
@@ -95,7 +95,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
         infos = _info_rows(columns, self.num_envs)
         terms = outcome["reward_terms"]
-        gains = (outcome["mean_action"] * swarms.action_bounds).tolist()
+        gains = outcome["mean_gains"].tolist()
         clipped = outcome["n_clipped_actions"].tolist()
         term_rows = _info_rows(terms, self.num_envs)
         for b, info in enumerate(infos):

@@ -1,0 +1,523 @@
+"""The episode engine: B swarms' episodes as one set of arrays, the only implementation of the episode rules.
+
+Every environment is an adapter over :class:`BatchedSwarms`: the single envs
+(:mod:`swarm_marl.envs.aes_flock`, :mod:`swarm_marl.envs.centralised`) hold one with B = 1, the vector
+envs (:mod:`swarm_marl.vector`) one with B swarms, and the batched static-gain search
+(:func:`swarm_marl.algorithms.references.static_action_episodes`) one per batch of episodes. The
+rules written here, once:
+
+* **reset**: the random start (``core.dynamics.initial_state``: jitter, then headings) or an exact
+  state (``positions`` (N, 2), ``headings`` (N,), validated before anything is drawn); the gains
+  applied last are unit (k = 1) and the previous force is the reset state's F at k = 1;
+* **actions**: a NaN or infinite action raises ``ValueError`` naming its owner before anything
+  changes; finite ones are clipped into [0, 1] and counted; gains = action x ``action_bounds``;
+* **step**: the in-place batched driver (``core.backends.numba_batched``, bitwise equal to
+  ``core.dynamics.step``); then divergence (a non-finite state or a radius of gyration above
+  ``divergence_factor`` x the lattice's) ends the episode as terminated, and a non-finite state is
+  replaced by the last finite one so no NaN reaches an observation or a reward;
+* **reward**: F measured on the new state at the k just applied (``_kernels.swarm_summary``'s
+  metrics), the terms of ``core.rewards`` (team: per swarm; local: per robot, with the robot's
+  force ``core.rewards.robot_force_magnitude``), every reward bounded by ``core.rewards``'s bound;
+* **episode end**: truncation after ``max_cycles`` steps unless diverged; stepping an ended swarm
+  (or one never reset) raises ``gymnasium.error.ResetNeeded``.
+
+The bookkeeping after a step (divergence, keep-last-finite, step count, gains applied, summary,
+team reward, truncation) is one compiled pass over the swarms (:func:`_finish_step`) that calls the
+core's per-swarm functions, so a B = 1 env pays a few kernel calls per step, not dozens of numpy
+calls.
+
+Randomness and seeds. ``rng_mode="per_swarm"`` (default): swarm b owns a ``np.random.Generator``
+``rngs[b]``, made exactly as a single env makes its own, ``gymnasium.utils.seeding.np_random(seed_b)``,
+and draws from it what a single env draws, in the same order (reset: jitter, headings, then the
+observation noise of the per-robot env; step: sensing-noise angles, heading noise, observation
+noise). A single env puts its own ``np_random`` in ``rngs[0]``. A vector seed ``s`` gives swarm b the
+seed ``s + b``, as Gymnasium's ``SyncVectorEnv`` and SB3's ``DummyVecEnv`` do; so swarm b equals a
+single env reset with ``seed=s + b`` and reset without a seed after each of its episodes, bit for
+bit. The price, only when noise is on, is one small generator call per swarm and step.
+``rng_mode="shared"``: one generator draws the noise of all swarms in one call, (substeps, B, N);
+reproducible under the vector seed, but not equal to single envs.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.error import ResetNeeded
+from gymnasium.utils import seeding
+from numba import njit
+
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core import _kernels, dynamics
+from swarm_marl.core.backends import numba_batched
+from swarm_marl.core.lattice import Lattice, build_lattice
+from swarm_marl.core.observations import (
+    ZSCORE_EPSILON,
+    image_bound,
+    local_observations_with_noise,
+    sensing_noise_scale,
+)
+from swarm_marl.core.rewards import (
+    REWARD_TERMS,
+    bounded_reward,
+    local_alignment,
+    reward_terms,
+    robot_force_magnitude,
+)
+
+RNG_MODES = ("per_swarm", "shared")
+SeedLike = int | Sequence[int | None] | None
+
+#: Columns of the (B, 16) table a step fills: the summary (``_kernels.SUMMARY_COLUMNS``), the team
+#: reward terms and their bounded total, the mean normalised action and the mean gains.
+STEP_COLUMNS = (
+    *_kernels.SUMMARY_COLUMNS,
+    *(f"reward_{name}" for name in REWARD_TERMS), "reward_total",
+    "mean_action_k", "mean_action_beta", "mean_action_alpha",
+    "mean_gain_k", "mean_gain_beta", "mean_gain_alpha",
+)
+_SUMMARY = slice(0, 5)
+_TERMS = slice(5, 10)
+_MEAN_ACTION = slice(10, 13)
+_MEAN_GAINS = slice(13, 16)
+REWARD_KEYS = (*REWARD_TERMS, "total")
+
+NOT_RESET = "Cannot call step() before calling reset()"
+ENDED = "The episode has ended (terminated or truncated); call reset() before step()"
+
+
+def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
+    """Per-swarm seeds: None -> fresh entropy each; int s -> s, s + 1, ...; a sequence as given."""
+    if seed is None:
+        return [None] * num_swarms
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return [int(seed) + b for b in range(num_swarms)]
+    seeds = list(seed)
+    if len(seeds) != num_swarms:
+        raise ValueError(f"seed must be None, an int or {num_swarms} seeds; got {len(seeds)} seeds")
+    return seeds
+
+
+def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, per_swarm: bool = True) -> np.ndarray | None:
+    """An exact-state reset option as a (B, *shape) array (None stays None).
+
+    ``per_swarm``: also accept one value per swarm, (B, *shape) (the vector envs); a single env
+    accepts only ``shape``.
+    """
+    if value is None:
+        return None
+    array = np.array(value, dtype=np.float64)
+    if array.shape == shape:
+        array = np.broadcast_to(array, (batch,) + shape)
+    elif not per_swarm:
+        raise ValueError(f"options[{name!r}] must have shape {shape}, got {array.shape}")
+    if array.shape != (batch,) + shape:
+        raise ValueError(f"options[{name!r}] must have shape {shape} or {(batch,) + shape}, got {array.shape}")
+    if not np.isfinite(array).all():
+        raise ValueError(f"options[{name!r}] must be finite")
+    return array
+
+
+# ------------------------------------------------------------------------------ compiled rules
+@njit(**_kernels._JIT)
+def _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
+                  robot_mean_action, n_clipped, backup):
+    """Check and clip actions (B, G, 3) into gains; save the active swarms' state for keep-last-finite.
+
+    Returns the flat index of the first non-finite action component (nothing is then meaningful,
+    and no state has changed) or -1. Fills gains = clip(a) x bounds, ``n_clipped`` (B,), the mean
+    clipped action over G into ``table[:, 10:13]`` and the gains it maps to into ``table[:, 13:16]``,
+    each robot's mean over its 3 components into ``robot_mean_action`` (B, G), and ``backup``
+    (B, N, 7) = (x, y, theta, cos theta, sin theta, f_x, f_y) of the active swarms. Sums run from
+    0.0 in index order, as numpy's sums over these axes do, so the means are bitwise those of
+    ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
+    """
+    batch, count = actions.shape[0], actions.shape[1]
+    sums = np.empty(3)
+    for b in range(batch):
+        clipped = 0
+        sums[:] = 0.0
+        for g in range(count):
+            robot_sum = 0.0
+            for c in range(3):
+                value = actions[b, g, c]
+                if not math.isfinite(value):
+                    return (b * count + g) * 3 + c
+                if value < 0.0:
+                    value = 0.0
+                    clipped += 1
+                elif value > 1.0:
+                    value = 1.0
+                    clipped += 1
+                gains[b, g, c] = value * bounds[c]
+                robot_sum += value
+                sums[c] += value
+                if count == 1:
+                    table[b, 10 + c] = value
+            robot_mean_action[b, g] = robot_sum / 3.0
+        n_clipped[b] = clipped
+        for c in range(3):
+            if count > 1:
+                table[b, 10 + c] = sums[c] / count
+            table[b, 13 + c] = table[b, 10 + c] * bounds[c]
+    n = headings.shape[1]
+    for b in range(batch):
+        if active[b]:
+            for i in range(n):
+                backup[b, i, 0] = positions[b, i, 0]
+                backup[b, i, 1] = positions[b, i, 1]
+                backup[b, i, 2] = headings[b, i]
+                backup[b, i, 3] = unit_headings[b, i, 0]
+                backup[b, i, 4] = unit_headings[b, i, 1]
+                backup[b, i, 5] = unit_forces[b, i, 0]
+                backup[b, i, 6] = unit_forces[b, i, 1]
+    return -1
+
+
+@njit(**_kernels._JIT)
+def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps,
+                 previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table, flags):
+    """The episode rules after the driver has stepped the active swarms; returns how many episodes ended.
+
+    Per active swarm: divergence (``_kernels._divergence_of``); a non-finite state is replaced by
+    ``backup`` (the last finite one); the step count and the gains applied (stiffness k) advance.
+    Per swarm: the summary (``_kernels._summary_into``) at the k applied last into ``table[:, :5]``,
+    the team reward terms (``_kernels._reward_terms``: F = the summary's mean force, psi its
+    polarisation, mean(a) the mean of the mean action's 3 components) into ``table[:, 5:9]`` and
+    their bounded total into ``table[:, 9]``; ``flags[:, 0]`` = diverged (terminated) and
+    ``flags[:, 1]`` = truncated (``max_cycles`` reached, not diverged), both False for inactive
+    swarms. Active swarms keep F as their previous force and are marked ``ended`` when either flag
+    is set. Rows of inactive swarms are computed but meaningless to callers.
+    """
+    batch, n = headings.shape
+    unit = np.ones((batch, 1))
+    w_force, w_polarisation, w_force_change, w_action = weights
+    newly_ended = 0
+    for b in range(batch):
+        diverged = False
+        if active[b]:
+            diverged, finite = _kernels._divergence_of(positions, headings, b, radius_limit)
+            if not finite:
+                for i in range(n):
+                    positions[b, i, 0] = backup[b, i, 0]
+                    positions[b, i, 1] = backup[b, i, 1]
+                    headings[b, i] = backup[b, i, 2]
+                    unit_headings[b, i, 0] = backup[b, i, 3]
+                    unit_headings[b, i, 1] = backup[b, i, 4]
+                    unit_forces[b, i, 0] = backup[b, i, 5]
+                    unit_forces[b, i, 1] = backup[b, i, 6]
+            steps[b] += 1
+            for g in range(stiffness.shape[1]):
+                stiffness[b, g] = gains[b, g, 0]
+        _kernels._summary_into(table, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths)
+        force = table[b, 1]
+        mean_action = (((0.0 + table[b, 10]) + table[b, 11]) + table[b, 12]) / 3.0
+        force_term, polarisation_term, change_term, action_term, total = _kernels._reward_terms(
+            force, previous_force[b], table[b, 0], mean_action, w_force, w_polarisation, w_force_change, w_action)
+        table[b, 5] = force_term
+        table[b, 6] = polarisation_term
+        table[b, 7] = change_term
+        table[b, 8] = action_term
+        table[b, 9] = _kernels._bounded_reward(total)
+        truncated = active[b] and steps[b] >= max_cycles and not diverged
+        flags[b, 0] = diverged
+        flags[b, 1] = truncated
+        if active[b]:
+            previous_force[b] = force
+            if diverged or truncated:
+                ended[b] = True
+                newly_ended += 1
+    return newly_ended
+
+
+# ------------------------------------------------------------------------------------ engine
+class BatchedSwarms:
+    """The mutable state of B swarms of one configuration and their episodes, stepped together in place.
+
+    Arrays (read them, do not write them): ``positions`` (B, N, 2), ``headings`` (B, N),
+    ``unit_headings`` (B, N, 2) (cos/sin cache of the headings), ``unit_forces`` (B, N, 2),
+    ``stiffness`` (B, 1) or (B, N) (the k applied last; 1 after a reset), ``previous_force`` (B,),
+    ``previous_robot_force`` (B, N), ``steps`` (B,) int64, ``has_state`` and ``ended`` (B,) bool.
+    ``per_robot_gains`` chooses between one set of gains per swarm (centralised) and one per robot.
+    ``action_names``: how a non-finite action's owner is named in the error (index g of a swarm's
+    action rows: robot names for a single per-robot env, ``["the swarm"]`` for the centralised
+    one); default "swarm b" / "swarm b, robot i".
+    """
+
+    def __init__(
+        self,
+        config: AESFlockConfig,
+        num_swarms: int,
+        *,
+        per_robot_gains: bool = False,
+        rng_mode: str = "per_swarm",
+        parallel_threshold: int | None = None,
+        action_names: Sequence[str] | None = None,
+    ) -> None:
+        if isinstance(num_swarms, bool) or not isinstance(num_swarms, (int, np.integer)) or num_swarms < 1:
+            raise ValueError(f"num_swarms={num_swarms!r} is invalid: expected an integer >= 1")
+        if rng_mode not in RNG_MODES:
+            raise ValueError(f"rng_mode={rng_mode!r} is invalid: expected one of {RNG_MODES}")
+        self.config = config
+        self.num_swarms = int(num_swarms)
+        self.per_robot_gains = per_robot_gains
+        self.rng_mode = rng_mode
+        self.parallel_threshold = parallel_threshold
+        self.action_names = None if action_names is None else list(action_names)
+        self.lattice: Lattice = build_lattice(config)
+        self.stencil = numba_batched.BondStencil(self.lattice)
+        self.params = dynamics.step_params(config)
+        self.action_bounds = config.action_bounds  # (3,) float64; the config builds a new array per access
+        preset = config.reward_preset
+        self._weights = (float(preset.w_force), float(preset.w_polarisation), float(preset.w_force_change),
+                         float(preset.w_action))
+        self._divergence_radius = config.divergence_factor * self.lattice.nominal_radius_of_gyration
+        self._noise_scale = sensing_noise_scale(config.sensing_noise, config.substep_length)
+        self._noise_free = config.sensing_noise == 0.0 and config.heading_noise == 0.0
+        b, n = self.num_swarms, config.n_robots
+        g = n if per_robot_gains else 1
+        self.action_shape = (b, n, 3) if per_robot_gains else (b, 3)
+        self.positions = np.zeros((b, n, 2))
+        self.headings = np.zeros((b, n))
+        self.unit_headings = np.zeros((b, n, 2))
+        self.unit_forces = np.zeros((b, n, 2))
+        self.stiffness = np.ones((b, g))
+        self.previous_force = np.zeros(b)
+        self.previous_robot_force = np.zeros((b, n))
+        self.steps = np.zeros(b, dtype=np.int64)
+        self.has_state = np.zeros(b, dtype=bool)
+        self.ended = np.zeros(b, dtype=bool)
+        self._unready = b  # swarms without a state or with an ended episode (none: no check needed)
+        self._everyone = np.ones(b, dtype=bool)
+        self._everyone.setflags(write=False)
+        self._gains = np.zeros((b, g, 3))
+        self._robot_mean_action = np.zeros((b, g))
+        self._backup = np.zeros((b, n, 7))
+        self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
+        self.shared_rng: np.random.Generator = seeding.np_random(None)[0]
+
+    # ------------------------------------------------------------------------------ reset
+    def seed(self, seed: SeedLike) -> None:
+        """Re-seed the generators (per swarm: s + b; shared: s)."""
+        if self.rng_mode == "shared":
+            first = swarm_seeds(seed, self.num_swarms)[0]
+            self.shared_rng = seeding.np_random(first)[0]
+        else:
+            for b, s in enumerate(swarm_seeds(seed, self.num_swarms)):
+                self.rngs[b] = seeding.np_random(s)[0]
+
+    def reset(
+        self,
+        mask: np.ndarray | None = None,
+        seeds: Sequence[int | None] | None = None,
+        positions: np.ndarray | None = None,
+        headings: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Start new episodes in the swarms of ``mask`` (default all); returns their indices.
+
+        ``seeds`` (one per swarm, None keeps that swarm's generator) re-seed before drawing.
+        ``positions`` (N, 2) or (B, N, 2) and ``headings`` (N,) or (B, N) set exact states, as the
+        single envs' reset options do (the random start is still drawn first, as there); they are
+        validated before anything is drawn or changed.
+        """
+        config, lattice, n = self.config, self.lattice, self.config.n_robots
+        exact_positions = checked_option(positions, "positions", (n, 2), self.num_swarms)
+        exact_headings = checked_option(headings, "headings", (n,), self.num_swarms)
+        index = np.arange(self.num_swarms) if mask is None else np.flatnonzero(mask)
+        if seeds is not None:
+            if self.rng_mode == "shared":
+                if seeds[0] is not None:
+                    self.shared_rng = seeding.np_random(seeds[0])[0]
+            else:
+                for b in index:
+                    if seeds[b] is not None:
+                        self.rngs[b] = seeding.np_random(seeds[b])[0]
+        if self.rng_mode == "shared":
+            drawn = dynamics.initial_state(lattice, config, self.shared_rng, len(index))
+            new_positions, new_headings = drawn.positions, drawn.headings
+        else:
+            new_positions = np.empty((len(index), n, 2))
+            new_headings = np.empty((len(index), n))
+            for row, b in enumerate(index):
+                drawn = dynamics.initial_state(lattice, config, self.rngs[b], 1)
+                new_positions[row], new_headings[row] = drawn.positions[0], drawn.headings[0]
+        if exact_positions is not None:
+            new_positions = exact_positions[index]
+        if exact_headings is not None:
+            new_headings = exact_headings[index]
+        state = dynamics.make_state(new_positions, new_headings, lattice)
+        self.positions[index] = state.positions
+        self.headings[index] = state.headings
+        self.unit_forces[index] = state.unit_forces
+        chosen = np.zeros(self.num_swarms, dtype=bool)
+        chosen[index] = True
+        numba_batched.unit_headings_into(self.headings, chosen, self.unit_headings)
+        self.stiffness[index] = 1.0
+        self.steps[index] = 0
+        self.has_state[index] = True
+        self.ended[index] = False
+        self._unready = int(np.count_nonzero(~self.has_state | self.ended))
+        self.previous_force[index] = self.summary(index)[:, 1]  # F at unit stiffness
+        self.previous_robot_force[index] = robot_force_magnitude(state.unit_forces, np.ones((len(index), 1)))
+        return index
+
+    # ------------------------------------------------------------------------------- step
+    def check_can_step(self, active: np.ndarray | None = None) -> None:
+        """Raise ``ResetNeeded`` if a swarm of ``active`` (default all) has no state or has ended."""
+        if self._unready == 0:
+            return
+        has_state = self.has_state if active is None else self.has_state[active]
+        if not has_state.all():
+            raise ResetNeeded(NOT_RESET)
+        if (self.ended if active is None else self.ended[active]).any():
+            raise ResetNeeded(ENDED)
+
+    def advance(
+        self, actions: np.ndarray, active: np.ndarray | None = None, want_local_reward: bool = False
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        """One control step of the swarms in ``active`` (default all); the compact form of :meth:`step`.
+
+        Returns ``table`` (B, 16) in ``STEP_COLUMNS`` order, ``flags`` (B, 2) bool (terminated =
+        diverged, truncated), ``n_clipped`` (B,) int64, and the bounded local rewards (B, N) when
+        asked (else None). All are new arrays.
+        """
+        config = self.config
+        if active is None:
+            active = self._everyone
+        self.check_can_step(active)
+        actions = np.ascontiguousarray(actions, dtype=np.float64)
+        if actions.shape != self.action_shape:
+            raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
+        batch = self.num_swarms
+        table = np.empty((batch, len(STEP_COLUMNS)))
+        n_clipped = np.empty(batch, dtype=np.int64)
+        bad = _prepare_step(actions.reshape(self._gains.shape), self.action_bounds, active, self.positions,
+                            self.headings, self.unit_headings, self.unit_forces, self._gains, table,
+                            self._robot_mean_action, n_clipped, self._backup)
+        if bad >= 0:
+            raise self._non_finite_action(actions, bad)
+        angles, eps = self._step_noise(active)
+        numba_batched.step_in_place(
+            self.positions, self.headings, self.unit_headings, self.unit_forces, self._gains, angles, eps,
+            self.params, config.substeps, self.lattice, self.stencil, active, self.parallel_threshold,
+        )
+        flags = np.empty((batch, 2), dtype=np.bool_)
+        self._unready += _finish_step(
+            active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup, self._gains,
+            self.stiffness, self.steps, self.previous_force, self.ended, self.lattice.bonds,
+            self.lattice.rest_lengths, self._divergence_radius, config.max_cycles, self._weights, table, flags,
+        )
+        local = None
+        if want_local_reward:
+            robot_force = robot_force_magnitude(self.unit_forces, self.stiffness)
+            terms = reward_terms(robot_force, self.previous_robot_force, local_alignment(self.headings, self.lattice),
+                                 self._robot_mean_action, config.reward_preset)
+            local = bounded_reward(terms["total"])
+            if active is self._everyone:
+                self.previous_robot_force[...] = robot_force
+            else:
+                self.previous_robot_force[active] = robot_force[active]
+        return table, flags, n_clipped, local
+
+    def step(
+        self, actions: np.ndarray, active: np.ndarray | None = None, want_local_reward: bool = False
+    ) -> dict[str, Any]:
+        """One control step of the swarms in ``active`` (default all) with normalised actions.
+
+        ``actions``: (B, 3) for one set of gains per swarm, (B, N, 3) per robot; non-finite values
+        raise ``ValueError`` before anything changes; finite ones are clipped into [0, 1].
+        Returns arrays over all B swarms (rows of inactive swarms are meaningless): "summary"
+        (B, 5) in ``_kernels.SUMMARY_COLUMNS`` order, "reward_terms" (dict of (B,); "total" is the
+        bounded reward), "terminated" (= diverged) and "truncated" (B,) bool,
+        "n_clipped_actions" (B,), "mean_action" (B, 3), "mean_gains" (B, 3), and "local_reward"
+        (B, N, bounded) when asked.
+        """
+        table, flags, n_clipped, local = self.advance(actions, active, want_local_reward)
+        outcome: dict[str, Any] = {
+            "summary": table[:, _SUMMARY],
+            "reward_terms": {key: table[:, 5 + k] for k, key in enumerate(REWARD_KEYS)},
+            "terminated": flags[:, 0],
+            "truncated": flags[:, 1],
+            "n_clipped_actions": n_clipped,
+            "mean_action": table[:, _MEAN_ACTION],
+            "mean_gains": table[:, _MEAN_GAINS],
+        }
+        if local is not None:
+            outcome["local_reward"] = local
+        return outcome
+
+    def _non_finite_action(self, actions: np.ndarray, bad: int) -> ValueError:
+        b, g, c = np.unravel_index(bad, self._gains.shape)
+        row = actions.reshape(self._gains.shape)[b, g]
+        if self.action_names is not None:
+            owner = self.action_names[g]
+        else:
+            owner = f"swarm {b}" + (f", robot {g}" if self.per_robot_gains else "")
+        return ValueError(f"action of {owner} is not finite: {row.tolist()} (component {c})")
+
+    def _step_noise(self, active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        config, batch, n = self.config, self.num_swarms, self.config.n_robots
+        if self._noise_free:
+            return None, None
+        if self.rng_mode == "shared":
+            return dynamics.draw_step_noise(config, self.shared_rng, batch, n)
+        if batch == 1:
+            return dynamics.draw_step_noise(config, self.rngs[0], 1, n) if active[0] else (None, None)
+        shape = (config.substeps, batch, n)
+        angles = np.zeros(shape) if config.sensing_noise > 0.0 else None
+        eps = np.zeros(shape) if config.heading_noise > 0.0 else None
+        for b in np.flatnonzero(active):
+            a, e = dynamics.draw_step_noise(config, self.rngs[b], 1, n)
+            if angles is not None:
+                angles[:, b] = a[:, 0]
+            if eps is not None:
+                eps[:, b] = e[:, 0]
+        return angles, eps
+
+    # ------------------------------------------------------------------------ observations
+    def summary(self, index: np.ndarray | None = None) -> np.ndarray:
+        """(B, 5) or (len(index), 5): ``_kernels.swarm_summary`` at the gains applied last."""
+        if index is None:
+            return _kernels.swarm_summary(self.positions, self.headings, self.unit_forces, self.stiffness,
+                                          self.lattice.bonds, self.lattice.rest_lengths)
+        return _kernels.swarm_summary(self.positions[index], self.headings[index], self.unit_forces[index],
+                                      self.stiffness[index], self.lattice.bonds, self.lattice.rest_lengths)
+
+    def centralised_images(self) -> np.ndarray:
+        """(B, C, side, side) float32, the paper's image of every swarm."""
+        config, lattice = self.config, self.lattice
+        flat = _kernels.centralised_image(self.positions, self.headings, config.image_channels, lattice.side**2,
+                                          ZSCORE_EPSILON, image_bound(config.n_robots))
+        return flat.reshape(self.num_swarms, config.image_channels, lattice.side, lattice.side)
+
+    def local_observations(self, index: np.ndarray | None = None) -> np.ndarray:
+        """(B, N, 6D + 2) float32; draws each swarm's sensing noise from its own generator.
+
+        ``index``: the swarms whose generators draw (the others' observations are computed but
+        meaningless); default all.
+        """
+        batch, n = self.num_swarms, self.config.n_robots
+        angles = None
+        if self._noise_scale > 0.0:
+            if self.rng_mode == "shared":
+                angles = self.shared_rng.uniform(-np.pi, np.pi, size=(batch, n))
+            elif batch == 1 and index is None:
+                angles = self.rngs[0].uniform(-np.pi, np.pi, size=(1, n))
+            else:
+                angles = np.zeros((batch, n))
+                for b in range(batch) if index is None else index:
+                    angles[b] = self.rngs[b].uniform(-np.pi, np.pi, size=(1, n))[0]
+        return local_observations_with_noise(self.positions, self.headings, self.unit_forces, self.lattice,
+                                             self._noise_scale, angles, self.unit_headings)
+
+    def metrics_columns(self, summary: np.ndarray) -> dict[str, np.ndarray]:
+        """The single env's per-step metric infos as (B,) arrays."""
+        columns = {name: summary[:, c] for c, name in enumerate(_kernels.SUMMARY_COLUMNS)}
+        columns["step"] = self.steps.copy()
+        return columns
+
+
+__all__ = ["REWARD_KEYS", "REWARD_TERMS", "RNG_MODES", "STEP_COLUMNS", "BatchedSwarms", "checked_option",
+           "swarm_seeds"]
