@@ -34,7 +34,7 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium.utils import seeding
+from gymnasium.utils import seeding  # noqa: F401 - the engine seeds each episode's start through it
 
 from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
@@ -46,8 +46,7 @@ from swarm_marl.algorithms.policy_io import (
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
-from swarm_marl.core import SwarmState, build_lattice, initial_state, is_diverged, metrics, step
-from swarm_marl.core.rewards import bounded_reward, local_alignment, reward_terms
+from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 from swarm_marl.rollout import run_episode
@@ -396,10 +395,10 @@ def static_action_episodes(
     Why: a static-gain search evaluates hundreds of (gains, seed) episodes, and the core steps many
     swarms per call up to about 8x faster than stepping envs one at a time (measured at N = 100:
     about 90k env steps/s for 27-125 swarms per call, 11k for one env). For a noise-free config
-    (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through
-    :mod:`swarm_marl.core` with the envs' own formulas (the same reset draws, ``reward_terms``,
-    ``bounded_reward``, divergence rule and "keep the last finite state"), so every return equals
-    the env's (bit for bit centralised; to rounding decentralised, where the env averages N equal
+    (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through the
+    envs' own episode engine (:class:`swarm_marl.envs._engine.BatchedSwarms`: the same reset draws,
+    rewards, bound, divergence rule and "keep the last finite state"), so every return equals the
+    env's (bit for bit centralised; to rounding decentralised, where the env averages N equal
     actions). With noise, the envs' random streams depend on the setting (the per-robot env also
     draws observation noise), so each pair runs through :func:`swarm_marl.rollout.run_episode`.
 
@@ -416,9 +415,8 @@ def static_action_episodes(
         raise ValueError("actions must be finite and inside [0, 1]")
     if config.sensing_noise > 0.0 or config.heading_noise > 0.0:
         return _env_episodes(config, actions, seeds, setting)
-    lattice = build_lattice(config)
     parts = [
-        _batched_episodes(config, lattice, actions[start : start + max_batch], seeds[start : start + max_batch])
+        _batched_episodes(config, actions[start : start + max_batch], seeds[start : start + max_batch])
         for start in range(0, len(seeds), max_batch)
     ]
     return StaticEpisodes(*(np.concatenate([part[i] for part in parts]) if parts else np.empty(0) for i in range(5)))
@@ -442,70 +440,31 @@ def _env_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[int],
     )
 
 
-def _batched_episodes(config: AESFlockConfig, lattice: Any, actions: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, ...]:
-    """One batch of noise-free episodes through the core; mirrors ``SwarmEpisode.reset`` and ``advance``."""
+def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[int]) -> tuple[np.ndarray, ...]:
+    """One batch of noise-free episodes through the envs' own episode engine, one swarm per pair."""
     pairs = len(seeds)
     # reset(seed=s) in either env: a generator from gymnasium's seeding, then initial_state's draws.
-    starts = {seed: initial_state(lattice, config, seeding.np_random(seed)[0]) for seed in dict.fromkeys(seeds)}
-    state = SwarmState(
-        np.concatenate([starts[s].positions for s in seeds]),
-        np.concatenate([starts[s].headings for s in seeds]),
-        np.concatenate([starts[s].unit_forces for s in seeds]),
-    )
-    unused_rng = np.random.default_rng(0)  # the config is noise-free, so step draws nothing from it
-    preset = config.reward_preset
+    swarms = BatchedSwarms(config, pairs)
+    swarms.reset(seeds=seeds)
     local = config.reward_mode == "local"
-    gains = actions[:, None, :] * config.action_bounds  # (P, 1, 3), as the env's actions[None] * bounds
-    stiffness = np.ascontiguousarray(gains[..., 0])  # (P, 1)
-    team_mean_action = actions.sum(axis=-1) / 3.0
-    robot_mean_action = actions.mean(axis=-1)[:, None]
-    previous_force = metrics.mean_force_magnitude(state.unit_forces)  # at unit stiffness before the first step
-    previous_robot_force = np.hypot(state.unit_forces[..., 0], state.unit_forces[..., 1])
-
     returns = np.zeros(pairs)
     force_sum = np.zeros(pairs)
     lengths = np.zeros(pairs, dtype=np.int64)
     final_polarisation = np.zeros(pairs)
-    diverged_flags = np.zeros(pairs, dtype=bool)
-    active = np.arange(pairs)
-    for _ in range(config.max_cycles):
-        new = step(state, gains[active], lattice, config, unused_rng)
-        diverged = is_diverged(new, lattice, config)
-        if diverged.any():
-            finite = np.isfinite(new.positions).all(axis=(1, 2)) & np.isfinite(new.headings).all(axis=1)
-            keep_old = (diverged & ~finite)[:, None]
-            new = SwarmState(
-                np.where(keep_old[..., None], state.positions, new.positions),
-                np.where(keep_old, state.headings, new.headings),
-                np.where(keep_old[..., None], state.unit_forces, new.unit_forces),
-            )
-        k = stiffness[active]
-        polarisation = metrics.polarisation(new.headings)
-        force = metrics.mean_force_magnitude(new.unit_forces, k)
-        if local:
-            robot_force = np.abs(k) * np.hypot(new.unit_forces[..., 0], new.unit_forces[..., 1])
-            terms = reward_terms(robot_force, previous_robot_force, local_alignment(new.headings, lattice),
-                                 robot_mean_action[active], preset)
-            reward = bounded_reward(terms["total"]).mean(axis=1)
-            previous_robot_force = robot_force
-        else:
-            reward = bounded_reward(reward_terms(force, previous_force, polarisation, team_mean_action[active], preset)["total"])
-        returns[active] += reward
-        force_sum[active] += force
+    diverged = np.zeros(pairs, dtype=bool)
+    active = np.ones(pairs, dtype=bool)
+    while active.any():
+        outcome = swarms.step(actions, active, want_local_reward=local)
+        # run_episode's return: the team reward, or the mean of the robots' local rewards
+        reward = outcome["local_reward"].mean(axis=1) if local else outcome["reward_terms"]["total"]
+        summary = outcome["summary"]
+        returns[active] += reward[active]
+        force_sum[active] += summary[active, 1]
         lengths[active] += 1
-        final_polarisation[active] = polarisation
-        previous_force = force
-        state = new
-        if diverged.any():
-            diverged_flags[active[diverged]] = True
-            keep = ~diverged
-            active = active[keep]
-            state = SwarmState(state.positions[keep], state.headings[keep], state.unit_forces[keep])
-            previous_force = previous_force[keep]
-            previous_robot_force = previous_robot_force[keep]
-            if active.size == 0:
-                break
-    return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged_flags
+        final_polarisation[active] = summary[active, 0]
+        diverged |= outcome["terminated"]
+        active &= ~(outcome["terminated"] | outcome["truncated"])
+    return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged
 
 
 # ------------------------------------------------------------------------ static gain search
