@@ -1,0 +1,150 @@
+"""The episode engine (swarm_marl.envs._engine.BatchedSwarms): the one implementation of the episode rules.
+
+The single envs run it with B = 1 and the vector envs with B swarms, so a rule tested here holds for
+every env; the parity of single and vector envs is in test_vector.py.
+"""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+from gymnasium.error import ResetNeeded
+
+from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.core.rewards import REWARD_BOUND, bounded_reward, reward_terms, robot_force_magnitude
+from swarm_marl.envs._engine import BatchedSwarms
+from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv
+
+# Robot 1 sits near the float limit: one step overflows its position to inf, and the force on the
+# kept (last finite) state is about 1e308 / 5, so the unbounded reward -10 F overflows to -inf.
+HUGE = np.array([[0.0, 0.0], [1e308, 0.0], [0.0, 5.0], [5.0, 5.0]])
+OVERFLOW = {"n_robots": 4, "divergence_factor": 1e300}
+
+
+def test_vector_env_never_returns_a_non_finite_reward_for_an_overflowing_swarm() -> None:
+    env = AESFlockVectorEnv(2, **OVERFLOW)
+    env.reset(seed=0, options={"positions": HUGE, "headings": np.zeros(4)})
+    before = env.positions.copy()
+    observations, rewards, terminated, truncated, info = env.step(np.ones((2, 3)))
+    assert terminated.all() and not truncated.any() and info["diverged"].all()
+    np.testing.assert_array_equal(env.positions, before)  # the last finite state is kept
+    assert np.isfinite(observations).all()
+    assert not np.isfinite(info["reward_terms"]["force"]).any()  # the raw term did overflow ...
+    np.testing.assert_array_equal(rewards, -REWARD_BOUND)  # ... and the reward is bounded
+    np.testing.assert_array_equal(info["reward_terms"]["total"], rewards)
+    # the single env agrees
+    single = AESFlockCentralisedEnv(**OVERFLOW)
+    single.reset(seed=0, options={"positions": HUGE, "headings": np.zeros(4)})
+    assert single.step(np.ones(3))[1] == rewards[0]
+
+
+@pytest.mark.parametrize("reward_mode", ["team", "local"])
+def test_sb3_vec_envs_never_return_a_non_finite_reward(reward_mode: str) -> None:
+    robots = AESFlockRobotVecEnv(2, reward_mode=reward_mode, **OVERFLOW)
+    robots.reset()
+    robots.swarms.reset(positions=HUGE, headings=np.zeros(4))
+    _, rewards, dones, _ = robots.step(np.ones((8, 3), dtype=np.float32))
+    assert dones.all() and np.isfinite(rewards).all() and (rewards >= -REWARD_BOUND).all()
+    if reward_mode == "team":
+        centralised = AESFlockSB3VecEnv(2, **OVERFLOW)
+        centralised.reset()
+        centralised.swarms.reset(positions=HUGE, headings=np.zeros(4))
+        _, rewards, dones, _ = centralised.step(np.ones((2, 3), dtype=np.float32))
+        assert dones.all() and (rewards == np.float32(-REWARD_BOUND)).all()
+
+
+def test_bounded_reward_maps_nan_and_inf_into_the_bound() -> None:
+    values = np.array([np.nan, np.inf, -np.inf, 2e6, -2e6, 1.5, -0.0])
+    np.testing.assert_array_equal(bounded_reward(values), [-1e6, 1e6, -1e6, 1e6, -1e6, 1.5, -0.0])
+    assert bounded_reward(values.reshape(7, 1)).shape == (7, 1)
+    scalar = bounded_reward(float("nan"))
+    assert isinstance(scalar, np.float64) and scalar == -REWARD_BOUND
+    assert bounded_reward(3.0) == 3.0
+
+
+@pytest.mark.parametrize("per_robot_gains", [False, True])
+def test_fused_step_rewards_equal_the_core_formula(per_robot_gains: bool) -> None:
+    """The compiled step's team and local rewards are rewards.py's functions of its own summary."""
+    config = AESFlockConfig(n_robots=16, heading_noise=0.05, preset="trpo", max_cycles=50)
+    swarms = BatchedSwarms(config, 3, per_robot_gains=per_robot_gains)
+    swarms.seed(4)
+    swarms.reset()
+    rng = np.random.default_rng(0)
+    previous_force = swarms.previous_force.copy()
+    previous_robot_force = swarms.previous_robot_force.copy()
+    for _ in range(5):
+        actions = rng.uniform(-0.1, 1.1, swarms.action_shape)
+        outcome = swarms.step(actions, want_local_reward=True)
+        clipped = np.clip(actions, 0.0, 1.0)
+        mean_action = clipped.mean(axis=1) if per_robot_gains else clipped
+        np.testing.assert_array_equal(outcome["mean_action"], mean_action)
+        np.testing.assert_array_equal(outcome["mean_gains"], mean_action * config.action_bounds)
+        summary = outcome["summary"]
+        terms = reward_terms(summary[:, 1], previous_force, summary[:, 0], mean_action.sum(axis=1) / 3.0,
+                             config.reward_preset)
+        for key in ("force", "polarisation", "force_change", "action"):
+            np.testing.assert_array_equal(outcome["reward_terms"][key], terms[key])
+        np.testing.assert_array_equal(outcome["reward_terms"]["total"], bounded_reward(terms["total"]))
+        robot_force = robot_force_magnitude(swarms.unit_forces, swarms.stiffness)
+        np.testing.assert_allclose(robot_force.mean(axis=1), summary[:, 1], rtol=1e-13)  # (sum orders differ)
+        previous_force = summary[:, 1].copy()
+        previous_robot_force[...] = robot_force
+        np.testing.assert_array_equal(swarms.previous_robot_force, previous_robot_force)
+
+
+def test_engine_refuses_to_step_a_swarm_that_has_ended_or_was_never_reset() -> None:
+    swarms = BatchedSwarms(AESFlockConfig(n_robots=9, max_cycles=2), 3)
+    with pytest.raises(ResetNeeded, match="before calling reset"):
+        swarms.step(np.full((3, 3), 0.5))
+    swarms.reset(mask=np.array([True, True, False]))
+    with pytest.raises(ResetNeeded, match="before calling reset"):
+        swarms.step(np.full((3, 3), 0.5))
+    live = np.array([True, True, False])
+    swarms.step(np.full((3, 3), 0.5), live)
+    outcome = swarms.step(np.full((3, 3), 0.5), live)
+    np.testing.assert_array_equal(outcome["truncated"], live)
+    np.testing.assert_array_equal(swarms.ended, live)
+    with pytest.raises(ResetNeeded, match="episode has ended"):
+        swarms.step(np.full((3, 3), 0.5), live)
+    swarms.reset(mask=np.array([True, False, True]))  # swarm 1 stays ended
+    swarms.step(np.full((3, 3), 0.5), np.array([True, False, True]))
+    with pytest.raises(ResetNeeded, match="episode has ended"):
+        swarms.step(np.full((3, 3), 0.5))
+
+
+def test_a_rejected_reset_draws_nothing_and_changes_nothing() -> None:
+    for env in (AESFlockCentralisedEnv(n_robots=4), aes_flock_v0.parallel_env(n_robots=4)):
+        env.reset(seed=0)
+        env.step(np.ones(3) if isinstance(env, AESFlockCentralisedEnv) else {a: np.ones(3) for a in env.agents})
+        before = (env.positions.copy(), env.np_random.bit_generator.state)
+        with pytest.raises(ValueError, match="positions"):
+            env.reset(options={"positions": np.zeros((3, 2))})
+        np.testing.assert_array_equal(env.positions, before[0])
+        assert env.np_random.bit_generator.state == before[1]
+
+
+def test_single_env_views_are_read_only_snapshots() -> None:
+    env = AESFlockCentralisedEnv(n_robots=9)
+    env.reset(seed=0)
+    positions, headings, forces = env.positions, env.headings, env.forces
+    frozen = positions.copy(), headings.copy(), forces.copy()
+    env.step(np.ones(3))
+    for view, copy in zip((positions, headings, forces), frozen):
+        np.testing.assert_array_equal(view, copy)  # the engine steps in place; a view handed out does not move
+        assert not view.flags.writeable
+    assert not np.array_equal(env.positions, frozen[0])
+
+
+def test_single_envs_hold_a_one_swarm_engine_that_pickles() -> None:
+    env = aes_flock_v0.parallel_env(n_robots=9, sensing_noise=0.1)
+    env.reset(seed=3)
+    engine = env.unwrapped._episode.engine
+    assert isinstance(engine, BatchedSwarms) and engine.num_swarms == 1 and engine.per_robot_gains
+    assert engine.rngs[0] is env.np_random  # the env's own generator draws every random number
+    clone = pickle.loads(pickle.dumps(env))
+    actions = {agent: np.full(3, 0.5) for agent in env.agents}
+    for a, b in zip(env.step(actions)[0].values(), clone.step(actions)[0].values()):
+        np.testing.assert_array_equal(a, b)
