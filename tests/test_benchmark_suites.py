@@ -165,3 +165,17 @@ def test_the_paper_suite_has_the_papers_budgets() -> None:
     assert thaw(suite.env)["n_robots"] == 100
     assert steps["ddpg"] == 100 * 1000 and steps["trpo"] == 270 * 1000
     assert steps["td3_shared"] == steps["ddpg"] and steps["ppo_shared"] == steps["trpo"]
+
+
+def test_the_generalisation_suite_evaluates_centralised_policies_only_at_their_image_size() -> None:
+    from swarm_marl.benchmark.runs import plan_runs
+
+    plan = plan_runs(builtin_suite("generalisation"))
+    assert len(plan) == 5 * 2 * 7
+    for spec in plan:
+        evaluated = {s.name for s in spec.scenarios if s.skip_reason is None}
+        if spec.setting == "decentralised":
+            assert evaluated == {"n25", "n100", "n400", "sensing_noise", "heading_noise"}
+        else:
+            assert evaluated == {spec.train, "sensing_noise", "heading_noise"}, spec.run_id
+    assert {spec.setting for spec in plan if spec.label in ("ddpg", "trpo")} == {"centralised"}
