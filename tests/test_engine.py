@@ -148,3 +148,30 @@ def test_single_envs_hold_a_one_swarm_engine_that_pickles() -> None:
     actions = {agent: np.full(3, 0.5) for agent in env.agents}
     for a, b in zip(env.step(actions)[0].values(), clone.step(actions)[0].values()):
         np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("per_robot_gains", [False, True])
+def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> None:
+    """Small noise-free batches step in one compiled call; the general path (threads) must agree bit for bit."""
+    config = AESFlockConfig(n_robots=16, v0=2.0, divergence_factor=1.5, max_cycles=30)  # some diverge
+    fused = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains)
+    general = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains, parallel_threshold=1)
+    assert fused._fused and not general._fused
+    for swarms in (fused, general):
+        swarms.seed(1)
+        swarms.reset()
+    rng = np.random.default_rng(3)
+    for _ in range(40):
+        actions = rng.uniform(-0.2, 1.2, fused.action_shape)
+        live = ~fused.ended
+        a = fused.advance(actions, live, per_robot_gains, want_images=True)
+        b = general.advance(actions, live, per_robot_gains, want_images=True)
+        for x, y in zip(a, b):
+            if x is not None:
+                np.testing.assert_array_equal(x[live], y[live])
+        for name in ("positions", "headings", "unit_headings", "unit_forces", "stiffness", "steps", "ended"):
+            np.testing.assert_array_equal(getattr(fused, name), getattr(general, name))
+        np.testing.assert_array_equal(a[4][live], general.centralised_images()[live])
+        if fused.ended.all():
+            fused.reset()
+            general.reset()

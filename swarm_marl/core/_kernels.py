@@ -201,14 +201,35 @@ def _polarisation_of(headings, b):
 
 
 @njit(**_JIT)
+def _polarisation_of_unit(unit_headings, b):
+    """:func:`_polarisation_of` from cached (cos, sin) of the headings (B, N, 2): bitwise the same value."""
+    n = unit_headings.shape[1]
+    sx = 0.0
+    sy = 0.0
+    for i in range(n):
+        sx += unit_headings[b, i, 0]
+        sy += unit_headings[b, i, 1]
+    return math.hypot(sx / n, sy / n)
+
+
+@njit(**_JIT)
 def _mean_force_of(forces, stiffness, b):
     """(1/N) sum_i |k_i f_i|, with stiffness (B, 1) or (B, N)."""
+    return _mean_forces_of(forces, stiffness, b)[0]
+
+
+@njit(**_JIT)
+def _mean_forces_of(forces, stiffness, b):
+    """((1/N) sum_i |k_i f_i|, (1/N) sum_i |f_i|): F at the gains and at unit stiffness, one |f_i| per robot."""
     n = forces.shape[1]
     total = 0.0
+    unit_total = 0.0
     for i in range(n):
         k = stiffness[b, i if stiffness.shape[1] > 1 else 0]
-        total += abs(k) * math.hypot(forces[b, i, 0], forces[b, i, 1])
-    return total / n
+        magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1])
+        total += abs(k) * magnitude
+        unit_total += magnitude  # = |1| * |f_i| exactly
+    return total / n, unit_total / n
 
 
 @njit(**_JIT)
@@ -298,11 +319,16 @@ SUMMARY_COLUMNS = ("polarisation", "mean_force", "mean_force_unit", "mean_abs_st
 
 
 @njit(**_JIT)
-def _summary_into(out, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths):
-    """out[b, :5] = the metrics of SUMMARY_COLUMNS of swarm b; ``unit`` is a (B, 1) array of ones."""
-    out[b, 0] = _polarisation_of(headings, b)
-    out[b, 1] = _mean_force_of(unit_forces, stiffness, b)
-    out[b, 2] = _mean_force_of(unit_forces, unit, b)
+def _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, rest_lengths, unit_headings):
+    """out[b, :5] = the metrics of SUMMARY_COLUMNS of swarm b.
+
+    ``unit_headings``: None, or the (B, N, 2) cos/sin cache of the headings (then no trig is done).
+    """
+    if unit_headings is None:
+        out[b, 0] = _polarisation_of(headings, b)
+    else:
+        out[b, 0] = _polarisation_of_unit(unit_headings, b)
+    out[b, 1], out[b, 2] = _mean_forces_of(unit_forces, stiffness, b)
     out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
     out[b, 4] = _radius_of_gyration_of(positions, b)
 
@@ -312,9 +338,8 @@ def swarm_summary(positions, headings, unit_forces, stiffness, bonds, rest_lengt
     """(B, 5): the metrics of SUMMARY_COLUMNS in one call (the per-step hot path of the envs)."""
     batch = positions.shape[0]
     out = np.empty((batch, 5))
-    unit = np.ones((batch, 1))
     for b in range(batch):
-        _summary_into(out, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths)
+        _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, rest_lengths, None)
     return out
 
 
@@ -381,19 +406,26 @@ def centralised_image(positions, headings, channels, n_cells, epsilon, bound):
     out = np.zeros((batch, channels, n_cells), dtype=np.float32)
     values = np.empty(n)
     for b in range(batch):
-        for c in range(2):
-            for i in range(n):
-                values[i] = positions[b, i, c]
-            _zscore_into(values, out, c, b, n, epsilon, bound)
-        if channels == 3:
-            for i in range(n):
-                values[i] = _wrap(headings[b, i])
-            _zscore_into(values, out, 2, b, n, epsilon, bound)
-        else:
-            for i in range(n):
-                out[b, 2, i] = math.cos(headings[b, i])
-                out[b, 3, i] = math.sin(headings[b, i])
+        _image_into(out, b, positions, headings, epsilon, bound, values)
     return out
+
+
+@njit(**_JIT)
+def _image_into(out, b, positions, headings, epsilon, bound, values):
+    """Swarm b's image into ``out`` (B, C, n_cells), zeros beyond N; ``values`` is (N,) scratch."""
+    n = headings.shape[1]
+    for c in range(2):
+        for i in range(n):
+            values[i] = positions[b, i, c]
+        _zscore_into(values, out, c, b, n, epsilon, bound)
+    if out.shape[1] == 3:
+        for i in range(n):
+            values[i] = _wrap(headings[b, i])
+        _zscore_into(values, out, 2, b, n, epsilon, bound)
+    else:
+        for i in range(n):
+            out[b, 2, i] = math.cos(headings[b, i])
+            out[b, 3, i] = math.sin(headings[b, i])
 
 
 @njit(**_JIT)

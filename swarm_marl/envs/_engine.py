@@ -178,7 +178,8 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
 
 @njit(**_kernels._JIT)
 def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps,
-                 previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table, flags):
+                 previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table, flags, images,
+                 bound):
     """The episode rules after the driver has stepped the active swarms; returns how many episodes ended.
 
     Per active swarm: divergence (``_kernels._divergence_of``); a non-finite state is replaced by
@@ -189,10 +190,12 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
     their bounded total into ``table[:, 9]``; ``flags[:, 0]`` = diverged (terminated) and
     ``flags[:, 1]`` = truncated (``max_cycles`` reached, not diverged), both False for inactive
     swarms. Active swarms keep F as their previous force and are marked ``ended`` when either flag
-    is set. Rows of inactive swarms are computed but meaningless to callers.
+    is set. Rows of inactive swarms are computed but meaningless to callers. ``images``: None, or a
+    zeroed (B, C, side**2) float32 array that receives every swarm's centralised image (clipped
+    to +-``bound``).
     """
     batch, n = headings.shape
-    unit = np.ones((batch, 1))
+    values = np.empty(n)
     w_force, w_polarisation, w_force_change, w_action = weights
     newly_ended = 0
     for b in range(batch):
@@ -211,7 +214,8 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
             steps[b] += 1
             for g in range(stiffness.shape[1]):
                 stiffness[b, g] = gains[b, g, 0]
-        _kernels._summary_into(table, b, positions, headings, unit_forces, stiffness, unit, bonds, rest_lengths)
+        _kernels._summary_into(table, b, positions, headings, unit_forces, stiffness, bonds, rest_lengths,
+                               unit_headings)
         force = table[b, 1]
         mean_action = (((0.0 + table[b, 10]) + table[b, 11]) + table[b, 12]) / 3.0
         force_term, polarisation_term, change_term, action_term, total = _kernels._reward_terms(
@@ -221,6 +225,8 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
         table[b, 7] = change_term
         table[b, 8] = action_term
         table[b, 9] = _kernels._bounded_reward(total)
+        if images is not None:
+            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values)
         truncated = active[b] and steps[b] >= max_cycles and not diverged
         flags[b, 0] = diverged
         flags[b, 1] = truncated
@@ -230,6 +236,26 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
                 ended[b] = True
                 newly_ended += 1
     return newly_ended
+
+
+@njit(**_kernels._JIT)
+def _advance_serial(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
+                    robot_mean_action, n_clipped, backup, params, substeps, offsets, weight, rest, stiffness, steps,
+                    previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, flags, images, bound):
+    """:func:`_prepare_step`, the serial batched driver and :func:`_finish_step` in one call (no noise).
+
+    For the small, noise-free batches where calling the three from Python costs more than their work
+    (one swarm of 100 robots: a few microseconds each). Returns (bad action index or -1, episodes ended).
+    """
+    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
+                        robot_mean_action, n_clipped, backup)
+    if bad >= 0:
+        return bad, 0
+    numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
+                                     params, substeps, offsets, weight, rest)
+    return -1, _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps,
+                            previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table,
+                            flags, images, bound)
 
 
 # ------------------------------------------------------------------------------------ engine
@@ -295,6 +321,10 @@ class BatchedSwarms:
         self._gains = np.zeros((b, g, 3))
         self._robot_mean_action = np.zeros((b, g))
         self._backup = np.zeros((b, n, 7))
+        self._image_shape = (b, config.image_channels, self.lattice.side**2)
+        self._image_bound = image_bound(n)
+        # Noise-free batches small enough for the serial driver run the whole step in one compiled call.
+        self._fused = self._noise_free and numba_batched.uses_serial_driver(b, n, self.stencil, parallel_threshold)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
         self.shared_rng: np.random.Generator = seeding.np_random(None)[0]
 
@@ -375,51 +405,72 @@ class BatchedSwarms:
             raise ResetNeeded(ENDED)
 
     def advance(
-        self, actions: np.ndarray, active: np.ndarray | None = None, want_local_reward: bool = False
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None]:
+        self,
+        actions: np.ndarray,
+        active: np.ndarray | None = None,
+        want_local_reward: bool = False,
+        want_images: bool = False,
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
         """One control step of the swarms in ``active`` (default all); the compact form of :meth:`step`.
 
         Returns ``table`` (B, 16) in ``STEP_COLUMNS`` order, ``flags`` (B, 2) bool (terminated =
-        diverged, truncated), ``n_clipped`` (B,) int64, and the bounded local rewards (B, N) when
-        asked (else None). All are new arrays.
+        diverged, truncated), ``n_clipped`` (B,) int64, the bounded local rewards (B, N) when asked
+        (else None) and the centralised images (B, C, side, side) of the new states when asked
+        (else None). All are new arrays.
         """
-        config = self.config
+        config, batch = self.config, self.num_swarms
         if active is None:
             active = self._everyone
-        self.check_can_step(active)
+        if self._unready:
+            self.check_can_step(active)
         actions = np.ascontiguousarray(actions, dtype=np.float64)
         if actions.shape != self.action_shape:
             raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
-        batch = self.num_swarms
+        gains, lattice = self._gains, self.lattice
         table = np.empty((batch, len(STEP_COLUMNS)))
         n_clipped = np.empty(batch, dtype=np.int64)
-        bad = _prepare_step(actions.reshape(self._gains.shape), self.action_bounds, active, self.positions,
-                            self.headings, self.unit_headings, self.unit_forces, self._gains, table,
-                            self._robot_mean_action, n_clipped, self._backup)
-        if bad >= 0:
-            raise self._non_finite_action(actions, bad)
-        angles, eps = self._step_noise(active)
-        numba_batched.step_in_place(
-            self.positions, self.headings, self.unit_headings, self.unit_forces, self._gains, angles, eps,
-            self.params, config.substeps, self.lattice, self.stencil, active, self.parallel_threshold,
-        )
         flags = np.empty((batch, 2), dtype=np.bool_)
-        self._unready += _finish_step(
-            active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup, self._gains,
-            self.stiffness, self.steps, self.previous_force, self.ended, self.lattice.bonds,
-            self.lattice.rest_lengths, self._divergence_radius, config.max_cycles, self._weights, table, flags,
-        )
+        images = np.zeros(self._image_shape, dtype=np.float32) if want_images else None
+        if self._fused:
+            bad, ended = _advance_serial(
+                actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
+                self.unit_headings, self.unit_forces, gains, table, self._robot_mean_action, n_clipped, self._backup,
+                self.params, config.substeps, self.stencil.offsets, self.stencil.weight, self.stencil.rest,
+                self.stiffness, self.steps, self.previous_force, self.ended, lattice.bonds, lattice.rest_lengths,
+                self._divergence_radius, config.max_cycles, self._weights, flags, images, self._image_bound,
+            )
+            if bad >= 0:
+                raise self._non_finite_action(actions, bad)
+        else:
+            bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
+                                self.headings, self.unit_headings, self.unit_forces, gains, table,
+                                self._robot_mean_action, n_clipped, self._backup)
+            if bad >= 0:
+                raise self._non_finite_action(actions, bad)
+            angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
+            numba_batched.step_in_place(
+                self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
+                self.params, config.substeps, lattice, self.stencil, active, self.parallel_threshold,
+            )
+            ended = _finish_step(
+                active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup, gains,
+                self.stiffness, self.steps, self.previous_force, self.ended, lattice.bonds, lattice.rest_lengths,
+                self._divergence_radius, config.max_cycles, self._weights, table, flags, images, self._image_bound,
+            )
+        self._unready += ended
         local = None
         if want_local_reward:
             robot_force = robot_force_magnitude(self.unit_forces, self.stiffness)
-            terms = reward_terms(robot_force, self.previous_robot_force, local_alignment(self.headings, self.lattice),
+            terms = reward_terms(robot_force, self.previous_robot_force, local_alignment(self.headings, lattice),
                                  self._robot_mean_action, config.reward_preset)
             local = bounded_reward(terms["total"])
             if active is self._everyone:
                 self.previous_robot_force[...] = robot_force
             else:
                 self.previous_robot_force[active] = robot_force[active]
-        return table, flags, n_clipped, local
+        if images is not None:
+            images = images.reshape(self._image_shape[0], self._image_shape[1], lattice.side, lattice.side)
+        return table, flags, n_clipped, local, images
 
     def step(
         self, actions: np.ndarray, active: np.ndarray | None = None, want_local_reward: bool = False
@@ -434,7 +485,7 @@ class BatchedSwarms:
         "n_clipped_actions" (B,), "mean_action" (B, 3), "mean_gains" (B, 3), and "local_reward"
         (B, N, bounded) when asked.
         """
-        table, flags, n_clipped, local = self.advance(actions, active, want_local_reward)
+        table, flags, n_clipped, local, _ = self.advance(actions, active, want_local_reward)
         outcome: dict[str, Any] = {
             "summary": table[:, _SUMMARY],
             "reward_terms": {key: table[:, 5 + k] for k, key in enumerate(REWARD_KEYS)},
@@ -487,9 +538,9 @@ class BatchedSwarms:
 
     def centralised_images(self) -> np.ndarray:
         """(B, C, side, side) float32, the paper's image of every swarm."""
-        config, lattice = self.config, self.lattice
+        config, lattice = self.config, self.lattice  # (the same per-swarm kernel as a step's images)
         flat = _kernels.centralised_image(self.positions, self.headings, config.image_channels, lattice.side**2,
-                                          ZSCORE_EPSILON, image_bound(config.n_robots))
+                                          ZSCORE_EPSILON, self._image_bound)
         return flat.reshape(self.num_swarms, config.image_channels, lattice.side, lattice.side)
 
     def local_observations(self, index: np.ndarray | None = None) -> np.ndarray:

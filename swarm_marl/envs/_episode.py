@@ -9,8 +9,7 @@ single swarm, hands it the env's own generator, and turns its rows into the sing
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -23,8 +22,7 @@ from swarm_marl.envs._engine import REWARD_KEYS, BatchedSwarms, checked_option
 _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 
 
-@dataclass(frozen=True)
-class StepOutcome:
+class StepOutcome(NamedTuple):
     """What one control step produced, for one swarm."""
 
     team_reward: dict[str, Any]
@@ -34,6 +32,8 @@ class StepOutcome:
     terminated: bool
     truncated: bool
     info: dict[str, Any]
+    image: np.ndarray | None
+    """(C, side, side) float32 centralised image of the new state when requested, else None."""
 
 
 def readonly(array: np.ndarray) -> np.ndarray:
@@ -91,11 +91,13 @@ class SwarmEpisode:
     def check_can_step(self) -> None:
         self.engine.check_can_step()
 
-    def step(self, actions: np.ndarray, rng: np.random.Generator, want_local_reward: bool = False) -> StepOutcome:
+    def step(
+        self, actions: np.ndarray, rng: np.random.Generator, want_local_reward: bool = False, want_image: bool = False
+    ) -> StepOutcome:
         """One control step with normalised actions (1, 3) or (1, N, 3) (checked and clipped by the engine)."""
         engine = self.engine
         engine.rngs[0] = rng
-        table, flags, n_clipped, local = engine.advance(actions, want_local_reward=want_local_reward)
+        table, flags, n_clipped, local, images = engine.advance(actions, None, want_local_reward, want_image)
         row = table[0].tolist()
         terminated, truncated = flags[0].tolist()
         info: dict[str, Any] = dict(zip(_SUMMARY_COLUMNS, row[0:5]))
@@ -105,7 +107,8 @@ class SwarmEpisode:
         info["diverged"] = terminated
         info["n_clipped_actions"] = int(n_clipped[0])
         info["mean_gains"] = row[13:16]
-        return StepOutcome(team_reward, None if local is None else local[0], terminated, truncated, info)
+        return StepOutcome(team_reward, None if local is None else local[0], terminated, truncated, info,
+                           None if images is None else images[0])
 
     # ---------------------------------------------------------------------------- observations
     def image(self) -> np.ndarray:

@@ -109,10 +109,10 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         array = np.asarray(action, dtype=np.float64)
         if array.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {array.shape}")
-        outcome = self._episode.step(array[None], self.np_random)
+        outcome = self._episode.step(array[None], self.np_random, want_image=True)
         if self.render_mode == "human":
             self.render()
-        return self._observation(), outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info
+        return outcome.image, outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info
 
     def _observation(self) -> np.ndarray:
         return self._episode.image()

@@ -254,6 +254,15 @@ def unit_headings_into(headings, active, out):
                 out[b, i, 1] = math.sin(headings[b, i])
 
 
+def uses_serial_driver(batch: int, n: int, stencil: BondStencil, parallel_threshold: int | None = None) -> bool:
+    """Whether :func:`step_in_place` steps B swarms of N robots with :func:`step_swarms_serial`.
+
+    (So that a caller may call that kernel itself, from its own compiled code.)
+    """
+    threshold = _kernels.PARALLEL_THRESHOLD if parallel_threshold is None else parallel_threshold
+    return stencil.usable and batch * n < threshold
+
+
 def step_in_place(
     positions: np.ndarray,
     headings: np.ndarray,
@@ -276,12 +285,11 @@ def step_in_place(
     B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``).
     """
     batch, n = headings.shape
-    threshold = _kernels.PARALLEL_THRESHOLD if parallel_threshold is None else parallel_threshold
     if not stencil.usable:
         step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
                           heading_eps, params, substeps, lattice.neighbours, lattice.slot_rest_lengths,
                           lattice.slot_stiffness)
-    elif batch * n < threshold:
+    elif uses_serial_driver(batch, n, stencil, parallel_threshold):
         step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
                            heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest)
     elif n >= SPLIT_SWARM_FROM and batch < 4:
