@@ -81,7 +81,7 @@ def test_fisher_vector_product_equals_sb3_contribs() -> None:
 
     policy_class, policy_kwargs = PaperTRPO().policy_spec()
     env = DummyVecEnv([lambda: swarm_marl.AESFlockCentralisedEnv(**SMALL)] * 2)
-    model = FisherTRPO(policy_class, env, n_steps=32, policy_kwargs=policy_kwargs, seed=0, device="cpu")
+    model = FisherTRPO(policy_class, env, n_steps=32, batch_size=32, policy_kwargs=policy_kwargs, seed=0, device="cpu")
     policy = model.policy
     with th.no_grad():
         policy.log_std.add_(th.tensor([0.3, -0.2, 0.1]))  # unequal stds, so each weight is checked

@@ -52,7 +52,7 @@ def _check_learns(name: str, hyperparameters: dict, budget: int, margin: float) 
 
 
 def test_centralised_trpo_beats_random_actions() -> None:
-    _check_learns("trpo", {}, 40_000, margin=10.0)
+    _check_learns("trpo", {"n_envs": 8}, 40_000, margin=10.0)
 
 
 def test_decentralised_td3_beats_random_actions() -> None:

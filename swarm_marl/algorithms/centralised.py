@@ -2,7 +2,7 @@
 
 Both see the whole swarm as a (3, side, side) float image and choose one normalised (k, beta, alpha)
 in [0, 1]^3 for every robot. The networks are the paper's (see :mod:`swarm_marl.algorithms.networks`):
-conv 3x3 (8 channels) -> conv 2x2 (16 channels) -> flatten -> FC 200 -> FC 200 -> output, ReLU.
+conv 3x3 (8 channels) -> conv 2x2 (8 channels) -> flatten -> FC 200 -> FC 200 -> output, ReLU.
 SB3's image assumptions do not apply: the observation is a float32 Box (SB3 treats only uint8
 boxes as images), ``normalize_images=False`` is passed anyway, and the features extractor is
 :class:`~swarm_marl.algorithms.networks.PaperCNN`, not NatureCNN (whose 8x8 stride-4 filter does
@@ -17,7 +17,7 @@ Choices where the paper is silent or contradicts itself (each is a field below, 
 * DDPG batch normalisation off: the image is already z-scored per channel at every step (what
   batch norm on the input buys in the DDPG paper, whose inputs had mixed units); with batches of 32
   it makes the actor's training-mode output depend on the batch and differ from its eval-mode
-  output, and it measured about 20% slower per update here. ``batch_norm=True`` adds BatchNorm2d
+  output, and it measured about 12% slower per environment step here. ``batch_norm=True`` adds BatchNorm2d
   after both convolutions.
 * DDPG exploration: Ornstein-Uhlenbeck noise with the DDPG paper's theta = 0.15, sigma = 0.2 and
   unit time step, added in SB3's [-1, 1] action scale (stationary std 0.38 there, 0.19 in [0, 1]
@@ -26,17 +26,26 @@ Choices where the paper is silent or contradicts itself (each is a field below, 
 * DDPG output: SB3's tanh rescaled to the box, a = (tanh(z) + 1) / 2 = sigmoid(2 z).
 * DDPG replay buffer: the whole default budget (100 000 transitions); the paper gives no size.
 * TRPO mean: sigmoid-bounded (:class:`~swarm_marl.algorithms.networks.SigmoidGaussianPolicy`) and
-  initial log-std log(0.2), so that about 1% of the first actions land on the box bounds instead
-  of the ~62% that SB3's unbounded mean with log-std 0 gives (see the README for the measurement).
-* TRPO's value function has its own copy of the features extractor (``share_features_extractor=
-  False``), so that the value fit and its L2 penalty do not move the policy outside the KL step.
-  L2 1e-3: Adam ``weight_decay`` on the value function's parameters only (the actor's parameters
-  have no gradient during the value steps), i.e. the penalty (1e-3 / 2) ||theta_v||^2.
+  initial log-std log(0.2) = -1.6: at a mean of 0.5 a sample leaves [0, 1] with probability
+  2 P(Z > 2.5) = 1.2%, against 62% for SB3's log-std 0 (``benchmarks/training_speed.py`` measures
+  the fraction of action components on the bounds during training).
+* TRPO's settings (gamma 0.995, "tau" = GAE lambda 0.97, "l2-reg" 1e-3, max KL 0.01, damping 0.1)
+  are the defaults of ikostrikov/pytorch-trpo, whose names the paper uses; where sb3-contrib
+  differs, this follows that code: the KL bound is on the joint action distribution (sb3-contrib
+  averages its KL over action dimensions, so it gets ``target_kl = max_kl / 3``); the L2 penalty
+  is ``1e-3 * ||theta_v||^2`` on the value function (Adam ``weight_decay = 2e-3``; only the value
+  function's parameters have gradients during sb3-contrib's value steps); 10 conjugate-gradient
+  iterations. The value function is fitted by sb3-contrib's Adam epochs (that code uses L-BFGS),
+  and has its own copy of the features extractor (``share_features_extractor=False``), so the
+  value fit never moves the policy outside the KL step.
 
 Speed (see ``benchmarks/training_speed.py``): torch runs on one thread; DDPG uses SB3's update
 with less overhead (:class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`, same
-parameters); TRPO steps ``n_envs`` swarms in parallel with ``n_steps = batch_size // n_envs``, so
-each update still uses a batch of 512 transitions.
+parameters) and still one gradient step per environment step; TRPO computes its Fisher-vector
+products in closed form (:class:`~swarm_marl.algorithms.sb3_common.GaussianFisherTRPOMixin`, the
+same matrix). ``n_envs`` > 1 steps that many swarms in parallel with ``n_steps = batch_size //
+n_envs``, so each update still uses a batch of 512 transitions, from ``n_envs`` episodes at a
+time instead of one (not needed for the paper's budget: the default, 1, already fits).
 """
 
 from __future__ import annotations
@@ -254,8 +263,8 @@ class PaperTRPO:
     """Maximum mean KL divergence between the old and new joint (3-D) action distributions per update."""
     batch_size: int = 512
     """Transitions per policy update, over all parallel envs (n_steps * n_envs)."""
-    n_envs: int = 8
-    """Swarms stepped in parallel; must divide batch_size."""
+    n_envs: int = 1
+    """Swarms stepped in parallel; must divide batch_size (8: about 1.5x faster, batches from 8 episodes)."""
     value_l2: float = 1e-3
     """L2 penalty value_l2 * ||theta_v||^2 added to the value loss (Adam weight_decay = 2 * value_l2)."""
     value_learning_rate: float = 1e-3
@@ -310,7 +319,7 @@ class PaperTRPO:
             "normalize_images": False,
             "share_features_extractor": False,
             "log_std_init": self.log_std_init,
-            "optimizer_kwargs": {"weight_decay": 2.0 * self.value_l2},
+            "optimizer_kwargs": {"weight_decay": 2.0 * self.value_l2, "foreach": True},
         }
 
     def train(

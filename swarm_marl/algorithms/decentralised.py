@@ -28,10 +28,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import ClassVar
 
-import numpy as np
 from gymnasium import spaces
 from stable_baselines3 import PPO, TD3
-from stable_baselines3.common.noise import NormalActionNoise, VectorizedActionNoise
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
@@ -40,6 +38,7 @@ from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.registry import algorithm_spec
 from swarm_marl.algorithms.sb3_common import (
+    BatchedNormalNoise,
     EpisodeRecorder,
     LeanTD3TrainMixin,
     PolicySpec,
@@ -136,6 +135,7 @@ class SharedPPO:
             "net_arch": {"pi": list(self.hidden), "vf": list(self.hidden)},
             "activation_fn": _ACTIVATIONS[self.activation],
             "log_std_init": self.log_std_init,
+            "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
     def train(
@@ -249,6 +249,7 @@ class SharedTD3:
             "features_extractor_class": FlattenExtractor,
             "n_critics": 2,
             "share_features_extractor": False,
+            "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
     def train(
@@ -261,7 +262,7 @@ class SharedTD3:
             recorder = _shared_vec_env(env_factory, self.n_copies)
             n_envs = recorder.num_envs
             policy_class, policy_kwargs = self.policy_spec()
-            noise = VectorizedActionNoise(NormalActionNoise(np.zeros(3), np.full(3, self.noise_sigma)), n_envs)
+            noise = BatchedNormalNoise(n_envs, 3, self.noise_sigma)
             model = LeanTD3(
                 policy_class,
                 recorder,

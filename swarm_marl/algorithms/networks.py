@@ -3,10 +3,10 @@
 "Learning to Flock with Policy Gradients" (Sec. IV) describes one shape for every network: a conv
 layer with a 3x3 filter, then a conv layer with a 2x2 filter, flatten, FC 200, FC 200, output; ReLU
 everywhere but the (linear) output; the critic receives the action after the convolutions. It gives
-no channel counts. For a 10 x 10 input the two convolutions leave 7 x 7 cells, so small counts keep
-the flattened feature vector about the size of the first FC layer's input in the paper's spirit:
-
-* ``PaperCNN`` defaults to 8 then 16 channels: 3x10x10 -> 8x8x8 -> 16x7x7 = 784 features.
+no channel counts. For a 10 x 10 input the two convolutions leave 7 x 7 cells; ``PaperCNN``
+defaults to 8 channels in both layers: 3x10x10 -> 8x8x8 -> 8x7x7 = 392 features, about twice the
+width of the FC layer after it, and more filters than the 3 input channels. (16 channels in the
+second layer double the features to 784 and measured about 20% slower per DDPG update here.)
 
 How each piece maps onto SB3:
 
@@ -21,7 +21,7 @@ How each piece maps onto SB3:
 * :class:`SigmoidGaussianPolicy` is SB3's ``ActorCriticPolicy`` (for TRPO and PPO) whose Gaussian
   mean is sigmoid(z), inside the [0, 1] box as in the paper, instead of an unbounded linear output.
   The Gaussian is still clipped to the box when acting, so the initial log-std is chosen so that few
-  samples are clipped (see ``TRPOHyperparameters.log_std_init``).
+  samples are clipped (see ``PaperTRPO.log_std_init``).
 """
 
 from __future__ import annotations

@@ -34,6 +34,7 @@ import torch.nn.functional as F
 from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
+from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
@@ -261,6 +262,31 @@ def run_learner(
     bridge._on_step()  # flush what the last step finished
     callback.on_end(recorder.env_steps)
     return recorder.env_steps
+
+
+class BatchedNormalNoise(VectorizedActionNoise):
+    """I.i.d. Gaussian exploration noise for all ``n_envs`` sub-envs, drawn in one call.
+
+    The same distribution as SB3's ``VectorizedActionNoise`` over ``NormalActionNoise`` (which
+    calls one noise object per sub-env: 1.7 ms per step for 100 robots), from numpy's global
+    generator like SB3's noises (seeded by the learner's ``seed``). A ``VectorizedActionNoise`` so
+    that SB3 does not wrap it once more per sub-env; it has no state to reset.
+    """
+
+    def __init__(self, n_envs: int, action_dim: int, sigma: float) -> None:
+        ActionNoise.__init__(self)
+        self.n_envs = int(n_envs)
+        self.shape = (int(n_envs), int(action_dim))
+        self.sigma = float(sigma)
+
+    def reset(self, indices: Any = None) -> None:
+        """Nothing to reset: the draws are independent."""
+
+    def __call__(self) -> np.ndarray:
+        return np.random.normal(0.0, self.sigma, size=self.shape).astype(np.float32)
+
+    def __repr__(self) -> str:
+        return f"BatchedNormalNoise(shape={self.shape}, sigma={self.sigma})"
 
 
 # ------------------------------------------------------------------------ the lean TD3 update
