@@ -16,8 +16,8 @@
   ``torch.load(weights_only=True)``, so loading a saved policy unpickles nothing).
 
 Pickles: SB3's own ``model.save`` writes a ``.zip`` whose objects ``model.load`` unpickles, which can
-run arbitrary code. ``SB3Policy.model`` (the trained SB3 model, ``None`` after loading) can still be
-saved that way to resume training, but load such zips only from trusted sources.
+run arbitrary code. ``SB3Policy.model`` (the trained SB3 model without its replay buffer, ``None`` after loading)
+can still be saved that way, but load such zips only from trusted sources.
 """
 
 from __future__ import annotations
@@ -227,14 +227,19 @@ class BudgetCallback(BaseCallback):
         self.progress_every = int(progress_every)
         self._last_progress = 0
 
-    def _on_step(self) -> bool:
+    def forward(self, final: bool = False) -> int:
+        """Send the finished episodes' records, and progress now and then (always when ``final``)."""
         records = self.recorder.pop_records()
         for record in records:
             self.callback.on_episode(record)
         steps = self.recorder.env_steps
-        if records or steps - self._last_progress >= self.progress_every:
+        if records or final or steps - self._last_progress >= self.progress_every:
             self.callback.on_progress(min(steps, self.total_steps), self.total_steps)
             self._last_progress = steps
+        return steps
+
+    def _on_step(self) -> bool:
+        steps = self.forward()
         if steps >= self.total_steps and isinstance(self.model, OnPolicyAlgorithm):
             # Stop inside a rollout (SB3 would finish it first and overshoot), but not at its last
             # step, so that a batch completed exactly at the budget is still trained on.
@@ -259,8 +264,13 @@ def run_learner(
     callback.on_start(int(total_steps))
     bridge = BudgetCallback(recorder, callback, int(total_steps))
     model.learn(total_timesteps=parallel_steps * recorder.num_envs, callback=bridge, log_interval=None)
-    bridge._on_step()  # flush what the last step finished
+    if bridge.recorder.records or bridge._last_progress != recorder.env_steps:
+        bridge.forward(final=True)  # what the last step finished
     callback.on_end(recorder.env_steps)
+    # The returned policy keeps the model (to save it with SB3, or inspect it), not its replay
+    # buffer: up to 100 000 images (240 MB) for DDPG, 10^6 robot transitions (420 MB) for TD3.
+    if getattr(model, "replay_buffer", None) is not None:
+        model.replay_buffer = None
     return recorder.env_steps
 
 
@@ -474,8 +484,9 @@ class SB3Policy:
     """A trained SB3 policy as a swarm_marl :class:`~swarm_marl.algorithms.api.Policy`.
 
     ``act`` is deterministic: the actor's output for DDPG/TD3, the Gaussian's mean for TRPO/PPO.
-    ``model`` is the SB3 model after training (None for a loaded policy); ``model.save`` writes a
-    pickle-based zip (trusted sources only), ``save`` writes tensors only.
+    ``model`` is the SB3 model after training, without its replay buffer (None for a loaded
+    policy); ``model.save`` writes a pickle-based zip (trusted sources only), ``save`` writes
+    tensors only.
     """
 
     def __init__(
