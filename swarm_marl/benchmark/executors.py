@@ -131,7 +131,7 @@ def run_ray(
 
         remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
         with _Drain(get, progress):
-            pending = {remote.remote(spec, QueueSink(progress_queue)): spec for spec in specs}
+            pending = {remote.remote(spec, QueueSink(progress_queue)): spec for spec in specs}  # type: ignore[call-arg]
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for reference in done:

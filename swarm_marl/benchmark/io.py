@@ -110,7 +110,7 @@ def atomic_write_csv(path: str | Path, frame: pd.DataFrame) -> None:
 
 def atomic_write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
     with atomic_writer(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]  # numpy stub: allow_pickle
 
 
 def replace_dir(source: str | Path, destination: str | Path) -> None:

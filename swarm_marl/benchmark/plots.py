@@ -178,7 +178,7 @@ def draw_swarm(
     if bonds is not None and len(bonds):
         ok = finite[bonds[:, 0]] & finite[bonds[:, 1]]
         segments = np.stack([positions[bonds[ok, 0]], positions[bonds[ok, 1]]], axis=1)
-        axis.add_collection(LineCollection(segments, colors="0.75", linewidths=0.6, zorder=1))
+        axis.add_collection(LineCollection(list(segments), colors="0.75", linewidths=0.6, zorder=1))
     spread = np.ptp(positions[finite], axis=0).max() if finite.any() else 1.0
     length = max(spread, 1.0) * 0.06
     axis.quiver(

@@ -86,6 +86,7 @@ class SweepProgress:
         with self._lock:
             bar = self._bars.get(run_id)
             if bar is None:
+                assert self._tqdm is not None  # _run_bars implies tqdm
                 position = self._free_positions.pop(0) if self._free_positions else self._next_position
                 if position == self._next_position:
                     self._next_position += 1

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from swarm_marl.algorithms.api import Policy, Setting
+from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.rollout import EPISODE_METRICS, EpisodeResult, make_env, run_episode
 
 #: An algorithm may seed its parallel training envs with run_seed + i for i < this.
@@ -87,9 +88,13 @@ def observation_shape(setting: Setting, env_options: Mapping[str, Any]) -> tuple
     decentralised)."""
     env = make_env(setting, env_options)
     try:
-        if setting == "centralised":
-            return tuple(env.observation_space.shape)
-        return tuple(env.observation_space(env.possible_agents[0]).shape)
+        space: Any
+        if isinstance(env, AESFlockEnv):
+            space = env.observation_space(env.possible_agents[0])
+        else:
+            space = env.observation_space
+        assert space.shape is not None
+        return tuple(space.shape)
     finally:
         env.close()
 

@@ -50,6 +50,7 @@ def episode_frames(
             positions, headings = result.snapshots[step]
             strains = bond_strains(np.asarray(positions)[None], lattice)[0]
             frame = renderer.draw(np.asarray(positions), np.asarray(headings), lattice.bonds, strains)
+            assert frame is not None  # "rgb_array" mode returns the frame
             image = Image.fromarray(frame)
             text = f"t = {step}   polarisation = {result.trace['polarisation'][step]:.3f}"
             ImageDraw.Draw(image).text((10, 10), text, fill=(0, 0, 0))
@@ -88,7 +89,7 @@ def write_video(frames: list[np.ndarray], path: str | Path, fps: int = 20) -> Pa
     try:
         with imageio.get_writer(str(tmp), fps=fps, codec="libx264", macro_block_size=8, format="FFMPEG") as writer:
             for frame in frames:
-                writer.append_data(frame)
+                writer.append_data(frame)  # type: ignore[attr-defined]  # the FFMPEG writer has it
         os.replace(tmp, path)
     finally:
         if tmp.exists():

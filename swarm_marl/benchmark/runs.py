@@ -179,13 +179,13 @@ def plan_runs(suite: Suite) -> list[RunSpec]:
         for entry in suite.algorithms:
             setting: Setting = get_algorithm(entry.spec, **thaw(entry.hyperparameters)).setting
             train_options = suite.train_options(entry, condition)
-            scenarios = []
+            plans: list[ScenarioPlan] = []
             for scenario in suite.scenarios:
                 options = suite.eval_options(entry, condition, scenario)
-                scenarios.append(
+                plans.append(
                     ScenarioPlan(scenario.name, freeze(options), applicability(setting, train_options, options))
                 )
-            per_entry.append((entry, condition, train_options, setting, tuple(scenarios)))
+            per_entry.append((entry, condition, train_options, setting, tuple(plans)))
     plan = []
     for seed in suite.seeds:
         for entry, condition, train_options, setting, scenarios in per_entry:
@@ -421,7 +421,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
         eval_rows(spec, outcome, provenance).to_csv(staging / EVAL_FILE, index=False, lineterminator="\n")
         curve_rows(spec, outcome, provenance).to_csv(staging / CURVE_FILE, index=False, lineterminator="\n")
         with open(staging / TRACES_FILE, "wb") as handle:
-            np.savez_compressed(handle, **trace_arrays(outcome))
+            np.savez_compressed(handle, **trace_arrays(outcome))  # type: ignore[arg-type]  # numpy stub: allow_pickle
         unpack_dir(outcome.policy_archive, staging / POLICY_DIR)
         steps_per_second = (
             outcome.env_steps / outcome.train_seconds if outcome.train_seconds > 0 and outcome.env_steps > 0 else None
