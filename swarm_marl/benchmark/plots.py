@@ -52,15 +52,22 @@ def _colours(labels: Sequence[str]) -> dict[str, Any]:
     return {label: cmap(index % cmap.N) for index, label in enumerate(labels)}
 
 
+def _column_means(table: np.ndarray) -> np.ndarray:
+    """Mean of each column over its finite entries; NaN for a column with none (a step that every
+    episode ended before), without numpy's empty-slice warning."""
+    finite = np.isfinite(table)
+    counts = finite.sum(axis=0)
+    sums = np.where(finite, table, 0.0).sum(axis=0)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
+
+
 def _band(axis: Any, x: np.ndarray, table: np.ndarray, colour: Any, label: str) -> None:
     """Mean line over rows of ``table`` (seeds x points, NaN where a seed has no value), min-max band."""
-    with np.errstate(all="ignore"):
-        counts = np.isfinite(table).sum(axis=0)
-        keep = counts > 0
-        if not keep.any():
-            return
-        mean = np.nanmean(table[:, keep], axis=0)
-        low, high = np.nanmin(table[:, keep], axis=0), np.nanmax(table[:, keep], axis=0)
+    keep = np.isfinite(table).any(axis=0)
+    if not keep.any():
+        return
+    mean = _column_means(table[:, keep])
+    low, high = np.nanmin(table[:, keep], axis=0), np.nanmax(table[:, keep], axis=0)
     axis.plot(x[keep], mean, color=colour, label=label, linewidth=1.4)
     if table.shape[0] > 1:
         axis.fill_between(x[keep], low, high, color=colour, alpha=0.2, linewidth=0)
@@ -147,8 +154,7 @@ def evaluation_plots(root: Path, suite: Suite, finished: Sequence[tuple[RunSpec,
                 for spec in mine:
                     series = traces[spec.run_id].get(f"{scenario.name}/polarisation")
                     if spec.label == label and series is not None:
-                        with np.errstate(all="ignore"):
-                            per_seed.append(np.nanmean(series, axis=0))
+                        per_seed.append(_column_means(series))
                 if per_seed:
                     width = max(s.shape[0] for s in per_seed)
                     table = np.full((len(per_seed), width), np.nan)
