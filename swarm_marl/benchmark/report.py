@@ -376,7 +376,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
                 f"{r.env_steps:.0f}",
                 f"{r.train_seconds:.1f}",
                 f"{float(r.eval_seconds):.1f}",
-                _number(r.steps_per_second),
+                f"{r.steps_per_second:.0f}" if math.isfinite(r.steps_per_second) else "–",
             ]
             for r in grouped.itertuples()
         ]
