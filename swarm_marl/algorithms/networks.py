@@ -94,8 +94,8 @@ class CachedTrainingModeMixin:
     """For an SB3 policy: ``set_training_mode`` walks the modules only when that can change anything.
 
     SB3 calls it at every ``predict`` and every ``train`` call (twice per step of an off-policy
-    learner that updates every step), and ``Module.train`` recurses over every submodule (about
-    0.3 ms a call for the paper's four networks). Without batch norm or dropout no layer behaves
+    learner that updates every step), and ``Module.train`` recurses over every submodule (a few
+    percent of a DDPG step here). Without batch norm or dropout no layer behaves
     differently in the two modes, so only the flag is recorded; otherwise the modules are set when
     their flags differ from the requested mode.
     """
