@@ -35,13 +35,12 @@ from __future__ import annotations
 
 import dataclasses
 import json
-import os
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from swarm_marl._atomic import atomic_write_text
 from swarm_marl.algorithms.api import SETTINGS, Setting
 
 #: Version of the ``policy.json`` layout; readers refuse files from a newer layout.
@@ -169,17 +168,9 @@ def policy_env_options(policy: Any, env_options: Mapping[str, Any]) -> dict[str,
 
 
 def write_text_atomically(file: str | Path, text: str) -> Path:
-    """Write ``text`` to ``file`` through a temporary file in the same directory and a rename."""
-    file = Path(file)
-    handle, temporary = tempfile.mkstemp(dir=file.parent, prefix=f".{file.name}.", suffix=".tmp")
-    try:
-        with os.fdopen(handle, "w") as stream:
-            stream.write(text)
-        os.replace(temporary, file)
-    except BaseException:
-        Path(temporary).unlink(missing_ok=True)
-        raise
-    return file
+    """Write ``text`` to ``file`` crash-safely (see :mod:`swarm_marl._atomic`); returns the path."""
+    atomic_write_text(file, text)
+    return Path(file)
 
 
 def save_torch_state(file: str | Path, state: Mapping[str, Any]) -> Path:

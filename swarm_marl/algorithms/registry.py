@@ -134,7 +134,7 @@ def resolve_algorithm_class(spec: str) -> type:
     return target
 
 
-def get_algorithm(spec: str, **hyperparameters: Any) -> Algorithm:
+def get_algorithm(spec: str, /, **hyperparameters: Any) -> Algorithm:
     """Find the algorithm ``spec`` (entry-point name, "module:Name" or "file.py:Name") and build it.
 
     ``hyperparameters`` are passed to the class's constructor. Raises ``UnknownAlgorithmError``

@@ -17,84 +17,24 @@ import functools
 import io
 import json
 import os
-import secrets
 import shutil
 import subprocess
 import tarfile
-from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
 import numpy as np
 import pandas as pd
 
-TMP_SUFFIX = ".tmp"
-
-
-def fsync_dir(path: str | Path) -> None:
-    """Make a rename inside ``path`` durable (a no-op where the OS cannot open folders)."""
-    try:
-        fd = os.open(path, os.O_RDONLY)
-    except OSError:  # pragma: no cover - platform dependent
-        return
-    try:
-        os.fsync(fd)
-    except OSError:  # pragma: no cover - platform dependent
-        pass
-    finally:
-        os.close(fd)
-
-
-def temporary_name(path: Path) -> Path:
-    """Create a fresh, empty temporary file beside ``path`` (".<name>.<random>.tmp") and return its name.
-
-    Created with mode 0o666 less the umask, like any ``open(path, "w")``, so the renamed result
-    has ordinary permissions (``tempfile.mkstemp`` would make it private).
-    """
-    for _ in range(100):
-        candidate = path.parent / f".{path.name}.{secrets.token_hex(6)}{TMP_SUFFIX}"
-        try:
-            os.close(os.open(candidate, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o666))
-        except FileExistsError:  # pragma: no cover - 48 random bits
-            continue
-        return candidate
-    raise FileExistsError(f"no free temporary name beside {path}")  # pragma: no cover
-
-
-@contextlib.contextmanager
-def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
-    """Open a temporary file for writing; on a clean exit it replaces ``path`` atomically.
-
-    On an exception the temporary file is removed and ``path`` is left as it was.
-    """
-    if mode not in ("w", "wb"):
-        raise ValueError(f"mode={mode!r} is invalid: expected 'w' or 'wb'")
-    path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    tmp = temporary_name(path)
-    try:
-        encoding = None if mode == "wb" else "utf-8"
-        newline = None if mode == "wb" else ""
-        with open(tmp, mode, encoding=encoding, newline=newline) as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        with contextlib.suppress(FileNotFoundError):
-            os.unlink(tmp)
-        raise
-    fsync_dir(path.parent)
-
-
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    with atomic_writer(path, "wb") as handle:
-        handle.write(data)
-
-
-def atomic_write_text(path: str | Path, text: str) -> None:
-    with atomic_writer(path, "w") as handle:
-        handle.write(text)
+# The atomic writers live in swarm_marl._atomic (saved policies use them too); re-exported here.
+from swarm_marl._atomic import (  # noqa: F401
+    TMP_SUFFIX,
+    atomic_write_bytes,
+    atomic_write_text,
+    atomic_writer,
+    fsync_dir,
+    temporary_name,
+)
 
 
 def atomic_write_json(path: str | Path, data: Any, sort_keys: bool = True) -> None:
