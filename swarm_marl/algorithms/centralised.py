@@ -53,7 +53,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar, Literal
+from typing import Any, ClassVar, Literal
 
 import numpy as np
 import torch as th
@@ -77,7 +77,6 @@ from swarm_marl.algorithms.sb3_common import (
     EpisodeRecorder,
     GaussianFisherTRPOMixin,
     LeanTD3TrainMixin,
-    PolicySpec,
     SB3Policy,
     as_int_tuple,
     check_positive,
@@ -170,7 +169,7 @@ class PaperDDPG:
         if self.noise not in ("ou", "normal", "none"):
             raise ValueError(f"noise={self.noise!r} is invalid: expected 'ou', 'normal' or 'none'")
 
-    def policy_spec(self) -> PolicySpec:
+    def policy_spec(self) -> tuple[type[PaperTD3Policy], dict[str, Any]]:
         """SB3 policy class and keyword arguments (the same for training and for loading)."""
         return PaperTD3Policy, {
             "net_arch": list(self.hidden),
@@ -308,7 +307,7 @@ class PaperTRPO:
         if not 0 <= self.gae_lambda <= 1:
             raise ValueError(f"gae_lambda={self.gae_lambda!r} is invalid: expected a number in [0, 1]")
 
-    def policy_spec(self) -> PolicySpec:
+    def policy_spec(self) -> tuple[type[SigmoidGaussianPolicy], dict[str, Any]]:
         """SB3 policy class and keyword arguments (the same for training and for loading)."""
         return SigmoidGaussianPolicy, {
             "sigmoid_mean": self.sigmoid_mean,
@@ -346,7 +345,7 @@ class PaperTRPO:
                 normalize_advantage=self.normalize_advantage,
                 # sb3-contrib averages the KL over the action dimensions too; the paper's max KL
                 # (like the TRPO code its settings come from) bounds the KL of the joint distribution.
-                target_kl=self.max_kl / recorder.action_space.shape[0],
+                target_kl=self.max_kl / spaces.flatdim(recorder.action_space),
                 policy_kwargs=policy_kwargs,
                 seed=int(seed),
                 device="cpu",

@@ -26,7 +26,7 @@ from __future__ import annotations
 import dataclasses
 from dataclasses import dataclass
 from pathlib import Path
-from typing import ClassVar
+from typing import Any, ClassVar
 
 from gymnasium import spaces
 from stable_baselines3 import PPO, TD3
@@ -41,7 +41,6 @@ from swarm_marl.algorithms.sb3_common import (
     BatchedNormalNoise,
     EpisodeRecorder,
     LeanTD3TrainMixin,
-    PolicySpec,
     SB3Policy,
     as_int_tuple,
     check_positive,
@@ -129,7 +128,7 @@ class SharedPPO:
         )
         _check_activation(self.activation)
 
-    def policy_spec(self) -> PolicySpec:
+    def policy_spec(self) -> tuple[type[SigmoidGaussianPolicy], dict[str, Any]]:
         """SB3 policy class and keyword arguments (the same for training and for loading)."""
         return SigmoidGaussianPolicy, {
             "net_arch": {"pi": list(self.hidden), "vf": list(self.hidden)},
@@ -241,7 +240,7 @@ class SharedTD3:
             "torch_threads",
         )
 
-    def policy_spec(self) -> PolicySpec:
+    def policy_spec(self) -> tuple[type[PaperTD3Policy], dict[str, Any]]:
         """SB3 policy class and keyword arguments (the same for training and for loading)."""
         return PaperTD3Policy, {
             "net_arch": list(self.hidden),

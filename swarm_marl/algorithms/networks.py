@@ -26,7 +26,7 @@ How each piece maps onto SB3:
 
 from __future__ import annotations
 
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import torch as th
 from gymnasium import spaces
@@ -35,6 +35,11 @@ from stable_baselines3.common.policies import ActorCriticPolicy, BaseModel
 from stable_baselines3.common.torch_layers import BaseFeaturesExtractor
 from stable_baselines3.td3.policies import TD3Policy
 from torch import nn
+
+if TYPE_CHECKING:  # the mixin is only ever mixed into SB3 policies
+    from stable_baselines3.common.policies import BasePolicy as _PolicyBase
+else:
+    _PolicyBase = object
 
 #: Output-layer initialisation scales of the paper (uniform on [-scale, scale]).
 ACTOR_FINAL_INIT = 3e-3
@@ -90,7 +95,7 @@ def uniform_init_(layer: nn.Linear, scale: float) -> None:
         nn.init.uniform_(layer.bias, -scale, scale)
 
 
-class CachedTrainingModeMixin:
+class CachedTrainingModeMixin(_PolicyBase):
     """For an SB3 policy: ``set_training_mode`` walks the modules only when that can change anything.
 
     SB3 calls it at every ``predict`` and every ``train`` call (twice per step of an off-policy

@@ -29,7 +29,7 @@ import contextlib
 import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import Any, TypeAlias
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import torch as th
@@ -38,6 +38,7 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.noise import ActionNoise, VectorizedActionNoise
+from stable_baselines3.common.off_policy_algorithm import OffPolicyAlgorithm
 from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.utils import polyak_update
@@ -57,8 +58,12 @@ from swarm_marl.algorithms.registry import resolve_algorithm_class
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
-#: An SB3 policy class and the keyword arguments that build it (besides the spaces and lr schedule).
-PolicySpec: TypeAlias = tuple[type[BasePolicy], dict[str, Any]]
+if TYPE_CHECKING:  # the mixins below are only ever mixed into these classes
+    from sb3_contrib import TRPO as _TRPOBase
+    from stable_baselines3 import TD3 as _TD3Base
+else:
+    _TD3Base = _TRPOBase = object
+
 #: File holding a saved policy's tensors, beside ``policy.json``.
 WEIGHTS_FILE = "weights.pt"
 
@@ -126,13 +131,18 @@ def seed_training_envs(recorder: EpisodeRecorder, seed: int) -> None:
 
 def spaces_of(setting: Setting, env_options: Mapping[str, Any]) -> tuple[spaces.Box, spaces.Box]:
     """(observation space, action space) of one agent of the setting's env with these options."""
-    options = {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
+    options: dict[str, Any] = {
+        name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()
+    }
     if setting == "centralised":
-        env = AESFlockCentralisedEnv(**options)
-        return env.observation_space, env.action_space
-    env = AESFlockEnv(**options)
-    agent = env.possible_agents[0]
-    return env.observation_space(agent), env.action_space(agent)
+        centralised = AESFlockCentralisedEnv(**options)
+        observation_space, action_space = centralised.observation_space, centralised.action_space
+    else:
+        env = AESFlockEnv(**options)
+        agent = env.possible_agents[0]
+        observation_space, action_space = env.observation_space(agent), env.action_space(agent)
+    assert isinstance(observation_space, spaces.Box) and isinstance(action_space, spaces.Box)
+    return observation_space, action_space
 
 
 # --------------------------------------------------------------------------- episode records
@@ -160,6 +170,7 @@ class EpisodeRecorder(VecEnvWrapper):
         """Action components sent to the envs so far."""
         self.bound_components = 0
         """Of those, the components exactly on the box's bounds (0 or 1: clipped by SB3 or the noise)."""
+        assert isinstance(venv.action_space, spaces.Box)
         self._low, self._high = venv.action_space.low, venv.action_space.high
         self._returns = np.zeros(self.n_swarms)
         self._force_sums = np.zeros(self.n_swarms)
@@ -266,13 +277,14 @@ def run_learner(
     parallel_steps = -(-int(total_steps) // n_swarms)
     callback.on_start(int(total_steps))
     bridge = BudgetCallback(recorder, callback, int(total_steps))
-    model.learn(total_timesteps=parallel_steps * recorder.num_envs, callback=bridge, log_interval=None)
+    # log_interval=None: SB3 accepts it (no log dumps) though its annotation says int.
+    model.learn(total_timesteps=parallel_steps * recorder.num_envs, callback=bridge, log_interval=None)  # type: ignore[arg-type]
     if bridge.recorder.records or bridge._last_progress != recorder.env_steps:
         bridge.forward(final=True)  # what the last step finished
     callback.on_end(recorder.env_steps)
     # The returned policy keeps the model (to save it with SB3, or inspect it), not its replay
     # buffer: up to 100 000 images (240 MB) for DDPG, 10^6 robot transitions (420 MB) for TD3.
-    if getattr(model, "replay_buffer", None) is not None:
+    if isinstance(model, OffPolicyAlgorithm):
         model.replay_buffer = None
     return recorder.env_steps
 
@@ -303,7 +315,7 @@ class BatchedNormalNoise(VectorizedActionNoise):
 
 
 # ------------------------------------------------------------------------ the lean TD3 update
-class LeanTD3TrainMixin:
+class LeanTD3TrainMixin(_TD3Base):
     """``TD3.train`` (and so DDPG's) with the same updates and less overhead per gradient step.
 
     Differences from SB3 2.9's ``TD3.train``, none of which changes a parameter:
@@ -322,8 +334,9 @@ class LeanTD3TrainMixin:
     def train(self, gradient_steps: int, batch_size: int = 100) -> None:
         self.policy.set_training_mode(True)
         self._update_learning_rate([self.actor.optimizer, self.critic.optimizer])
+        assert self.replay_buffer is not None
         if not hasattr(self, "_lean_targets"):
-            self._lean_targets = (
+            self._lean_targets: tuple[list[th.Tensor], ...] = (
                 list(self.critic.parameters()),
                 list(self.critic_target.parameters()),
                 list(self.actor.parameters()),
@@ -349,6 +362,7 @@ class LeanTD3TrainMixin:
 
             current_q_values = self.critic(replay_data.observations, replay_data.actions)
             critic_loss = sum(F.mse_loss(current_q, target_q_values) for current_q in current_q_values)
+            assert isinstance(critic_loss, th.Tensor)
             critic_losses.append(critic_loss.detach())
             self.critic.optimizer.zero_grad()
             critic_loss.backward()
@@ -387,7 +401,7 @@ class LeanTD3TrainMixin:
 
 
 # ------------------------------------------------------------------- the fast TRPO curvature
-class GaussianFisherTRPOMixin:
+class GaussianFisherTRPOMixin(_TRPOBase):
     """sb3-contrib TRPO with the Fisher-vector product computed in closed form (same matrix).
 
     sb3-contrib forms the curvature of its KL constraint by differentiating the KL gradient a second
@@ -414,17 +428,24 @@ class GaussianFisherTRPOMixin:
     ) -> th.Tensor:
         if self.sub_sampling_factor != 1 or not hasattr(self.policy, "action_mean"):
             return super().hessian_vector_product(params, grad_kl, vector, retain_graph)
-        if getattr(self, "_fisher_cache", None) is None:
-            observations = np.asarray(self.rollout_buffer.observations)
-            observations = observations.reshape(-1, *self.observation_space.shape)  # all of the batch: the KL's mean
-            self._fisher_cache = _GaussianFisher(self.policy, params, th.as_tensor(observations, device=self.device))
-        return self._fisher_cache.product(vector) + self.cg_damping * vector
+        fisher = getattr(self, "_fisher_cache", None)
+        if fisher is None:
+            shape = self.observation_space.shape
+            assert shape is not None
+            observations = np.asarray(self.rollout_buffer.observations).reshape(
+                -1, *shape
+            )  # the whole batch: the KL's mean
+            fisher = self._fisher_cache = _GaussianFisher(
+                self.policy, params, th.as_tensor(observations, device=self.device)
+            )
+        return fisher.product(vector) + self.cg_damping * vector
 
 
 class _GaussianFisher:
     """Fisher-vector products of a diagonal-Gaussian policy on one batch of observations."""
 
-    def __init__(self, policy: BasePolicy, params: list[th.nn.Parameter], observations: th.Tensor) -> None:
+    def __init__(self, policy: Any, params: list[th.nn.Parameter], observations: th.Tensor) -> None:
+        # policy: an ActorCriticPolicy with ``action_mean`` and ``log_std`` (SigmoidGaussianPolicy).
         log_std = policy.log_std
         self.params = params
         self.is_log_std = [param is log_std for param in params]
@@ -509,10 +530,11 @@ class SB3Policy:
         self.env_options = dict(env_options)
         self.model = model
         self.policy.set_training_mode(False)
-        box = policy.action_space
+        box, observation_space = policy.action_space, policy.observation_space
+        assert isinstance(box, spaces.Box) and isinstance(observation_space, spaces.Box)
         self._low = box.low.astype(np.float32)
         self._high = box.high.astype(np.float32)
-        self._obs_shape = tuple(policy.observation_space.shape)
+        self._obs_shape = tuple(observation_space.shape)
 
     def act(self, observations: np.ndarray) -> np.ndarray:
         """(B, C, side, side) -> (B, 3) centralised, (M, obs_dim) -> (M, 3) decentralised; float32 in [0, 1]."""
@@ -550,8 +572,9 @@ def load_sb3_policy(
     same architecture; the spaces come from the saved env options.
     """
     metadata = read_policy_metadata(path)
-    if resolve_algorithm_class(metadata.algorithm) is not type(algorithm):
-        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {type(algorithm).__name__}")
+    saved_by, this_class = resolve_algorithm_class(metadata.algorithm), type(algorithm)
+    if saved_by is not this_class:
+        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {this_class.__name__}")
     if metadata.setting != algorithm.setting:
         raise ValueError(f"policy at {path} is {metadata.setting}, but {algorithm.name} is {algorithm.setting}")
     observation_space, action_space = spaces_of(metadata.setting, metadata.env_options)
