@@ -50,9 +50,7 @@ time instead of one (not needed for the paper's budget: the default, 1, already 
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar, Literal
 
 import numpy as np
@@ -66,25 +64,20 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
     VectorizedActionNoise,
 )
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
 from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
-from swarm_marl.algorithms.registry import algorithm_spec
 from swarm_marl.algorithms.sb3_common import (
     EpisodeRecorder,
     GaussianFisherTRPOMixin,
     LeanTD3TrainMixin,
+    SB3Learner,
     SB3Policy,
     as_int_tuple,
     check_positive,
     checked_budget,
-    constant_schedule,
-    load_sb3_policy,
-    run_learner,
-    seed_training_envs,
     torch_threads,
     training_env_options,
 )
@@ -107,7 +100,7 @@ def _centralised_vec_env(env_factory: EnvFactory, n_envs: int) -> EpisodeRecorde
 
 # ------------------------------------------------------------------------------------- DDPG
 @dataclass(frozen=True)
-class PaperDDPG:
+class PaperDDPG(SB3Learner):
     """The paper's centralised DDPG: SB3 DDPG with the paper's networks and SGD with momentum."""
 
     name: ClassVar[str] = "ddpg"
@@ -220,29 +213,16 @@ class PaperDDPG:
                 seed=int(seed),
                 device="cpu",
             )
-            seed_training_envs(recorder, seed)
-            run_learner(model, recorder, total_steps, callback)
-        return SB3Policy(
-            model.policy,
-            self.setting,
-            algorithm=algorithm_spec(self),
-            hyperparameters=dataclasses.asdict(self),
-            env_options=env_options,
-            model=model,
-        )
+            return self.fit(model, recorder, total_steps, seed, callback, env_options)
 
-    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
-        policy_class, policy_kwargs = self.policy_spec()
-        return policy_class(observation_space, action_space, constant_schedule(self.learning_rate), **policy_kwargs)
-
-    def load_policy(self, path: str | Path) -> SB3Policy:
-        """Load a policy saved by a PaperDDPG policy's ``save`` (tensors only, no pickle)."""
-        return load_sb3_policy(self, path, self.build_policy)
+    @property
+    def policy_learning_rate(self) -> float:
+        return self.learning_rate
 
 
 # ------------------------------------------------------------------------------------- TRPO
 @dataclass(frozen=True)
-class PaperTRPO:
+class PaperTRPO(SB3Learner):
     """The paper's centralised TRPO: sb3-contrib TRPO, sigmoid-bounded Gaussian, the paper's CNN."""
 
     name: ClassVar[str] = "trpo"
@@ -350,23 +330,9 @@ class PaperTRPO:
                 seed=int(seed),
                 device="cpu",
             )
-            seed_training_envs(recorder, seed)
-            run_learner(model, recorder, total_steps, callback)
-        return SB3Policy(
-            model.policy,
-            self.setting,
-            algorithm=algorithm_spec(self),
-            hyperparameters=dataclasses.asdict(self),
-            env_options=env_options,
-            model=model,
-        )
+            return self.fit(model, recorder, total_steps, seed, callback, env_options)
 
-    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
-        policy_class, policy_kwargs = self.policy_spec()
-        return policy_class(
-            observation_space, action_space, constant_schedule(self.value_learning_rate), **policy_kwargs
-        )
-
-    def load_policy(self, path: str | Path) -> SB3Policy:
-        """Load a policy saved by a PaperTRPO policy's ``save`` (tensors only, no pickle)."""
-        return load_sb3_policy(self, path, self.build_policy)
+    @property
+    def policy_learning_rate(self) -> float:
+        """The policy object's optimiser rate: TRPO's policy step is the natural gradient, so this is the value function's."""
+        return self.value_learning_rate

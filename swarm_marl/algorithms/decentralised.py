@@ -23,32 +23,24 @@ README's "left undone".
 
 from __future__ import annotations
 
-import dataclasses
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
-from gymnasium import spaces
 from stable_baselines3 import PPO, TD3
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
-from swarm_marl.algorithms.registry import algorithm_spec
 from swarm_marl.algorithms.sb3_common import (
     BatchedNormalNoise,
     EpisodeRecorder,
     LeanTD3TrainMixin,
+    SB3Learner,
     SB3Policy,
     as_int_tuple,
     check_positive,
     checked_budget,
-    constant_schedule,
-    load_sb3_policy,
-    run_learner,
-    seed_training_envs,
     torch_threads,
     training_env_options,
 )
@@ -74,7 +66,7 @@ def _check_activation(activation: str) -> None:
 
 # -------------------------------------------------------------------------------------- PPO
 @dataclass(frozen=True)
-class SharedPPO:
+class SharedPPO(SB3Learner):
     """Parameter-shared PPO (SB3) on per-robot observations, through SuperSuit."""
 
     name: ClassVar[str] = "ppo_shared"
@@ -163,29 +155,16 @@ class SharedPPO:
                 seed=int(seed),
                 device="cpu",
             )
-            seed_training_envs(recorder, seed)
-            run_learner(model, recorder, total_steps, callback)
-        return SB3Policy(
-            model.policy,
-            self.setting,
-            algorithm=algorithm_spec(self),
-            hyperparameters=dataclasses.asdict(self),
-            env_options=env_options,
-            model=model,
-        )
+            return self.fit(model, recorder, total_steps, seed, callback, env_options)
 
-    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
-        policy_class, policy_kwargs = self.policy_spec()
-        return policy_class(observation_space, action_space, constant_schedule(self.learning_rate), **policy_kwargs)
-
-    def load_policy(self, path: str | Path) -> SB3Policy:
-        """Load a policy saved by a SharedPPO policy's ``save`` (tensors only, no pickle)."""
-        return load_sb3_policy(self, path, self.build_policy)
+    @property
+    def policy_learning_rate(self) -> float:
+        return self.learning_rate
 
 
 # -------------------------------------------------------------------------------------- TD3
 @dataclass(frozen=True)
-class SharedTD3:
+class SharedTD3(SB3Learner):
     """Parameter-shared TD3 (SB3) on per-robot observations: the counterpart of centralised DDPG."""
 
     name: ClassVar[str] = "td3_shared"
@@ -281,21 +260,8 @@ class SharedTD3:
                 seed=int(seed),
                 device="cpu",
             )
-            seed_training_envs(recorder, seed)
-            run_learner(model, recorder, total_steps, callback)
-        return SB3Policy(
-            model.policy,
-            self.setting,
-            algorithm=algorithm_spec(self),
-            hyperparameters=dataclasses.asdict(self),
-            env_options=env_options,
-            model=model,
-        )
+            return self.fit(model, recorder, total_steps, seed, callback, env_options)
 
-    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
-        policy_class, policy_kwargs = self.policy_spec()
-        return policy_class(observation_space, action_space, constant_schedule(self.learning_rate), **policy_kwargs)
-
-    def load_policy(self, path: str | Path) -> SB3Policy:
-        """Load a policy saved by a SharedTD3 policy's ``save`` (tensors only, no pickle)."""
-        return load_sb3_policy(self, path, self.build_policy)
+    @property
+    def policy_learning_rate(self) -> float:
+        return self.learning_rate

@@ -26,6 +26,7 @@ can still be saved that way, but load such zips only from trusted sources.
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
@@ -54,7 +55,7 @@ from swarm_marl.algorithms.policy_io import (
     save_torch_state,
 )
 from swarm_marl.algorithms.references import training_seeds
-from swarm_marl.algorithms.registry import resolve_algorithm_class
+from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
@@ -595,3 +596,47 @@ def constant_schedule(value: float) -> Callable[[float], float]:
     from stable_baselines3.common.utils import ConstantSchedule
 
     return ConstantSchedule(value)
+
+
+class SB3Learner:
+    """What the four SB3 learners share once their model is built: fit it, wrap and reload its policy.
+
+    The dataclass using it provides ``setting``, ``policy_spec()`` and the learning rate of the
+    policy's optimiser as ``policy_learning_rate`` (a field or a property).
+    """
+
+    setting: Setting
+    policy_learning_rate: float
+
+    def policy_spec(self) -> tuple[type[BasePolicy], dict[str, Any]]:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def fit(
+        self,
+        model: BaseAlgorithm,
+        recorder: EpisodeRecorder,
+        total_steps: int,
+        seed: int,
+        callback: TrainingCallback | None,
+        env_options: dict[str, Any],
+    ) -> SB3Policy:
+        """Seed the training envs, run the model for exactly ``total_steps`` env steps, wrap its policy."""
+        seed_training_envs(recorder, seed)
+        run_learner(model, recorder, total_steps, callback)
+        return SB3Policy(
+            model.policy,
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),  # type: ignore[call-overload]
+            env_options=env_options,
+            model=model,
+        )
+
+    def build_policy(self, observation_space: spaces.Box, action_space: spaces.Box) -> BasePolicy:
+        """A fresh policy network of this learner's architecture (what loading fills with weights)."""
+        policy_class, policy_kwargs = self.policy_spec()
+        return policy_class(observation_space, action_space, constant_schedule(self.policy_learning_rate), **policy_kwargs)
+
+    def load_policy(self, path: str | Path) -> SB3Policy:
+        """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
+        return load_sb3_policy(self, path, self.build_policy)
