@@ -128,3 +128,37 @@ def write_learning_curve(records: list[EpisodeRecord], file: Path) -> None:
 def command_line() -> str:
     """The command that ran this script, for the run's record."""
     return " ".join([Path(sys.executable).name, *sys.argv])
+
+
+def evaluate_and_save(policy: Any, algorithm: Any, args: Any, env_options: dict[str, Any], records: list[EpisodeRecord]) -> dict:
+    """Steps 3 and 4 of every baseline script: evaluate on held-out seeds, print, save everything.
+
+    The deterministic policy runs ``args.eval_episodes`` episodes from ``reset(seed=args.eval_seed + k)``
+    with :func:`swarm_marl.rollout.run_episode`; then ``args.output_dir`` receives the policy
+    (policy.json + weights.pt, no pickle), learning_curve.csv and evaluation.json (the command, the
+    args, the hyperparameters, the env options and the evaluation metrics).
+    """
+    import json
+
+    from swarm_marl.rollout import run_episode
+
+    output = Path(args.output_dir)
+    results = [run_episode(policy, env_options, seed=args.eval_seed + k).metrics for k in range(args.eval_episodes)]
+    for k, metrics in enumerate(results):
+        print(
+            f"eval seed {args.eval_seed + k}: return {metrics['return']:.3f}  final psi {metrics['final_polarisation']:.3f}  "
+            f"final F {metrics['final_mean_force']:.4f}  F(k=1) {metrics['final_mean_force_unit']:.4f}",
+            flush=True,
+        )
+    policy.save(output / "policy")
+    write_learning_curve(records, output / "learning_curve.csv")
+    summary = {
+        "command": command_line(),
+        "args": dataclasses.asdict(args),
+        "hyperparameters": dataclasses.asdict(algorithm),
+        "env_options": env_options,
+        "evaluation": results,
+    }
+    (output / "evaluation.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
+    print(f"saved to {output}", flush=True)
+    return summary

@@ -16,15 +16,12 @@ evaluation seeds ``--eval-seed + k`` lie below 2**31, so they are never training
 
 from __future__ import annotations
 
-import json
-from dataclasses import asdict, dataclass
-from pathlib import Path
+from dataclasses import dataclass
 
-from _cli import PrintingCallback, command_line, parse_args, write_learning_curve
+from _cli import PrintingCallback, evaluate_and_save, parse_args
 
 from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms.decentralised import SharedPPO
-from swarm_marl.rollout import run_episode
 
 
 @dataclass
@@ -52,7 +49,6 @@ class Args:
 def main(argv: list[str] | None = None) -> dict:
     args, algorithm = parse_args(Args, SharedPPO, argv, description=__doc__.splitlines()[0])
     env_options = {"n_robots": args.n_robots, "max_cycles": args.max_cycles, "preset": args.preset}
-    output = Path(args.output_dir)
 
     # 1. The env factory: the learner builds its training envs from it.
     def make_env() -> aes_flock_v0.AESFlockEnv:
@@ -63,27 +59,8 @@ def main(argv: list[str] | None = None) -> dict:
     policy = algorithm.train(make_env, args.total_steps, args.seed, callback)
 
     # 3. Evaluate the deterministic policy on held-out initial states (every robot acts from its own observation).
-    results = [run_episode(policy, env_options, seed=args.eval_seed + k).metrics for k in range(args.eval_episodes)]
-    for k, metrics in enumerate(results):
-        print(
-            f"eval seed {args.eval_seed + k}: return {metrics['return']:.3f}  final psi {metrics['final_polarisation']:.3f}  "
-            f"final F {metrics['final_mean_force']:.4f}  F(k=1) {metrics['final_mean_force_unit']:.4f}",
-            flush=True,
-        )
-
     # 4. Save: the policy (policy.json + weights.pt, no pickle), the curve, the evaluation.
-    policy.save(output / "policy")
-    write_learning_curve(callback.records, output / "learning_curve.csv")
-    summary = {
-        "command": command_line(),
-        "args": asdict(args),
-        "hyperparameters": asdict(algorithm),
-        "env_options": env_options,
-        "evaluation": results,
-    }
-    (output / "evaluation.json").write_text(json.dumps(summary, indent=2, default=float) + "\n")
-    print(f"saved to {output}", flush=True)
-    return summary
+    return evaluate_and_save(policy, algorithm, args, env_options, callback.records)
 
 
 if __name__ == "__main__":
