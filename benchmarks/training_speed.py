@@ -22,6 +22,7 @@ comparison with the sigmoid mean and log-std log(0.2) that ``trpo`` uses.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import os
 import platform
 import time
@@ -118,6 +119,26 @@ def measure(case: Case) -> dict:
         "budget_minutes": budget / wall / 60,
         "bounds": recorder.bound_components / max(recorder.action_components, 1),
     }
+
+
+def benchmark_rows(quick: bool = False) -> list[dict]:
+    """Rows for ``benchmarks/speed.py``'s table: each learner's training env steps/s at N = 100.
+
+    ``quick`` times a quarter of the usual steps (the warm-up skipped is unchanged).
+    """
+    rows = []
+    for case in CASES.values():
+        if quick:
+            case = dataclasses.replace(case, steps=case.skip + max(256, (case.steps - case.skip) // 4))
+        row = measure(case)
+        rows.append({
+            "case": f"training {row['learner']} ({row['setting']}) env steps/s",
+            "steps_per_s": row["wall_rate"],
+            "n_robots": 100,
+            "batch": 1,
+            "note": f"default budget {row['budget']} steps: {row['budget_minutes']:.1f} min at this rate",
+        })
+    return rows
 
 
 def main() -> None:
