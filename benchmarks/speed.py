@@ -475,6 +475,7 @@ def training_rows(table: Table, quick: bool) -> None:
         return
     spec = importlib.util.spec_from_file_location("training_speed", path)
     module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up while the file executes
     spec.loader.exec_module(module)
     if not hasattr(module, "benchmark_rows"):
         print("training speed: benchmarks/training_speed.py has no benchmark_rows(quick); run it on its own")
