@@ -64,22 +64,19 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
     VectorizedActionNoise,
 )
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
-from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.api import EnvFactory, Setting
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_common import (
     EpisodeRecorder,
     GaussianFisherTRPOMixin,
     LeanTD3TrainMixin,
     SB3Learner,
-    SB3Policy,
     as_int_tuple,
     check_positive,
-    checked_budget,
-    torch_threads,
-    training_env_options,
 )
 
 NoiseKind = Literal["ou", "normal", "none"]
@@ -188,36 +185,28 @@ class PaperDDPG(SB3Learner):
             base = NormalActionNoise(zeros, sigma)
         return base if n_envs == 1 else VectorizedActionNoise(base, n_envs)
 
-    def train(
-        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
-    ) -> SB3Policy:
-        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
-        checked_budget(total_steps, seed)
-        env_options = training_env_options(env_factory, self.setting)
-        with torch_threads(self.torch_threads):
-            recorder = _centralised_vec_env(env_factory, self.n_envs)
-            policy_class, policy_kwargs = self.policy_spec()
-            model = LeanDDPG(
-                policy_class,
-                recorder,
-                learning_rate=self.learning_rate,
-                buffer_size=max(self.batch_size, min(self.buffer_size, total_steps)),
-                learning_starts=self.learning_starts,
-                batch_size=self.batch_size,
-                tau=self.tau,
-                gamma=self.gamma,
-                train_freq=self.train_freq,
-                gradient_steps=self.gradient_steps,
-                action_noise=self.action_noise(self.n_envs),
-                policy_kwargs=policy_kwargs,
-                seed=int(seed),
-                device="cpu",
-            )
-            return self.fit(model, recorder, total_steps, seed, callback, env_options)
+    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
+        return _centralised_vec_env(env_factory, self.n_envs)
 
-    @property
-    def policy_learning_rate(self) -> float:
-        return self.learning_rate
+    def make_model(
+        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+    ) -> LeanDDPG:
+        return LeanDDPG(
+            policy_class,
+            recorder,
+            learning_rate=self.learning_rate,
+            buffer_size=max(self.batch_size, min(self.buffer_size, total_steps)),
+            learning_starts=self.learning_starts,
+            batch_size=self.batch_size,
+            tau=self.tau,
+            gamma=self.gamma,
+            train_freq=self.train_freq,
+            gradient_steps=self.gradient_steps,
+            action_noise=self.action_noise(self.n_envs),
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device="cpu",
+        )
 
 
 # ------------------------------------------------------------------------------------- TRPO
@@ -301,36 +290,32 @@ class PaperTRPO(SB3Learner):
             "optimizer_kwargs": {"weight_decay": 2.0 * self.value_l2, "foreach": True},
         }
 
-    def train(
-        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
-    ) -> SB3Policy:
-        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
-        checked_budget(total_steps, seed)
-        env_options = training_env_options(env_factory, self.setting)
-        with torch_threads(self.torch_threads):
-            recorder = _centralised_vec_env(env_factory, self.n_envs)
-            policy_class, policy_kwargs = self.policy_spec()
-            model = FisherTRPO(
-                policy_class,
-                recorder,
-                learning_rate=self.value_learning_rate,
-                n_steps=self.batch_size // self.n_envs,
-                batch_size=self.value_batch_size,
-                gamma=self.gamma,
-                gae_lambda=self.gae_lambda,
-                cg_max_steps=self.cg_max_steps,
-                cg_damping=self.cg_damping,
-                line_search_max_iter=self.line_search_max_iter,
-                n_critic_updates=self.value_epochs,
-                normalize_advantage=self.normalize_advantage,
-                # sb3-contrib averages the KL over the action dimensions too; the paper's max KL
-                # (like the TRPO code its settings come from) bounds the KL of the joint distribution.
-                target_kl=self.max_kl / spaces.flatdim(recorder.action_space),
-                policy_kwargs=policy_kwargs,
-                seed=int(seed),
-                device="cpu",
-            )
-            return self.fit(model, recorder, total_steps, seed, callback, env_options)
+    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
+        return _centralised_vec_env(env_factory, self.n_envs)
+
+    def make_model(
+        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+    ) -> FisherTRPO:
+        return FisherTRPO(
+            policy_class,
+            recorder,
+            learning_rate=self.value_learning_rate,
+            n_steps=self.batch_size // self.n_envs,
+            batch_size=self.value_batch_size,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            cg_max_steps=self.cg_max_steps,
+            cg_damping=self.cg_damping,
+            line_search_max_iter=self.line_search_max_iter,
+            n_critic_updates=self.value_epochs,
+            normalize_advantage=self.normalize_advantage,
+            # sb3-contrib averages the KL over the action dimensions too; the paper's max KL
+            # (like the TRPO code its settings come from) bounds the KL of the joint distribution.
+            target_kl=self.max_kl / spaces.flatdim(recorder.action_space),
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device="cpu",
+        )
 
     @property
     def policy_learning_rate(self) -> float:

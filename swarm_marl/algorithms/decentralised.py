@@ -27,22 +27,19 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from stable_baselines3 import PPO, TD3
+from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
-from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.api import EnvFactory, Setting
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_common import (
     BatchedNormalNoise,
     EpisodeRecorder,
     LeanTD3TrainMixin,
     SB3Learner,
-    SB3Policy,
     as_int_tuple,
     check_positive,
-    checked_budget,
-    torch_threads,
-    training_env_options,
 )
 from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
 
@@ -129,37 +126,29 @@ class SharedPPO(SB3Learner):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def train(
-        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
-    ) -> SB3Policy:
-        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
-        checked_budget(total_steps, seed)
-        env_options = training_env_options(env_factory, self.setting)
-        with torch_threads(self.torch_threads):
-            recorder = _shared_vec_env(env_factory, self.n_copies)
-            policy_class, policy_kwargs = self.policy_spec()
-            model = PPO(
-                policy_class,
-                recorder,
-                learning_rate=self.learning_rate,
-                n_steps=self.n_steps,
-                batch_size=max(1, self.n_steps * recorder.num_envs // self.n_minibatches),
-                n_epochs=self.n_epochs,
-                gamma=self.gamma,
-                gae_lambda=self.gae_lambda,
-                clip_range=self.clip_range,
-                ent_coef=self.ent_coef,
-                vf_coef=self.vf_coef,
-                max_grad_norm=self.max_grad_norm,
-                policy_kwargs=policy_kwargs,
-                seed=int(seed),
-                device="cpu",
-            )
-            return self.fit(model, recorder, total_steps, seed, callback, env_options)
+    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
+        return _shared_vec_env(env_factory, self.n_copies)
 
-    @property
-    def policy_learning_rate(self) -> float:
-        return self.learning_rate
+    def make_model(
+        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+    ) -> PPO:
+        return PPO(
+            policy_class,
+            recorder,
+            learning_rate=self.learning_rate,
+            n_steps=self.n_steps,
+            batch_size=max(1, self.n_steps * recorder.num_envs // self.n_minibatches),
+            n_epochs=self.n_epochs,
+            gamma=self.gamma,
+            gae_lambda=self.gae_lambda,
+            clip_range=self.clip_range,
+            ent_coef=self.ent_coef,
+            vf_coef=self.vf_coef,
+            max_grad_norm=self.max_grad_norm,
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device="cpu",
+        )
 
 
 # -------------------------------------------------------------------------------------- TD3
@@ -230,38 +219,30 @@ class SharedTD3(SB3Learner):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def train(
-        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
-    ) -> SB3Policy:
-        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
-        checked_budget(total_steps, seed)
-        env_options = training_env_options(env_factory, self.setting)
-        with torch_threads(self.torch_threads):
-            recorder = _shared_vec_env(env_factory, self.n_copies)
-            n_envs = recorder.num_envs
-            policy_class, policy_kwargs = self.policy_spec()
-            noise = BatchedNormalNoise(n_envs, 3, self.noise_sigma)
-            model = LeanTD3(
-                policy_class,
-                recorder,
-                learning_rate=self.learning_rate,
-                buffer_size=max(self.batch_size, min(self.buffer_size, total_steps * n_envs)),
-                learning_starts=self.learning_starts * n_envs,
-                batch_size=self.batch_size,
-                tau=self.tau,
-                gamma=self.gamma,
-                train_freq=self.train_freq,
-                gradient_steps=self.gradient_steps,
-                action_noise=noise,
-                policy_delay=self.policy_delay,
-                target_policy_noise=self.target_policy_noise,
-                target_noise_clip=self.target_noise_clip,
-                policy_kwargs=policy_kwargs,
-                seed=int(seed),
-                device="cpu",
-            )
-            return self.fit(model, recorder, total_steps, seed, callback, env_options)
+    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
+        return _shared_vec_env(env_factory, self.n_copies)
 
-    @property
-    def policy_learning_rate(self) -> float:
-        return self.learning_rate
+    def make_model(
+        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+    ) -> LeanTD3:
+        # Every robot is an SB3 "env": the buffer and warm-up count robot transitions.
+        n_envs = recorder.num_envs
+        return LeanTD3(
+            policy_class,
+            recorder,
+            learning_rate=self.learning_rate,
+            buffer_size=max(self.batch_size, min(self.buffer_size, total_steps * n_envs)),
+            learning_starts=self.learning_starts * n_envs,
+            batch_size=self.batch_size,
+            tau=self.tau,
+            gamma=self.gamma,
+            train_freq=self.train_freq,
+            gradient_steps=self.gradient_steps,
+            action_noise=BatchedNormalNoise(n_envs, 3, self.noise_sigma),
+            policy_delay=self.policy_delay,
+            target_policy_noise=self.target_policy_noise,
+            target_noise_clip=self.target_noise_clip,
+            policy_kwargs=policy_kwargs,
+            seed=seed,
+            device="cpu",
+        )

@@ -599,30 +599,44 @@ def constant_schedule(value: float) -> Callable[[float], float]:
 
 
 class SB3Learner:
-    """What the four SB3 learners share once their model is built: fit it, wrap and reload its policy.
+    """What the four SB3 learners share: the training loop around their model, and their policies.
 
-    The dataclass using it provides ``setting``, ``policy_spec()`` and the learning rate of the
-    policy's optimiser as ``policy_learning_rate`` (a field or a property).
+    A learner (a frozen dataclass) provides ``setting``, ``torch_threads``, ``policy_spec()``,
+    ``make_recorder(env_factory)`` (its vectorised, episode-recording training env) and
+    ``make_model(recorder, policy_class, policy_kwargs, total_steps, seed)`` (the SB3 algorithm with
+    its hyperparameters); ``policy_learning_rate`` is the rate of the policy object's optimiser.
     """
 
     setting: Setting
-    policy_learning_rate: float
+    torch_threads: int
+
+    @property
+    def policy_learning_rate(self) -> float:
+        return self.learning_rate  # type: ignore[attr-defined]
 
     def policy_spec(self) -> tuple[type[BasePolicy], dict[str, Any]]:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
-    def fit(
-        self,
-        model: BaseAlgorithm,
-        recorder: EpisodeRecorder,
-        total_steps: int,
-        seed: int,
-        callback: TrainingCallback | None,
-        env_options: dict[str, Any],
+    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def make_model(
+        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+    ) -> BaseAlgorithm:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def train(
+        self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None
     ) -> SB3Policy:
-        """Seed the training envs, run the model for exactly ``total_steps`` env steps, wrap its policy."""
-        seed_training_envs(recorder, seed)
-        run_learner(model, recorder, total_steps, callback)
+        """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
+        checked_budget(total_steps, seed)
+        env_options = training_env_options(env_factory, self.setting)
+        with torch_threads(self.torch_threads):
+            recorder = self.make_recorder(env_factory)
+            policy_class, policy_kwargs = self.policy_spec()
+            model = self.make_model(recorder, policy_class, policy_kwargs, total_steps, int(seed))
+            seed_training_envs(recorder, seed)
+            run_learner(model, recorder, total_steps, callback)
         return SB3Policy(
             model.policy,
             self.setting,
