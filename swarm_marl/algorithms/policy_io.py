@@ -107,6 +107,18 @@ def save_policy_metadata(
     return write_text_atomically(directory / METADATA_FILE, text + "\n")
 
 
+
+def save_policy_metadata_of(policy: Any, path: str | Path) -> Path:
+    """:func:`save_policy_metadata` for a policy object that carries ``algorithm``, ``setting``,
+    ``env_options`` and ``hyperparameters`` attributes (every bundled policy does)."""
+    return save_policy_metadata(
+        path,
+        algorithm=policy.algorithm,
+        setting=policy.setting,
+        env_options=policy.env_options,
+        hyperparameters=policy.hyperparameters,
+    )
+
 def read_policy_metadata(path: str | Path) -> PolicyMetadata:
     """Read and check ``policy.json`` of the policy directory ``path``.
 

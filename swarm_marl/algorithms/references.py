@@ -41,7 +41,7 @@ from swarm_marl.algorithms.policy_io import (
     env_options_of,
     policy_env_options,
     read_policy_metadata,
-    save_policy_metadata,
+    save_policy_metadata_of,
     write_text_atomically,
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
@@ -149,13 +149,7 @@ class ReferencePolicy(abc.ABC):
 
     def save(self, path: str | Path) -> None:
         """Write ``policy.json`` and ``reference.json`` (plain JSON: no pickle, safe to load)."""
-        save_policy_metadata(
-            path,
-            algorithm=self.algorithm,
-            setting=self.setting,
-            env_options=self.env_options,
-            hyperparameters=self.hyperparameters,
-        )
+        save_policy_metadata_of(self, path)
         state = {"kind": self.kind, "env_overrides": self.env_overrides, **self._state()}
         write_text_atomically(Path(path) / STATE_FILE, json.dumps(state, indent=2, sort_keys=True, allow_nan=False) + "\n")
 

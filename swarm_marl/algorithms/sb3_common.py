@@ -51,7 +51,7 @@ from swarm_marl.algorithms.policy_io import (
     env_options_of,
     load_torch_state,
     read_policy_metadata,
-    save_policy_metadata,
+    save_policy_metadata_of,
     save_torch_state,
 )
 from swarm_marl.algorithms.references import training_seeds
@@ -553,13 +553,7 @@ class SB3Policy:
 
     def save(self, path: str | Path) -> None:
         """Write ``policy.json`` and ``weights.pt`` (the SB3 policy's state dict) under ``path``."""
-        save_policy_metadata(
-            path,
-            algorithm=self.algorithm,
-            setting=self.setting,
-            env_options=self.env_options,
-            hyperparameters=self.hyperparameters,
-        )
+        save_policy_metadata_of(self, path)
         state = {name: tensor.detach().cpu().clone() for name, tensor in self.policy.state_dict().items()}
         save_torch_state(Path(path) / WEIGHTS_FILE, {"policy": state})
 
