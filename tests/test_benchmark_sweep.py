@@ -34,6 +34,7 @@ PLUGIN = '''
 from __future__ import annotations
 
 import json
+import os
 import time
 from dataclasses import asdict, dataclass
 from pathlib import Path
@@ -71,6 +72,9 @@ class Plugin:
 
     def train(self, env_factory, total_steps, seed, callback=None):
         callback = callback or TrainingCallback()
+        if os.environ.get("BENCHMARK_PLUGIN_TRAIN_LOG"):  # lets a test count the training calls
+            with open(os.environ["BENCHMARK_PLUGIN_TRAIN_LOG"], "a") as log:
+                log.write(f"{self.level} {self.setting} {seed}\\n")
         env = env_factory()
         options = env_options_of(env)
         env.close()
@@ -331,6 +335,73 @@ def test_a_failing_run_is_recorded_and_retried(tmp_path: Path, plugin_dir: Path)
 
 
 # ----------------------------------------------------------------------------- resume after a kill
+def test_a_suite_reuses_the_identically_trained_policies_of_another_results_folder(
+    tmp_path: Path, plugin_dir: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    log = tmp_path / "train.log"
+    monkeypatch.setenv("BENCHMARK_PLUGIN_TRAIN_LOG", str(log))
+    results = tmp_path / "results"
+    run_sweep(suite_from_mapping(tiny_suite(name="source", seeds=(0,))), results, quiet=True)
+    assert sorted(log.read_text().splitlines()) == ["0.2 decentralised 0", "0.6 centralised 0"]
+    log.unlink()
+
+    target = tiny_suite(name="target", seeds=(0,))
+    target["algorithms"][1]["hyperparameters"]["level"] = 0.7  # plugin_c: another training, not reusable
+    target["train"] = [{"name": "default"}, {"name": "n16", "env": {"n_robots": 16}}]
+    target["scenarios"] = [{"name": "nominal"}, {"name": "noisy", "env": {"sensing_noise": 0.05}}]
+    target["reuse_training_from"] = ["source", "no_such_folder"]
+    run_sweep(suite_from_mapping(target), results, quiet=True)
+
+    # Trained here: plugin0 at n16, plugin_c (changed level) in both conditions; plugin0 at default not.
+    assert sorted(log.read_text().splitlines()) == ["0.2 decentralised 0", "0.7 centralised 0", "0.7 centralised 0"]
+    source_root, target_root = results / "source", results / "target"
+    reused_from = {
+        run_id: json.loads((target_root / run_id / RUN_FILE).read_text())["training_reused_from"]
+        for run_id in finished_records(target_root)
+    }
+    lent = {run_id: value["run"] for run_id, value in reused_from.items() if value is not None}
+    assert lent == {
+        "runs/plugin0/default/seed_0": "source/runs/plugin0/default/seed_0",
+        "runs/fixed_gains/default/seed_0": "source/runs/fixed_gains/default/seed_0",
+    }
+    source_record = json.loads((source_root / "runs/plugin0/default/seed_0" / RUN_FILE).read_text())
+    assert reused_from["runs/plugin0/default/seed_0"]["fingerprint"] == source_record["fingerprint"]
+    for run_id, source_id in lent.items():
+        source_dir, target_dir = results / source_id, target_root / run_id
+        source_files = sorted(p.relative_to(source_dir) for p in (source_dir / "policy").rglob("*") if p.is_file())
+        assert source_files == sorted(
+            p.relative_to(target_dir) for p in (target_dir / "policy").rglob("*") if p.is_file()
+        )
+        for name in source_files:
+            assert (source_dir / name).read_bytes() == (target_dir / name).read_bytes()
+        source_curve, target_curve = pd.read_csv(source_dir / "curve.csv"), pd.read_csv(target_dir / "curve.csv")
+        columns = ["episode", "env_steps", "return", "mean_force", "final_polarisation", "length", "diverged"]
+        pd.testing.assert_frame_equal(source_curve[columns], target_curve[columns])
+        assert set(target_curve["suite"]) <= {"target"}
+        # The same policy from the same held-out initial states scores the same on the shared scenario.
+        source_eval, target_eval = pd.read_csv(source_dir / "eval.csv"), pd.read_csv(target_dir / "eval.csv")
+        nominal = target_eval[target_eval["scenario"] == "nominal"].reset_index(drop=True)
+        shared = source_eval[source_eval["scenario"] == "nominal"].reset_index(drop=True)
+        pd.testing.assert_frame_equal(
+            shared[["episode", "eval_seed", "metric", "value"]], nominal[["episode", "eval_seed", "metric", "value"]]
+        )
+        assert set(target_eval["scenario"]) == {"nominal", "noisy"}
+    runtime = pd.read_csv(target_root / "runtime.csv", dtype={"training_reused_from": str}).fillna(
+        {"training_reused_from": ""}
+    )
+    by_run = {(r.algorithm, r.train): r.training_reused_from for r in runtime.itertuples()}
+    assert by_run[("plugin0", "default")] == "source/runs/plugin0/default/seed_0"
+    assert by_run[("plugin0", "n16")] == "" and by_run[("plugin_c", "default")] == ""
+    assert "took their trained policy" in (target_root / "summary.md").read_text()
+
+
+def test_reuse_training_from_is_validated() -> None:
+    with pytest.raises(ValueError, match="reuse_training_from"):
+        suite_from_mapping({**tiny_suite(), "reuse_training_from": ["../paper"]})
+    with pytest.raises(ValueError, match="reuse_training_from"):
+        suite_from_mapping({**tiny_suite(), "reuse_training_from": "paper"})
+
+
 def _start_sweep(suite_file: Path, results: Path, jobs: int) -> subprocess.Popen[bytes]:
     return subprocess.Popen(
         [

@@ -63,7 +63,7 @@ def _int_list(text: str) -> list[int]:
 
 # ----------------------------------------------------------------------------- bench
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_marl.benchmark.runs import plan_runs, run_status, select_runs
+    from swarm_marl.benchmark.runs import find_trained_runs, plan_runs, run_status, select_runs
     from swarm_marl.benchmark.suites import BUILTIN_SUITES, load_suite
     from swarm_marl.benchmark.sweep import run_sweep
 
@@ -84,9 +84,12 @@ def _bench(args: argparse.Namespace) -> int:
         root = Path(args.results) / (args.name or suite.name)
         plan = plan_runs(suite)
         selected = {spec.run_id for spec in select_runs(plan, only)}
+        lent = find_trained_runs(Path(args.results), suite.reuse_training_from, exclude=root)
         for spec in plan:
             state = run_status(root, spec)
             mark = "" if spec.run_id in selected else "  (not selected)"
+            if state != "finished" and spec.training_key in lent:
+                mark += f"  (trained policy from {lent[spec.training_key]})"
             print(f"{state:8s} {spec.run_id:48s} {spec.setting:13s} {spec.total_steps:>9d} env steps{mark}")
         return 0
     result = run_sweep(

@@ -79,6 +79,7 @@ RUNTIME_COLUMNS = [
     "finished",
     "package_version",
     "git_commit",
+    "training_reused_from",
 ]
 #: Headline metrics of summary.md, with their column titles.
 HEADLINE_METRICS = {
@@ -143,7 +144,9 @@ def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
                 "setting": spec.setting,
                 "train": spec.train,
                 "seed": spec.seed,
-                **{key: record.get(key) for key in RUNTIME_COLUMNS[5:]},
+                **{key: record.get(key) for key in RUNTIME_COLUMNS[5:-1]},
+                # the source run's folder, when the policy was trained in another results folder
+                "training_reused_from": (record.get("training_reused_from") or {}).get("run", ""),
             }
         )
     if raws:
@@ -386,6 +389,15 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
             _table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
             "",
         ]
+        reused = runtime[runtime["training_reused_from"].fillna("").astype(str) != ""]
+        if not reused.empty:
+            folders = sorted({str(source).split("/runs/")[0] for source in reused["training_reused_from"]})
+            lines += [
+                f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
+                f"an identically defined run in {', '.join(f'`{f}`' for f in folders)} (`training_reused_from` "
+                "in runtime.csv and run.json); only their evaluation ran here.",
+                "",
+            ]
     return "\n".join(lines)
 
 

@@ -6,6 +6,9 @@
   touches no results file and returns a :class:`RunOutcome` holding everything, the saved policy
   included as a tar archive. Algorithms are built with ``get_algorithm`` and driven only through
   the protocol in :mod:`swarm_marl.algorithms.api`.
+* :func:`find_trained_runs` and :func:`reused_training` let a suite reuse the trained policies of
+  another results folder (``Suite.reuse_training_from``): a run whose :func:`training_key` matches
+  one finished there is evaluated on the saved policy instead of training again.
 * :func:`store_run` (driver only) writes the outcome into a temporary folder, fsyncs it and renames
   it to ``runs/<label>/<train>/seed_<seed>/`` in one step; ``run.json`` inside marks it finished. A
   run folder therefore exists complete or not at all: a kill loses at most the runs in flight.
@@ -87,6 +90,36 @@ RUN_FORMAT = 1
 
 RunStatus = Literal["finished", "pending", "stale"]
 
+#: The fields of a run's description that decide its training, and so its saved policy. Two runs
+#: equal in these train the same policy, whatever their suite, label or evaluation scenarios.
+TRAINING_FIELDS = ("spec", "hyperparameters", "setting", "train_options", "seed", "total_steps")
+
+
+def training_key(description: Mapping[str, Any]) -> str:
+    """A hash of what decides a run's training (:data:`TRAINING_FIELDS` of a ``run.json`` "run" or
+    :meth:`RunSpec.describe`)."""
+    text = json.dumps({key: description[key] for key in TRAINING_FIELDS}, sort_keys=True, allow_nan=False)
+    return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+
+@dataclass(frozen=True)
+class ReusedTraining:
+    """The training of a finished run in another results folder, lent to a run with the same
+    :func:`training_key`: its saved policy, learning curve and training time."""
+
+    source: str
+    """The source run's folder, relative to the results root ("paper/runs/ddpg/n100/seed_0")."""
+    policy_archive: bytes
+    records: tuple[EpisodeRecord, ...]
+    train_seconds: float
+    env_steps: int
+    git_commit: str
+    """The commit that trained it (this sweep's commit is recorded separately)."""
+    fingerprint: str
+
+    def describe(self) -> dict[str, Any]:
+        return {"run": self.source, "git_commit": self.git_commit, "fingerprint": self.fingerprint}
+
 
 @dataclass(frozen=True)
 class ScenarioPlan:
@@ -113,6 +146,9 @@ class RunSpec:
     scenarios: tuple[ScenarioPlan, ...]
     eval_seeds: tuple[int, ...]
     snapshot_steps: tuple[int, ...]
+    reuse: ReusedTraining | None = field(default=None, compare=False, repr=False)
+    """Training lent by another results folder (set by the sweep; not part of the fingerprint, since
+    the same training gives the same policy)."""
 
     @property
     def run_id(self) -> str:
@@ -146,6 +182,10 @@ class RunSpec:
     def fingerprint(self) -> str:
         text = json.dumps(self.describe(), sort_keys=True, allow_nan=False)
         return hashlib.sha256(text.encode()).hexdigest()[:16]
+
+    @property
+    def training_key(self) -> str:
+        return training_key(self.describe())
 
 
 @dataclass
@@ -255,6 +295,54 @@ def run_status(root: Path, spec: RunSpec) -> RunStatus:
     return "finished" if record.get("fingerprint") == spec.fingerprint else "stale"
 
 
+# ----------------------------------------------------------------------------- reuse
+def find_trained_runs(results: Path, sources: Sequence[str], exclude: Path | None = None) -> dict[str, Path]:
+    """Finished runs of the results folders ``results/<source>`` by :func:`training_key` (the first
+    source listed wins a tie). Folders that do not exist hold nothing; ``exclude`` is skipped."""
+    found: dict[str, Path] = {}
+    for source in sources:
+        folder = results / source
+        if exclude is not None and folder.resolve() == exclude.resolve():
+            continue
+        for file in sorted(folder.glob(f"runs/*/*/*/{RUN_FILE}")):
+            if file.parent.name.startswith("."):
+                continue
+            record = read_run_file(file.parent)
+            if record is None or not (file.parent / POLICY_DIR).is_dir():
+                continue
+            found.setdefault(training_key(record["run"]), file.parent)
+    return found
+
+
+def reused_training(results: Path, run_dir: Path) -> ReusedTraining:
+    """The training of the finished run in ``run_dir`` (under ``results``), ready to lend."""
+    record = read_run_file(run_dir)
+    if record is None:
+        raise FileNotFoundError(f"{run_dir} holds no finished run")
+    curve = pd.read_csv(run_dir / CURVE_FILE)
+    records = tuple(
+        EpisodeRecord(
+            episode=int(row.episode),
+            env_steps=int(row.env_steps),
+            episode_return=float(row["return"]),
+            mean_force=float(row.mean_force),
+            final_polarisation=float(row.final_polarisation),
+            length=int(row.length),
+            diverged=bool(row.diverged),
+        )
+        for _, row in curve.iterrows()
+    )
+    return ReusedTraining(
+        source=run_dir.relative_to(results).as_posix(),
+        policy_archive=pack_dir(run_dir / POLICY_DIR),
+        records=records,
+        train_seconds=float(record["train_seconds"]),
+        env_steps=int(record["env_steps"]),
+        git_commit=str(record.get("git_commit", "unknown")),
+        fingerprint=str(record["fingerprint"]),
+    )
+
+
 # ----------------------------------------------------------------------------- execution
 class RecordingCallback(TrainingCallback):
     """Keeps the learning curve (every EpisodeRecord) and forwards progress to a sink."""
@@ -303,38 +391,45 @@ def single_thread() -> Iterator[None]:
 
 
 def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
-    """Train and evaluate one run; never raises for a failing algorithm (the outcome holds the error)."""
+    """Train (or take ``spec.reuse``'s trained policy) and evaluate one run; never raises for a
+    failing algorithm (the outcome holds the error)."""
     from swarm_marl.algorithms import get_algorithm, load_policy
 
     outcome = RunOutcome(run_id=spec.run_id, started=_now(), host=socket.gethostname())
     try:
-        with single_thread():
-            algorithm = get_algorithm(spec.spec, **thaw(spec.hyperparameters))
-            if algorithm.setting != spec.setting:
-                raise RuntimeError(f"{spec.spec} builds a {algorithm.setting} algorithm, planned as {spec.setting}")
-            callback = RecordingCallback(spec.run_id, sink)
-            factory = functools.partial(make_env, spec.setting, thaw(spec.train_options))
-            start = time.perf_counter()
-            policy = algorithm.train(factory, spec.total_steps, spec.seed, callback)
-            outcome.train_seconds = time.perf_counter() - start
-            outcome.records = list(callback.records)
-            outcome.env_steps = callback.env_steps or spec.total_steps
-            with tempfile.TemporaryDirectory(prefix="swarm_marl_policy_") as folder:
-                saved = Path(folder) / POLICY_DIR
+        with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_policy_") as folder:
+            saved = Path(folder) / POLICY_DIR
+            if spec.reuse is None:
+                algorithm = get_algorithm(spec.spec, **thaw(spec.hyperparameters))
+                if algorithm.setting != spec.setting:
+                    raise RuntimeError(f"{spec.spec} builds a {algorithm.setting} algorithm, planned as {spec.setting}")
+                callback = RecordingCallback(spec.run_id, sink)
+                factory = functools.partial(make_env, spec.setting, thaw(spec.train_options))
+                start = time.perf_counter()
+                policy = algorithm.train(factory, spec.total_steps, spec.seed, callback)
+                outcome.train_seconds = time.perf_counter() - start
+                outcome.records = list(callback.records)
+                outcome.env_steps = callback.env_steps or spec.total_steps
                 policy.save(saved)
                 outcome.policy_archive = pack_dir(saved)
-                # What is evaluated is the saved policy, reloaded for every episode: the tables
-                # describe the artefact in the run folder, and `swarm-marl eval` reproduces them.
-                start = time.perf_counter()
-                for scenario in spec.scenarios:
-                    if scenario.skip_reason is None:
-                        outcome.evaluations[scenario.name] = evaluate_policy(
-                            functools.partial(load_policy, saved),
-                            thaw(scenario.options),
-                            spec.eval_seeds,
-                            spec.snapshot_steps,
-                        )
-                outcome.eval_seconds = time.perf_counter() - start
+            else:
+                unpack_dir(spec.reuse.policy_archive, saved)
+                outcome.policy_archive = spec.reuse.policy_archive
+                outcome.records = list(spec.reuse.records)
+                outcome.train_seconds = spec.reuse.train_seconds
+                outcome.env_steps = spec.reuse.env_steps
+            # What is evaluated is the saved policy, reloaded for every episode: the tables
+            # describe the artefact in the run folder, and `swarm-marl eval` reproduces them.
+            start = time.perf_counter()
+            for scenario in spec.scenarios:
+                if scenario.skip_reason is None:
+                    outcome.evaluations[scenario.name] = evaluate_policy(
+                        functools.partial(load_policy, saved),
+                        thaw(scenario.options),
+                        spec.eval_seeds,
+                        spec.snapshot_steps,
+                    )
+            outcome.eval_seconds = time.perf_counter() - start
     except Exception:  # noqa: BLE001 - one failing run must not stop the sweep
         outcome.error = traceback.format_exc()
     outcome.finished = _now()
@@ -437,6 +532,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
             "train_seconds": outcome.train_seconds,
             "eval_seconds": outcome.eval_seconds,
             "env_steps_per_second": steps_per_second,
+            "training_reused_from": spec.reuse.describe() if spec.reuse is not None else None,
             "started": outcome.started,
             "finished": outcome.finished,
             "host": outcome.host,
@@ -466,17 +562,21 @@ __all__ = [
     "FILTER_KEYS",
     "RAW_COLUMNS",
     "RecordingCallback",
+    "ReusedTraining",
     "RunOutcome",
     "RunSpec",
     "ScenarioPlan",
     "curve_rows",
     "eval_rows",
     "execute_run",
+    "find_trained_runs",
     "plan_runs",
     "provenance_now",
     "read_run_file",
+    "reused_training",
     "run_status",
     "select_runs",
     "store_run",
     "trace_arrays",
+    "training_key",
 ]

@@ -38,6 +38,11 @@ file looks like this (TOML; YAML with the same structure works when pyyaml is in
     name = "noisy"
     env = { sensing_noise = 0.05 }
 
+A suite may also say ``reuse_training_from = ["paper"]``: runs trained identically in
+``results/paper`` (same spec, hyperparameters, setting, training env, seed and budget) are not
+trained again; their saved policies are evaluated on this suite's scenarios (``run.json`` records
+``training_reused_from``).
+
 Flag overrides (``swarm-marl bench SUITE --set KEY=VALUE``) edit the mapping before it is
 validated: ``eval_episodes=3``, ``env.max_cycles=100``, ``algorithms.ppo_shared.episodes=5``,
 ``scenarios.noisy.env.sensing_noise=0.1`` (tables in a list are addressed by label or name).
@@ -156,6 +161,11 @@ class Suite:
     bootstrap_seed: int = 0
     """Seed of the one generator behind the bootstrap, so summaries are reproducible."""
     confidence: float = 0.95
+    reuse_training_from: tuple[str, ...] = ()
+    """Results folders (names under the same results root, e.g. ``"paper"``) whose finished runs lend
+    their trained policies: a run whose training is defined identically there (same algorithm spec,
+    hyperparameters, setting, training env, seed and budget) is evaluated on that saved policy
+    instead of training again. Folders that do not exist, or hold no such run, lend nothing."""
 
     def __post_init__(self) -> None:
         def fail(message: str) -> None:
@@ -209,8 +219,17 @@ class Suite:
             value = getattr(self, key)
             if isinstance(value, bool) or not isinstance(value, int) or value < 0:
                 fail(f"{key}={value!r} is invalid: expected an integer >= 0")
-        if any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.snapshot_steps):
+        if not isinstance(self.snapshot_steps, tuple) or any(
+            isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.snapshot_steps
+        ):
             fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
+        if not isinstance(self.reuse_training_from, tuple) or any(
+            not isinstance(source, str) or not _NAME.match(source) for source in self.reuse_training_from
+        ):
+            fail(
+                f"reuse_training_from={self.reuse_training_from!r} is invalid: "
+                "expected a list of results folder names (letters, digits and _ . + -)"
+            )
         if not 0.0 < self.confidence < 1.0:
             fail(f"confidence={self.confidence!r} is invalid: expected a number in (0, 1)")
         check_seeds_disjoint(self.seeds, evaluation_seeds(self.eval_seed_base, self.eval_episodes))
@@ -356,8 +375,10 @@ def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
     for key in ("description", "eval_episodes", "eval_seed_base", "bootstrap_reps", "bootstrap_seed", "confidence"):
         if key in data:
             kwargs[key] = data[key]
-    if "snapshot_steps" in data:
-        kwargs["snapshot_steps"] = tuple(data["snapshot_steps"])
+    for key in ("snapshot_steps", "reuse_training_from"):
+        if key in data:
+            value = data[key]
+            kwargs[key] = tuple(value) if isinstance(value, (list, tuple)) else value
     if not isinstance(kwargs["seeds"], tuple):
         raise ValueError(f"{where}: seeds must be a list of integers, got {kwargs['seeds']!r}")
     return Suite(**kwargs)
@@ -572,7 +593,9 @@ BUILTIN_SUITES["generalisation"] = {
         "(D_theta = 0.02). Decentralised policies act per robot on a per-robot observation, so they apply "
         "at any N. A centralised policy sees an image of side ceil(sqrt N): it is evaluated only where "
         "that image has its training shape (its training N here), and the tables list the other cells "
-        "as not applicable rather than padding or cropping the image."
+        "as not applicable rather than padding or cropping the image. The N = 100 training runs are "
+        "defined exactly as the paper suite's, so their trained policies are taken from results/paper "
+        "where it holds them (reuse_training_from) rather than trained twice."
     ),
     "seeds": [0, 1, 2, 3, 4],
     "env": {"max_cycles": 1000},
@@ -587,6 +610,7 @@ BUILTIN_SUITES["generalisation"] = {
     ],
     "eval_episodes": 10,
     "snapshot_steps": [0, 500, 1000],
+    "reuse_training_from": ["paper"],
 }
 
 

@@ -14,6 +14,10 @@ Layout of ``<results>/<suite>/``::
     raw.csv, learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/
                          rebuilt from the finished run folders (see swarm_marl.benchmark.report)
 
+A suite with ``reuse_training_from`` takes the trained policy (and learning curve and training
+time) of a run finished in another results folder under the same root whose training is defined
+identically (:func:`swarm_marl.benchmark.runs.training_key`); only the evaluation runs again.
+
 A run is skipped when its folder holds a ``run.json`` with the same fingerprint (a hash of
 everything that determines its results); ``force`` reruns it. A finished run whose fingerprint
 differs (the suite was edited) stops the sweep with an error rather than mixing two definitions.
@@ -21,6 +25,7 @@ differs (the suite was edited) stops the sweep with an error rather than mixing 
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import os
 import platform
@@ -41,8 +46,10 @@ from swarm_marl.benchmark.runs import (
     RunOutcome,
     RunSpec,
     failure_file,
+    find_trained_runs,
     plan_runs,
     provenance_now,
+    reused_training,
     run_status,
     select_runs,
     store_run,
@@ -125,6 +132,13 @@ def run_sweep(
             if max_runs < 0:
                 raise ValueError(f"max_runs={max_runs} is invalid: expected an integer >= 0")
             todo = todo[:max_runs]
+        lent = find_trained_runs(Path(results), suite.reuse_training_from, exclude=root)
+        todo = [
+            dataclasses.replace(spec, reuse=reused_training(Path(results), lent[spec.training_key]))
+            if spec.training_key in lent
+            else spec
+            for spec in todo
+        ]
         provenance = provenance_now()
         invocation = {
             "id": f"{_now()}-{os.getpid()}",
@@ -136,6 +150,7 @@ def run_sweep(
             "only": {key: list(values) for key, values in (only or {}).items()},
             "max_runs": max_runs,
             "to_run": [spec.run_id for spec in todo],
+            "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
             "host": socket.gethostname(),
             "python": platform.python_version(),
             "argv0": sys.argv[0] if sys.argv else "",
@@ -146,6 +161,10 @@ def run_sweep(
         progress = SweepProgress(len(todo), quiet=quiet, description=f"{suite.name}")
         if result.skipped:
             progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
+        reused = sum(spec.reuse is not None for spec in todo)
+        if reused:
+            sources = ", ".join(str(Path(results) / source) for source in suite.reuse_training_from)
+            progress.message(f"{reused} run(s) take their trained policy from {sources} (identical training)")
 
         def on_outcome(spec: RunSpec, outcome: RunOutcome) -> None:
             failure = failure_file(root, spec)
