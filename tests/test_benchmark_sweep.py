@@ -258,12 +258,15 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
     markdown = (root / "summary.md").read_text()
     assert "`plugin0`" in markdown and "Runs finished: **6 of 6**" in markdown and "not applicable" in markdown
 
+    # marl-eval's tools need the same algorithms in every task: n16 lacks the centralised plugin_c.
     export = json.loads((root / "marl_eval.json").read_text())["aes_flock_v0"]
-    assert set(export) == {"default-nominal", "default-n16"}
+    assert set(export) == {"default-nominal"}
+    assert set(export["default-nominal"]) == {"plugin0", "plugin_c", "fixed_gains"}
     run = export["default-nominal"]["plugin0"]["seed_0"]
     assert list(run) == ["step_0", "absolute_metrics"]
     assert run["step_0"]["step_count"] == 60 and len(run["step_0"]["final_polarisation"]) == 2
     assert "time_to_order_censored" in run["absolute_metrics"] and "time_to_order" not in run["absolute_metrics"]
+    assert "default-n16: fixed_gains (2 seed(s)), plugin0 (2 seed(s))" in markdown
 
     manifest = json.loads((root / "manifest.json").read_text())
     assert manifest["eval_seeds"] == [1_000_000, 1_000_001] and manifest["train_seeds"] == [0, 1]
@@ -393,6 +396,41 @@ def test_a_suite_reuses_the_identically_trained_policies_of_another_results_fold
     assert by_run[("plugin0", "default")] == "source/runs/plugin0/default/seed_0"
     assert by_run[("plugin0", "n16")] == "" and by_run[("plugin_c", "default")] == ""
     assert "took their trained policy" in (target_root / "summary.md").read_text()
+
+
+def test_the_marl_eval_export_passes_marl_evals_own_checks_and_matrices(tmp_path: Path, plugin_dir: Path) -> None:
+    processing = pytest.importorskip(
+        "marl_eval.utils.data_processing_utils",
+        reason="marl-eval is not installed: pip install --no-deps id-marl-eval==0.0.4 colorama (.ci/run does)",
+    )
+    from marl_eval.utils.diagnose_data_errors import DiagnoseData
+
+    # Partial results on purpose: seed 1 of plugin0 only, so the export must trim to seed 0.
+    suite = suite_from_mapping(tiny_suite(seeds=(0, 1)))
+    run_sweep(suite, tmp_path, quiet=True, only={"seed": ["0"]})
+    run_sweep(suite, tmp_path, quiet=True, only={"seed": ["1"], "algorithm": ["plugin0"]})
+    root = tmp_path / "tiny"
+    raw_json = json.loads((root / "marl_eval.json").read_text())
+    assert set(raw_json["aes_flock_v0"]["default-nominal"]["plugin0"]) == {"seed_0"}
+    checks = DiagnoseData(json.loads((root / "marl_eval.json").read_text())).check_data()
+    assert checks == {
+        "aes_flock_v0": {
+            "valid_algorithms": True,
+            "valid_algorithm_names": True,
+            "valid_runs": True,
+            "valid_steps": True,
+            "valid_metrics": True,
+        }
+    }
+    processed = processing.data_process_pipeline(raw_json, metrics_to_normalize=["return"])
+    assert "extra" in processed  # the pipeline returns its input unchanged when it fails
+    matrices, _ = processing.create_matrices_for_rliable(processed, "aes_flock_v0", ["return"])
+    raw = pd.read_csv(root / "raw.csv")
+    for label in ("plugin0", "plugin_c", "fixed_gains"):
+        mine = raw[(raw.algorithm == label) & (raw.seed == 0) & (raw.scenario == "nominal")]
+        expected = mine[mine.metric == "final_polarisation"]["value"].mean()
+        assert matrices["mean_final_polarisation"][label].shape == (1, 1)
+        assert matrices["mean_final_polarisation"][label][0, 0] == pytest.approx(expected)
 
 
 def test_reuse_training_from_is_validated() -> None:

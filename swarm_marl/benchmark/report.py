@@ -16,17 +16,18 @@ Files (under ``results/<suite>/``):
   reached, left out). Raw values: nothing is normalised.
 * ``summary.md``: the same for the headline metrics, the algorithms' budgets, what was not
   evaluated and why, and the runtimes.
-* ``marl_eval.json``: the evaluation episodes in marl-eval's raw-data format (see
-  :func:`marl_eval_export`).
+* ``marl_eval.json``: the evaluation episodes in marl-eval's raw-data format, the complete block
+  its tools accept (see :func:`marl_eval_export`).
 * ``plots/*.png``: see :mod:`swarm_marl.benchmark.plots`.
 """
 
 from __future__ import annotations
 
+import copy
 import json
 import math
 import zlib
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -403,29 +404,91 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
 
 # ----------------------------------------------------------------------------- marl-eval
 def marl_eval_export(collected: Collected) -> dict[str, Any]:
-    """The evaluation episodes in marl-eval's raw-data JSON layout.
+    """The evaluation episodes in marl-eval's raw-data JSON layout, as a block its tools accept.
 
     Mapping: environment ``"aes_flock_v0"``; task ``"<train>-<scenario>"`` (lower case, as marl-eval
     lower-cases tasks); algorithm: the suite's label; run ``"seed_<seed>"`` (as marl-eval's own
-    JsonLogger names runs); one logging step ``"step_0"`` holding ``step_count`` = env steps trained
-    and ``elapsed_time`` = training seconds, and every metric as the list of its evaluation-episode
+    JsonLogger names runs); one logging step ``"step_0"`` holding ``step_count`` = env steps trained,
+    ``elapsed_time`` = training seconds and every metric as the list of its evaluation-episode
     values; ``"absolute_metrics"`` (the last key of the run, where marl-eval looks) holds the same
-    lists, since the benchmark evaluates the final policy only. ``time_to_order`` is NaN when the
-    swarm never orders, which JSON cannot hold, so it is exported as ``time_to_order_censored``: the
-    step, or the episode length when never reached. Other non-finite values become ``null``.
-    marl-eval asks for the same algorithms, runs and steps in every task of an environment: where
-    a suite leaves cells out (centralised policies at another N), its ``DiagnoseData`` trims them.
+    metrics and ``elapsed_time`` (marl-eval's ``DiagnoseData`` asks every step for the same keys
+    apart from ``step_count``), since the benchmark evaluates the final policy only.
+    ``time_to_order`` is NaN when the swarm never orders, which JSON cannot hold, so it is exported
+    as ``time_to_order_censored``: the step, or the episode length when never reached. Other
+    non-finite values become ``null``.
+
+    marl-eval's ``data_process_pipeline`` and ``create_matrices_for_rliable`` need every task of an
+    environment to hold the same algorithms, each with the same runs. So the export holds the tasks
+    evaluated for every algorithm of the results, and in them the seeds finished by every algorithm;
+    the other cells (centralised policies at another N, seeds still running) are left out here, and
+    :func:`marl_eval_left_out` names them (summary.md lists them). ``raw.csv`` holds everything.
     """
+    cells = _marl_eval_cells(collected)
+    algorithms = {label for task in cells.values() for label in task}
+    complete = [task for task, by_label in cells.items() if set(by_label) == algorithms]
+    seed_sets = [set(runs) for task in complete for runs in cells[task].values()]
+    seeds = sorted(set.intersection(*seed_sets), key=lambda run: int(run.split("_")[1])) if seed_sets else []
+    export = {
+        task: {label: {run: cells[task][label][run] for run in seeds} for label in sorted(cells[task])}
+        for task in complete
+    }
+    return {MARL_EVAL_ENVIRONMENT: export if seeds else {}}
+
+
+def marl_eval_left_out(collected: Collected, export: Mapping[str, Any]) -> list[tuple[str, str, str]]:
+    """The (task, algorithm, run) cells of the results that ``export`` (:func:`marl_eval_export`) leaves out."""
+    kept = export.get(MARL_EVAL_ENVIRONMENT, {})
     if collected.raw.empty:
-        return {MARL_EVAL_ENVIRONMENT: {}}
-    export: dict[str, Any] = {}
+        return []
+    present = collected.raw[["train", "scenario", "algorithm", "seed"]].drop_duplicates()
+    left_out = []
+    for row in present.itertuples():
+        task, run = f"{row.train}-{row.scenario}".lower(), f"seed_{int(row.seed)}"
+        if run not in kept.get(task, {}).get(str(row.algorithm), {}):
+            left_out.append((task, str(row.algorithm), run))
+    return sorted(left_out)
+
+
+def _marl_eval_note(collected: Collected, export: Mapping[str, Any]) -> str:
+    """summary.md's closing lines on what marl_eval.json holds and leaves out."""
+    kept = export.get(MARL_EVAL_ENVIRONMENT, {})
+    left_out = marl_eval_left_out(collected, export)
+    lines = [
+        "",
+        "## marl-eval export",
+        "",
+        f"`marl_eval.json` holds {len(kept)} task(s) with every algorithm and the seeds every algorithm "
+        "finished, the block marl-eval's `data_process_pipeline` and `create_matrices_for_rliable` accept.",
+    ]
+    if left_out:
+        by_task: dict[str, dict[str, int]] = {}
+        for task, label, _ in left_out:
+            by_task.setdefault(task, {}).setdefault(label, 0)
+            by_task[task][label] += 1
+        lines += [
+            f"Left out ({len(left_out)} evaluated (task, algorithm, seed) cell(s), all in `raw.csv`): "
+            + "; ".join(
+                f"{task}: " + ", ".join(f"{label} ({count} seed(s))" for label, count in sorted(labels.items()))
+                for task, labels in sorted(by_task.items())
+            )
+            + "."
+        ]
+    return "\n".join(lines)
+
+
+def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
+    """task -> algorithm -> run -> {"step_0": ..., "absolute_metrics": ...} for every evaluated cell."""
+    cells: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
+    if collected.raw.empty:
+        return cells
     runtime = {(r.algorithm, r.train, int(r.seed)): r for r in collected.runtime.itertuples()}
-    raw = collected.raw
-    for (label, train, scenario, seed), group in raw.groupby(["algorithm", "train", "scenario", "seed"], sort=True):
+    for (label, train, scenario, seed), group in collected.raw.groupby(
+        ["algorithm", "train", "scenario", "seed"], sort=True
+    ):
         wide = group.pivot_table(
             index="episode", columns="metric", values="value", aggfunc="first", dropna=False
         ).sort_index()
-        metrics: dict[str, list[float | None]] = {}
+        metrics: dict[str, Any] = {}
         for metric in EPISODE_METRICS:
             if metric not in wide:
                 continue
@@ -436,16 +499,13 @@ def marl_eval_export(collected: Collected) -> dict[str, Any]:
                 metric = "time_to_order_censored"
             metrics[metric] = [float(v) if math.isfinite(v) else None for v in values]
         info = runtime.get((label, train, int(seed)))
-        step = {
-            "step_count": int(info.env_steps) if info is not None else 0,
-            "elapsed_time": float(info.train_seconds) if info is not None else 0.0,
-            **metrics,
-        }
+        metrics["elapsed_time"] = float(info.train_seconds) if info is not None else 0.0
         task = f"{train}-{scenario}".lower()
-        run = export.setdefault(task, {}).setdefault(str(label), {}).setdefault(f"seed_{int(seed)}", {})
-        run["step_0"] = step
-        run["absolute_metrics"] = {key: list(values) for key, values in metrics.items()}
-    return {MARL_EVAL_ENVIRONMENT: export}
+        cells.setdefault(task, {}).setdefault(str(label), {})[f"seed_{int(seed)}"] = {
+            "step_0": {"step_count": int(info.env_steps) if info is not None else 0, **metrics},
+            "absolute_metrics": {key: copy.copy(values) for key, values in metrics.items()},
+        }
+    return cells
 
 
 # ----------------------------------------------------------------------------- build
@@ -471,9 +531,11 @@ def build_report(
     atomic_write_csv(root / "learning_curves.csv", collected.curves)
     atomic_write_csv(root / "runtime.csv", collected.runtime)
     atomic_write_csv(root / "summary.csv", summary)
-    atomic_write_text(root / "summary.md", summary_markdown(suite, plan, collected, summary) + "\n")
+    export = marl_eval_export(collected)
+    markdown = summary_markdown(suite, plan, collected, summary) + _marl_eval_note(collected, export)
+    atomic_write_text(root / "summary.md", markdown + "\n")
     # Key order matters to marl-eval (it reads a run's last key as its absolute metrics).
-    atomic_write_json(root / "marl_eval.json", marl_eval_export(collected), sort_keys=False)
+    atomic_write_json(root / "marl_eval.json", export, sort_keys=False)
     if plots:
         from swarm_marl.benchmark.plots import write_plots
 
