@@ -67,3 +67,43 @@ def test_plot_means_skip_steps_that_every_episode_ended_before() -> None:
         warnings.simplefilter("error")
         means = _column_means(table)
     np.testing.assert_array_equal(means, [2.0, 2.0, np.nan])
+
+
+def _raw_rows(cells: dict[tuple[str, str, int], list[float]]) -> "pd.DataFrame":
+    """Raw rows of metric "return" for (algorithm, scenario, seed) -> episode values, train "t"."""
+    import pandas as pd
+
+    from swarm_marl.benchmark.runs import RAW_COLUMNS
+
+    rows = [
+        ("s", label, "decentralised", "t", scenario, seed, episode, 1_000_000 + episode, "return", value, "0", "c")
+        for (label, scenario, seed), values in cells.items()
+        for episode, value in enumerate(values)
+    ]
+    return pd.DataFrame(rows, columns=list(RAW_COLUMNS))
+
+
+def test_the_aggregate_over_scenarios_is_the_iqm_of_the_seed_by_scenario_matrix() -> None:
+    from swarm_marl.benchmark.report import aggregate_over_scenarios
+
+    rng = np.random.default_rng(3)
+    cells = {
+        (label, scenario, seed): list(rng.normal(offset + 10 * k, 1.0, size=2))
+        for label, offset in (("a", 0.0), ("b", 5.0))
+        for k, scenario in enumerate(("x", "y"))
+        for seed in range(5)
+    }
+    cells[("a", "z", 0)] = [100.0, 100.0]  # only "a" was evaluated on z: z is not a shared task
+    del cells[("b", "y", 4)]  # b's seed 4 lacks scenario y: it drops out of b's matrix
+    table = aggregate_over_scenarios(_raw_rows(cells), reps=500, seed=0).set_index("algorithm")
+    assert list(table["scenarios"]) == ["x+y", "x+y"]
+    for label, seeds in (("a", 5), ("b", 4)):
+        matrix = np.array([[np.mean(cells[(label, sc, s)]) for sc in ("x", "y")] for s in range(seeds)])
+        row = table.loc[label]
+        assert row["n_seeds"] == seeds and row["n_scenarios"] == 2
+        assert row["iqm"] == pytest.approx(stats.trim_mean(matrix.ravel(), 0.25))
+        assert row["mean"] == pytest.approx(matrix.mean())
+        assert row["iqm_low"] <= row["iqm"] <= row["iqm_high"]
+    # One shared scenario is no aggregate.
+    only_x = {key: value for key, value in cells.items() if key[1] == "x"}
+    assert aggregate_over_scenarios(_raw_rows(only_x), reps=50).empty

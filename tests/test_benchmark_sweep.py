@@ -24,7 +24,7 @@ from scipy import stats
 
 from swarm_marl.benchmark import RAW_COLUMNS, run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import main
-from swarm_marl.benchmark.report import SUMMARY_COLUMNS
+from swarm_marl.benchmark.report import AGGREGATE_COLUMNS, SUMMARY_COLUMNS
 from swarm_marl.benchmark.runs import CURVE_COLUMNS, RUN_FILE
 from swarm_marl.rollout import EPISODE_METRICS
 
@@ -206,6 +206,7 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
         "runtime.csv",
         "summary.csv",
         "summary.md",
+        "aggregate.csv",
         "marl_eval.json",
         "manifest.json",
         "plots/learning_curves_default.png",
@@ -258,6 +259,9 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
     markdown = (root / "summary.md").read_text()
     assert "`plugin0`" in markdown and "Runs finished: **6 of 6**" in markdown and "not applicable" in markdown
 
+    # Only "nominal" holds every algorithm (n16 lacks the centralised plugin_c): no aggregate over scenarios.
+    aggregate = pd.read_csv(root / "aggregate.csv")
+    assert aggregate.empty and list(aggregate.columns) == AGGREGATE_COLUMNS
     # marl-eval's tools need the same algorithms in every task: n16 lacks the centralised plugin_c.
     export = json.loads((root / "marl_eval.json").read_text())["aes_flock_v0"]
     assert set(export) == {"default-nominal"}

@@ -16,6 +16,8 @@ Files (under ``results/<suite>/``):
   reached, left out). Raw values: nothing is normalised.
 * ``summary.md``: the same for the headline metrics, the algorithms' budgets, what was not
   evaluated and why, and the runtimes.
+* ``aggregate.csv``: per algorithm and training condition, the IQM over (seeds x scenarios) with
+  stratified-bootstrap intervals (scenarios as strata; see :func:`aggregate_over_scenarios`).
 * ``marl_eval.json``: the evaluation episodes in marl-eval's raw-data format, the complete block
   its tools accept (see :func:`marl_eval_export`).
 * ``plots/*.png``: see :mod:`swarm_marl.benchmark.plots`.
@@ -213,6 +215,57 @@ def summarise(raw: pd.DataFrame, confidence: float = 0.95, reps: int = 10_000, s
     return (
         summary.sort_values(["train", "scenario", "algorithm", "_order"]).drop(columns="_order").reset_index(drop=True)
     )
+
+
+AGGREGATE_COLUMNS = [
+    "algorithm",
+    "setting",
+    "train",
+    "scenarios",
+    "metric",
+    "n_seeds",
+    "n_scenarios",
+    "mean",
+    "iqm",
+    "iqm_low",
+    "iqm_high",
+]
+
+
+def aggregate_over_scenarios(
+    raw: pd.DataFrame, confidence: float = 0.95, reps: int = 10_000, seed: int = 0
+) -> pd.DataFrame:
+    """Per algorithm, training condition and metric: the IQM over (seeds x scenarios) with rliable's
+    stratified-bootstrap interval, the scenarios being the strata (:data:`AGGREGATE_COLUMNS`).
+
+    Only the scenarios evaluated for every algorithm of the training condition count (the same
+    tasks for every method, as rliable requires), and only when there are 2 or more of them; an
+    algorithm's seeds are those with a finite score in all of them. Raw values, not normalised.
+    """
+    if raw.empty:
+        return pd.DataFrame(columns=AGGREGATE_COLUMNS)
+    per_seed = seed_scores(raw)
+    rows = []
+    for train, part in per_seed.groupby("train", sort=True):
+        algorithms = set(part["algorithm"])
+        scenarios = sorted(
+            scenario for scenario, cell in part.groupby("scenario") if set(cell["algorithm"]) == algorithms
+        )
+        if len(scenarios) < 2:
+            continue
+        block = part[part["scenario"].isin(scenarios)]
+        for (label, setting, metric), group in block.groupby(["algorithm", "setting", "metric"], sort=True):
+            matrix = group.pivot_table(index="seed", columns="scenario", values="score", aggfunc="first")
+            matrix = matrix.reindex(columns=scenarios).dropna(axis=0, how="any")
+            scores = matrix.to_numpy(dtype=float)
+            key = (label, setting, train, "+".join(scenarios), metric)
+            if scores.size:
+                low, high = stratified_bootstrap_ci(scores, _group_rng(seed, key), reps=reps, confidence=confidence)
+                centre, mean = float(iqm(scores)), float(scores.mean())
+            else:
+                low = high = centre = mean = float("nan")
+            rows.append([*key, int(scores.shape[0]), len(scenarios), mean, centre, low, high])
+    return pd.DataFrame(rows, columns=AGGREGATE_COLUMNS)
 
 
 # ----------------------------------------------------------------------------- markdown
@@ -449,6 +502,34 @@ def marl_eval_left_out(collected: Collected, export: Mapping[str, Any]) -> list[
     return sorted(left_out)
 
 
+def _aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:
+    """summary.md's section on the IQM over scenarios (empty when no training condition has one)."""
+    if aggregate.empty:
+        return ""
+    lines = ["", "## Over scenarios: IQM of (seeds x scenarios) [95% stratified-bootstrap CI, scenarios as strata]"]
+    metrics = [m for m in HEADLINE_METRICS if m in set(aggregate["metric"])]
+    for train, part in aggregate.groupby("train", sort=False):
+        scenarios = str(part["scenarios"].iloc[0]).replace("+", ", ")
+        rows = []
+        for label in [e.label for e in suite.algorithms]:
+            mine = part[part["algorithm"] == label].set_index("metric")
+            if mine.empty:
+                continue
+            cells = [f"`{label}`", str(mine["setting"].iloc[0]), str(int(mine["n_seeds"].max()))]
+            for metric in metrics:
+                row = mine.loc[metric] if metric in mine.index else None
+                cells.append(_interval(row["iqm"], row["iqm_low"], row["iqm_high"]) if row is not None else "–")
+            rows.append(cells)
+        lines += [
+            "",
+            f"Trained in `{train}`, over the scenarios every algorithm was evaluated on: {scenarios} "
+            "(`aggregate.csv`).",
+            "",
+            _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+        ]
+    return "\n".join(lines) + "\n"
+
+
 def _marl_eval_note(collected: Collected, export: Mapping[str, Any]) -> str:
     """summary.md's closing lines on what marl_eval.json holds and leaves out."""
     kept = export.get(MARL_EVAL_ENVIRONMENT, {})
@@ -466,6 +547,7 @@ def _marl_eval_note(collected: Collected, export: Mapping[str, Any]) -> str:
             by_task.setdefault(task, {}).setdefault(label, 0)
             by_task[task][label] += 1
         lines += [
+            "",
             f"Left out ({len(left_out)} evaluated (task, algorithm, seed) cell(s), all in `raw.csv`): "
             + "; ".join(
                 f"{task}: " + ", ".join(f"{label} ({count} seed(s))" for label, count in sorted(labels.items()))
@@ -531,8 +613,14 @@ def build_report(
     atomic_write_csv(root / "learning_curves.csv", collected.curves)
     atomic_write_csv(root / "runtime.csv", collected.runtime)
     atomic_write_csv(root / "summary.csv", summary)
+    aggregate = aggregate_over_scenarios(collected.raw, suite.confidence, suite.bootstrap_reps, suite.bootstrap_seed)
+    atomic_write_csv(root / "aggregate.csv", aggregate)
     export = marl_eval_export(collected)
-    markdown = summary_markdown(suite, plan, collected, summary) + _marl_eval_note(collected, export)
+    markdown = (
+        summary_markdown(suite, plan, collected, summary)
+        + _aggregate_markdown(suite, aggregate)
+        + _marl_eval_note(collected, export)
+    )
     atomic_write_text(root / "summary.md", markdown + "\n")
     # Key order matters to marl-eval (it reads a run's last key as its absolute metrics).
     atomic_write_json(root / "marl_eval.json", export, sort_keys=False)
