@@ -496,7 +496,7 @@ def marl_eval_left_out(collected: Collected, export: Mapping[str, Any]) -> list[
     present = collected.raw[["train", "scenario", "algorithm", "seed"]].drop_duplicates()
     left_out = []
     for row in present.itertuples():
-        task, run = f"{row.train}-{row.scenario}".lower(), f"seed_{int(row.seed)}"
+        task, run = _marl_eval_names(row.train, row.scenario, row.seed)
         if run not in kept.get(task, {}).get(str(row.algorithm), {}):
             left_out.append((task, str(row.algorithm), run))
     return sorted(left_out)
@@ -558,6 +558,11 @@ def _marl_eval_note(collected: Collected, export: Mapping[str, Any]) -> str:
     return "\n".join(lines)
 
 
+def _marl_eval_names(train: str, scenario: str, seed: Any) -> tuple[str, str]:
+    """marl-eval's task and run names of a (train, scenario, seed) cell."""
+    return f"{train}-{scenario}".lower(), f"seed_{int(seed)}"
+
+
 def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
     """task -> algorithm -> run -> {"step_0": ..., "absolute_metrics": ...} for every evaluated cell."""
     cells: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
@@ -582,8 +587,8 @@ def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict
             metrics[metric] = [float(v) if math.isfinite(v) else None for v in values]
         info = runtime.get((label, train, int(seed)))
         metrics["elapsed_time"] = float(info.train_seconds) if info is not None else 0.0
-        task = f"{train}-{scenario}".lower()
-        cells.setdefault(task, {}).setdefault(str(label), {})[f"seed_{int(seed)}"] = {
+        task, run = _marl_eval_names(train, scenario, seed)
+        cells.setdefault(task, {}).setdefault(str(label), {})[run] = {
             "step_0": {"step_count": int(info.env_steps) if info is not None else 0, **metrics},
             "absolute_metrics": {key: copy.copy(values) for key, values in metrics.items()},
         }
