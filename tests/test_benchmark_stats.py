@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import numpy as np
+import pandas as pd
 import pytest
 from scipy import stats
 
@@ -69,10 +70,8 @@ def test_plot_means_skip_steps_that_every_episode_ended_before() -> None:
     np.testing.assert_array_equal(means, [2.0, 2.0, np.nan])
 
 
-def _raw_rows(cells: dict[tuple[str, str, int], list[float]]) -> "pd.DataFrame":
+def _raw_rows(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:
     """Raw rows of metric "return" for (algorithm, scenario, seed) -> episode values, train "t"."""
-    import pandas as pd
-
     from swarm_marl.benchmark.runs import RAW_COLUMNS
 
     rows = [

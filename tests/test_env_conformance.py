@@ -80,7 +80,7 @@ def run_actions(env, seed: int, steps: int, action_seed: int):
     rewards = []
     for _ in range(steps):
         actions = {agent: rng.random(3).astype(np.float32) for agent in env.agents}
-        observations, reward, terminations, truncations, _ = env.step(actions)
+        observations, reward, _, _, _ = env.step(actions)
         if observations:
             trace.append(np.stack(list(observations.values())))
         rewards.append(list(reward.values()))
@@ -141,7 +141,7 @@ def test_pickle_round_trip_continues_identically():
 def test_truncation_empties_agents_in_the_same_step():
     env = aes_flock_v0.parallel_env(n_robots=9, max_cycles=7)
     env.reset(seed=0)
-    for step in range(7):
+    for _ in range(7):
         assert len(env.agents) == 9
         _, _, terminations, truncations, _ = env.step({agent: np.ones(3) for agent in env.agents})
     assert all(truncations.values()) and not any(terminations.values())

@@ -9,7 +9,6 @@ from gymnasium.error import ResetNeeded
 
 import swarm_marl
 from swarm_marl import aes_flock_v0
-from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
 

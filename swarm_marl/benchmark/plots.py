@@ -121,7 +121,7 @@ def learning_curve_plots(
                 axes[r, c].set_ylabel(title)
                 axes[r, c].set_title(f"{title} ({preset} preset)")
                 axes[r, c].grid(alpha=0.3)
-            handles, names = axes[r, 0].get_legend_handles_labels()
+            handles, _ = axes[r, 0].get_legend_handles_labels()
             if handles:
                 axes[r, 0].legend(fontsize=7, loc="best")
         figure.suptitle(f"{suite.name}: learning curves, trained in {condition.name} (mean across seeds, band min-max)")
