@@ -64,6 +64,46 @@ def test_wrong_action_shape_is_rejected(parallel):
         parallel.step(np.zeros((9, 3)))
 
 
+@pytest.mark.parametrize(
+    "rows",
+    [
+        [np.zeros((1, 3))] * 9,  # every row 2-D: concatenates to (9, 3), still not (3,) actions
+        [np.zeros((3, 1))] * 9,
+        [np.zeros(2), np.zeros(4)] + [np.zeros(3)] * 7,  # ragged rows with the right total length
+        [0.5] * 9,
+        [np.zeros(3)] * 8 + [np.zeros((1, 3))],
+    ],
+    ids=["all-1x3", "all-3x1", "ragged", "scalars", "one-1x3"],
+)
+def test_every_malformed_action_layout_is_rejected_and_leaves_the_env_unchanged(parallel, rows):
+    before = snapshot(parallel)
+    with pytest.raises(ValueError, match=r"shape \(3,\)"):
+        parallel.step(dict(zip(parallel.agents, rows, strict=True)))
+    assert_unchanged(parallel, before)
+
+
+def test_actions_of_any_numeric_type_step_like_float64_arrays():
+    """Lists, float32 and int rows are the same actions as their float64 arrays."""
+    rng = np.random.default_rng(3)
+    values = rng.integers(0, 2, size=(9, 3))
+    layouts = [
+        lambda row: row.astype(np.float64),
+        lambda row: row.astype(np.float32),
+        lambda row: row.astype(np.int64),
+        lambda row: row.tolist(),
+    ]
+    finals = []
+    for layout in layouts:
+        env = aes_flock_v0.parallel_env(n_robots=9)
+        env.reset(seed=0)
+        for _ in range(5):
+            env.step({agent: layout(values[i]) for i, agent in enumerate(env.agents)})
+        finals.append(snapshot(env))
+    for final in finals[1:]:
+        for a, b in zip(finals[0], final, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
 def test_out_of_box_actions_are_clipped_and_counted(parallel):
     actions = good_actions(parallel)
     actions["robot_0"] = np.array([-0.5, 1.5, 0.5])
