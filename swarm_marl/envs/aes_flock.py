@@ -224,23 +224,18 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
             missing = [agent for agent in self.agents if agent not in actions]
             unknown = [key for key in actions if key not in self._agent_index]
             raise ValueError(f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}")
-        rows = [actions[agent] for agent in self.agents]
-        # One concatenate instead of np.asarray over the rows: 20 us less per step at N = 100. Rows
-        # that are all 1-D of length 3 are exactly the (3,) actions; scalars, 2-D rows and ragged
-        # lengths fail one of the three checks.
         try:
-            flat = np.concatenate(rows, dtype=np.float64)
-            well_shaped = flat.shape == (3 * len(rows),) and set(map(len, rows)) == {3}
+            stacked = np.asarray([actions[agent] for agent in self.agents], dtype=np.float64)
         except (ValueError, TypeError):
-            well_shaped = False
-        if not well_shaped:
+            stacked = None
+        if stacked is None or stacked.shape != (len(self.agents), 3):
             wrong = [
                 (agent, np.shape(actions[agent]))
                 for agent in self.agents
                 if np.shape(actions[agent]) != (3,)
             ]
             raise ValueError(f"each action must have shape (3,); wrong shapes: {wrong[:10]}")
-        return flat.reshape(len(rows), 3)
+        return stacked
 
     def _observations(self) -> dict[AgentID, np.ndarray]:
         return dict(zip(self.possible_agents, self._episode.observations(self._np_random)))
