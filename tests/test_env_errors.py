@@ -67,7 +67,7 @@ def test_wrong_action_shape_is_rejected(parallel):
 @pytest.mark.parametrize(
     "rows",
     [
-        [np.zeros((1, 3))] * 9,  # every row 2-D: concatenates to (9, 3), still not (3,) actions
+        [np.zeros((1, 3))] * 9,  # every row 2-D: stacks to (9, 1, 3), not nine (3,) actions
         [np.zeros((3, 1))] * 9,
         [np.zeros(2), np.zeros(4)] + [np.zeros(3)] * 7,  # ragged rows with the right total length
         [0.5] * 9,
@@ -92,16 +92,17 @@ def test_actions_of_any_numeric_type_step_like_float64_arrays():
         lambda row: row.astype(np.int64),
         lambda row: row.tolist(),
     ]
-    finals = []
-    for layout in layouts:
+
+    def stepped(layout):
         env = aes_flock_v0.parallel_env(n_robots=9)
         env.reset(seed=0)
         for _ in range(5):
             env.step({agent: layout(values[i]) for i, agent in enumerate(env.agents)})
-        finals.append(snapshot(env))
-    for final in finals[1:]:
-        for a, b in zip(finals[0], final, strict=True):
-            np.testing.assert_array_equal(a, b)
+        return env
+
+    reference = snapshot(stepped(layouts[0]))
+    for layout in layouts[1:]:
+        assert_unchanged(stepped(layout), reference)  # the same state as the float64 run
 
 
 def test_out_of_box_actions_are_clipped_and_counted(parallel):
