@@ -1,8 +1,10 @@
-"""The one configuration object of the AES flocking task (task version 0).
+"""The one configuration object of the AES flocking environments.
 
 Every keyword that the environments accept is a field of :class:`AESFlockConfig`; the envs build it
 with :meth:`AESFlockConfig.from_kwargs`, so an unknown keyword or an out-of-range value fails at
-construction with a ``ValueError`` that names the field and what it accepts.
+construction with a ``ValueError`` that names the field and what it accepts. ``task`` selects the
+task version (:mod:`swarm_marl.tasks`), which owns the presets, rewards and episode rules; the
+simulation core receives only :attr:`AESFlockConfig.physics`.
 """
 
 from __future__ import annotations
@@ -14,33 +16,18 @@ from typing import Any, Literal
 
 import numpy as np
 
+from swarm_marl.core.params import PHYSICS_FIELDS, PhysicsConfig
+from swarm_marl.tasks import TASKS, Preset, Task, get_task
+from swarm_marl.tasks import v0 as _v0
+from swarm_marl.tasks.v0 import RewardPreset  # noqa: F401 - re-exported: the v0 preset class
+
 Lattice = Literal["square", "hex"]
 Integrator = Literal["semi_implicit", "explicit"]
 RewardMode = Literal["team", "local"]
 
 
-@dataclass(frozen=True)
-class RewardPreset:
-    """Action bounds and reward weights of one of the paper's two setups.
-
-    The per-step team reward is
-    ``-w_force * F + w_polarisation * psi + w_force_change * (F_prev - F) + w_action * mean(a)``,
-    with ``a`` the normalised action in [0, 1] (see ``aes-model.md`` for the sign slips fixed here).
-    """
-
-    name: str
-    action_bounds: tuple[float, float, float]
-    """Gains (k, beta, alpha) reached by an action of 1; an action a maps to ``a * action_bounds``."""
-    w_force: float
-    w_polarisation: float
-    w_force_change: float
-    w_action: float
-
-
-PRESETS: dict[str, RewardPreset] = {
-    "ddpg": RewardPreset("ddpg", (1.0, 4.0, 0.1), w_force=10.0, w_polarisation=3.0, w_force_change=0.5, w_action=0.0),
-    "trpo": RewardPreset("trpo", (2.0, 5.0, 0.1), w_force=3.0, w_polarisation=0.1, w_force_change=0.0, w_action=0.2),
-}
+#: Task v0's presets ("ddpg", "trpo"); every task's are in ``swarm_marl.tasks.TASKS[name].presets``.
+PRESETS = _v0.PRESETS
 
 #: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
 HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
@@ -50,8 +37,11 @@ HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
 class AESFlockConfig:
     """Every option of the AES flocking task. Frozen; validated on construction.
 
-    Physics fields follow ``shared/notes/aes-model.md``; the defaults are the paper's N = 100 setup.
+    The fields are documented in ``docs/tasks.md``; the defaults are the paper's N = 100 setup.
     """
+
+    task: str = "v0"
+    """Task version: "v0" (the paper's reward) or "v1" (see ``swarm_marl.tasks``)."""
 
     n_robots: int = 100
     """Number of robots N (>= 2)."""
@@ -81,8 +71,9 @@ class AESFlockConfig:
     """Optional limit on the commanded |d theta / dt| (None: unlimited)."""
     max_cycles: int = 1000
     """Control steps per episode; the episode is truncated after this many."""
-    preset: str = "ddpg"
-    """Action bounds and reward weights: "ddpg" or "trpo" (see ``PRESETS``)."""
+    preset: str | None = None
+    """Action bounds and reward weights, one of the task's presets ("ddpg" or "trpo" on v0, "v1" on
+    v1); None: the task's default ("ddpg" on v0, "v1" on v1). Stored resolved."""
     action_bounds_override: tuple[float, float, float] | None = None
     """Model-level runs only: gains reached by an action of 1, replacing the preset's bounds (for
     example the lab's hand-tuned alpha = 0.181 lies outside both presets). None: the preset's."""
@@ -122,10 +113,17 @@ class AESFlockConfig:
         for name in ("max_speed", "max_turn_rate"):
             if getattr(self, name) is not None:
                 finite_positive(name)
+        if not isinstance(self.task, str) or self.task not in TASKS:
+            fail("task", f"one of {tuple(TASKS)}")
+        task = get_task(self.task)
+        if self.preset is None:
+            object.__setattr__(self, "preset", task.default_preset)
+        if not isinstance(self.preset, str):
+            fail("preset", f"one of {tuple(task.presets)}")
+        task.preset(self.preset)  # ValueError naming the task's presets (and the preset's own task)
         choices = {
             "lattice": ("square", "hex"),
             "integrator": ("semi_implicit", "explicit"),
-            "preset": tuple(PRESETS),
             "reward_mode": ("team", "local"),
             "image_channels": (3, 4),
         }
@@ -150,12 +148,29 @@ class AESFlockConfig:
         return cls(**kwargs)
 
     def replace(self, **changes: Any) -> AESFlockConfig:
-        """A copy with some fields changed (validated like a new config)."""
-        return type(self).from_kwargs(**{**dataclasses.asdict(self), **changes})
+        """A copy with some fields changed (validated like a new config).
+
+        Changing ``task`` without giving ``preset`` selects the new task's default preset.
+        """
+        fields = dataclasses.asdict(self)
+        if "task" in changes and changes["task"] != self.task and "preset" not in changes:
+            fields["preset"] = None
+        return type(self).from_kwargs(**{**fields, **changes})
 
     @property
-    def reward_preset(self) -> RewardPreset:
-        return PRESETS[self.preset]
+    def task_spec(self) -> Task:
+        """The task version object (:mod:`swarm_marl.tasks`)."""
+        return get_task(self.task)
+
+    @property
+    def reward_preset(self) -> Preset:
+        """The preset in use (its action bounds and reward weights)."""
+        return get_task(self.task).preset(self.preset)
+
+    @property
+    def physics(self) -> PhysicsConfig:
+        """The physics fields only: what the simulation core receives."""
+        return PhysicsConfig(**{name: getattr(self, name) for name in PHYSICS_FIELDS})
 
     @property
     def action_bounds(self) -> np.ndarray:
@@ -174,4 +189,5 @@ class AESFlockConfig:
         return math.isqrt(self.n_robots - 1) + 1
 
 
-CONFIG_DEFAULTS: dict[str, Any] = {f.name: f.default for f in dataclasses.fields(AESFlockConfig)}
+#: The default configuration's fields (``preset`` resolved to task v0's default, "ddpg").
+CONFIG_DEFAULTS: dict[str, Any] = dataclasses.asdict(AESFlockConfig())

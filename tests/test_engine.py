@@ -14,8 +14,9 @@ from gymnasium.error import ResetNeeded
 
 from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.rewards import REWARD_BOUND, bounded_reward, reward_terms, robot_force_magnitude
+from swarm_marl.core.rewards import REWARD_BOUND, bounded_reward, robot_force_magnitude
 from swarm_marl.envs._engine import BatchedSwarms
+from swarm_marl.tasks.v0 import reward_terms
 from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv
 
 # Robot 1 sits near the float limit: one step overflows its position to inf, and the force on the
@@ -78,19 +79,20 @@ def test_fused_step_rewards_equal_the_core_formula(per_robot_gains: bool) -> Non
     for _ in range(5):
         actions = rng.uniform(-0.1, 1.1, swarms.action_shape)
         outcome = swarms.step(actions, want_local_reward=True)
+        results = outcome.results
         clipped = np.clip(actions, 0.0, 1.0)
         mean_action = clipped.mean(axis=1) if per_robot_gains else clipped
-        np.testing.assert_array_equal(outcome["mean_action"], mean_action)
-        np.testing.assert_array_equal(outcome["mean_gains"], mean_action * config.action_bounds)
-        summary = outcome["summary"]
-        terms = reward_terms(summary[:, 1], previous_force, summary[:, 0], mean_action.sum(axis=1) / 3.0,
-                             config.reward_preset)
+        for c, gain in enumerate(("k", "beta", "alpha")):
+            np.testing.assert_array_equal(results[f"mean_action_{gain}"], mean_action[:, c])
+            np.testing.assert_array_equal(results[f"mean_gain_{gain}"], mean_action[:, c] * config.action_bounds[c])
+        terms = reward_terms(results["mean_force"], previous_force, results["polarisation"],
+                             mean_action.sum(axis=1) / 3.0, config.reward_preset)
         for key in ("force", "polarisation", "force_change", "action"):
-            np.testing.assert_array_equal(outcome["reward_terms"][key], terms[key])
-        np.testing.assert_array_equal(outcome["reward_terms"]["total"], bounded_reward(terms["total"]))
+            np.testing.assert_array_equal(results[f"reward_{key}"], terms[key])
+        np.testing.assert_array_equal(results["reward_total"], bounded_reward(terms["total"]))
         robot_force = robot_force_magnitude(swarms.unit_forces, swarms.stiffness)
-        np.testing.assert_allclose(robot_force.mean(axis=1), summary[:, 1], rtol=1e-13)  # (sum orders differ)
-        previous_force = summary[:, 1].copy()
+        np.testing.assert_allclose(robot_force.mean(axis=1), results["mean_force"], rtol=1e-13)  # (sum orders differ)
+        previous_force = results["mean_force"].copy()
         previous_robot_force[...] = robot_force
         np.testing.assert_array_equal(swarms.previous_robot_force, previous_robot_force)
 
@@ -105,7 +107,7 @@ def test_engine_refuses_to_step_a_swarm_that_has_ended_or_was_never_reset() -> N
     live = np.array([True, True, False])
     swarms.step(np.full((3, 3), 0.5), live)
     outcome = swarms.step(np.full((3, 3), 0.5), live)
-    np.testing.assert_array_equal(outcome["truncated"], live)
+    np.testing.assert_array_equal(outcome.results["truncated"], live)
     np.testing.assert_array_equal(swarms.ended, live)
     with pytest.raises(ResetNeeded, match="episode has ended"):
         swarms.step(np.full((3, 3), 0.5), live)
@@ -164,14 +166,14 @@ def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> 
     for _ in range(40):
         actions = rng.uniform(-0.2, 1.2, fused.action_shape)
         live = ~fused.ended
-        a = fused.advance(actions, live, per_robot_gains, want_images=True)
-        b = general.advance(actions, live, per_robot_gains, want_images=True)
+        a = fused.step(actions, live, per_robot_gains, want_images=True)
+        b = general.step(actions, live, per_robot_gains, want_images=True)
         for x, y in zip(a, b):
             if x is not None:
                 np.testing.assert_array_equal(x[live], y[live])
         for name in ("positions", "headings", "unit_headings", "unit_forces", "stiffness", "steps", "ended"):
             np.testing.assert_array_equal(getattr(fused, name), getattr(general, name))
-        np.testing.assert_array_equal(a[4][live], general.centralised_images()[live])
+        np.testing.assert_array_equal(a.images[live], general.centralised_images()[live])
         if fused.ended.all():
             fused.reset()
             general.reset()

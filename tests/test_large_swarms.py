@@ -77,9 +77,10 @@ def test_aligned_stress_free_lattice_translates_rigidly(n: int) -> None:
     expected = lattice.nominal_positions + steps * config.v0 * np.array([np.cos(heading), np.sin(heading)])
     np.testing.assert_allclose(swarms.positions[0], expected, rtol=0, atol=1e-9)
     np.testing.assert_allclose(swarms.headings[0], heading, rtol=0, atol=1e-12)
-    assert outcome["summary"][0, 0] == pytest.approx(1.0, abs=1e-12)  # polarisation
-    assert outcome["summary"][0, 3] < 1e-12  # mean absolute strain
-    assert not outcome["terminated"][0] and not outcome["truncated"][0]
+    results = outcome.results[0]
+    assert results["polarisation"] == pytest.approx(1.0, abs=1e-12)
+    assert results["mean_abs_strain"] < 1e-12
+    assert not results["terminated"] and not results["truncated"]
     # per-robot observations at N: every bonded slot has zero strain; the image is finite and in bounds
     observations = local_observations(swarms.positions, swarms.headings, swarms.unit_forces, lattice, 0.0, 1.0,
                                       np.random.default_rng(0))

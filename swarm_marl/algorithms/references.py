@@ -449,15 +449,15 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
     active = np.ones(pairs, dtype=bool)
     while active.any():
         outcome = swarms.step(actions, active, want_local_reward=local)
+        results = outcome.results
         # run_episode's return: the team reward, or the mean of the robots' local rewards
-        reward = outcome["local_reward"].mean(axis=1) if local else outcome["reward_terms"]["total"]
-        summary = outcome["summary"]
+        reward = outcome.local_reward.mean(axis=1) if local else results["reward_total"]
         returns[active] += reward[active]
-        force_sum[active] += summary[active, 1]
+        force_sum[active] += results["mean_force"][active]
         lengths[active] += 1
-        final_polarisation[active] = summary[active, 0]
-        diverged |= outcome["terminated"]
-        active &= ~(outcome["terminated"] | outcome["truncated"])
+        final_polarisation[active] = results["polarisation"][active]
+        diverged |= results["diverged"]
+        active &= ~(results["terminated"] | results["truncated"])
     return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged
 
 

@@ -349,21 +349,6 @@ REWARD_BOUND = 1.0e6
 
 
 @njit(**_JIT)
-def _reward_terms(force, previous_force, alignment, mean_action, w_force, w_polarisation, w_force_change, w_action):
-    """The weighted terms of -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a) and their total.
-
-    Pure arithmetic: compiled here for the envs' fused step, and evaluated elementwise on floats or
-    numpy arrays as ``_reward_terms.py_func`` by ``swarm_marl.core.rewards.reward_terms``, so the
-    formula is written once.
-    """
-    force_term = -w_force * force
-    polarisation_term = w_polarisation * alignment
-    change_term = w_force_change * (previous_force - force)
-    action_term = w_action * mean_action
-    return force_term, polarisation_term, change_term, action_term, force_term + polarisation_term + change_term + action_term
-
-
-@njit(**_JIT)
 def _bounded_reward(value):
     """One reward clipped into [-REWARD_BOUND, REWARD_BOUND]; NaN -> -REWARD_BOUND, +-inf -> +-REWARD_BOUND."""
     if math.isnan(value):

@@ -14,9 +14,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels
 from swarm_marl.core.lattice import Lattice
+from swarm_marl.core.params import PhysicsConfig
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +73,7 @@ def make_state(positions: np.ndarray, headings: np.ndarray, lattice: Lattice) ->
     return SwarmState(positions, headings, unit_spring_forces(positions, lattice))
 
 
-def initial_state(lattice: Lattice, config: AESFlockConfig, rng: np.random.Generator, batch_size: int = 1) -> SwarmState:
+def initial_state(lattice: Lattice, config: PhysicsConfig, rng: np.random.Generator, batch_size: int = 1) -> SwarmState:
     """The nominal lattice plus Gaussian jitter, headings i.i.d. uniform on (-pi, pi].
 
     Draw order (part of the task's definition, so that seeds reproduce): the position jitter
@@ -89,7 +89,7 @@ def step(
     state: SwarmState,
     gains: np.ndarray,
     lattice: Lattice,
-    config: AESFlockConfig,
+    config: PhysicsConfig,
     rng: np.random.Generator,
 ) -> SwarmState:
     """Advance B swarms by one control step of length dt, in ``config.substeps`` sub-steps of h.
@@ -132,7 +132,7 @@ def step(
 
 
 def draw_step_noise(
-    config: AESFlockConfig, rng: np.random.Generator, batch: int, n: int
+    config: PhysicsConfig, rng: np.random.Generator, batch: int, n: int
 ) -> tuple[np.ndarray | None, np.ndarray | None]:
     """The random draws of one :func:`step`, in its documented order: sensing-noise angles, then heading noise.
 
@@ -144,7 +144,7 @@ def draw_step_noise(
     return angles, eps
 
 
-def step_params(config: AESFlockConfig) -> tuple[float, float, float, float, float, float, float]:
+def step_params(config: PhysicsConfig) -> tuple[float, float, float, float, float, float, float]:
     """The scalar parameters of the step kernels: (h, v0, D_r / sqrt h, D_theta sqrt h, max speed,
     max turn rate, 1.0 for semi-implicit Euler else 0.0); limits are +inf when off."""
     h = config.substep_length
@@ -159,6 +159,6 @@ def step_params(config: AESFlockConfig) -> tuple[float, float, float, float, flo
     )
 
 
-def is_diverged(state: SwarmState, lattice: Lattice, config: AESFlockConfig) -> np.ndarray:
+def is_diverged(state: SwarmState, lattice: Lattice, config: PhysicsConfig) -> np.ndarray:
     """(B,) bool: a non-finite state, or a radius of gyration above divergence_factor x the lattice's."""
     return _kernels.diverged(state.positions, state.headings, config.divergence_factor * lattice.nominal_radius_of_gyration)

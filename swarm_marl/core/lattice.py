@@ -14,7 +14,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.spatial import cKDTree
 
-from swarm_marl.config import AESFlockConfig
+from swarm_marl.core.params import PhysicsConfig
 
 
 @dataclass(frozen=True, eq=False)
@@ -73,7 +73,7 @@ def nominal_positions(n_robots: int, kind: str, spacing: float) -> tuple[np.ndar
     return positions, np.stack([row, col], axis=-1).astype(np.int64), side
 
 
-def build_lattice(config: AESFlockConfig) -> Lattice:
+def build_lattice(config: PhysicsConfig) -> Lattice:
     """Build the nominal lattice and its bond graph; raises ``ValueError`` if a robot has no bond."""
     positions, cells, side = nominal_positions(config.n_robots, config.lattice, config.spacing)
     pairs = cKDTree(positions).query_pairs(r=config.cutoff, output_type="ndarray")

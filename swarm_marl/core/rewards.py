@@ -1,8 +1,8 @@
-"""The task's reward, as one formula used for the team reward (B,) and the local one (B, N).
+"""What every task's reward is built from: the bound on rewards and the per-robot quantities.
 
-The formula and the bound are written once, as the compiled scalar functions
-``_kernels._reward_terms`` and ``_kernels._bounded_reward``: the episode engine's fused step calls
-them per swarm, and the functions below apply them to floats or arrays.
+The reward formulas themselves belong to the task versions (:mod:`swarm_marl.tasks`); the bound is
+written once, as the compiled scalar function ``_kernels._bounded_reward`` that the tasks' step
+kernels call, and applied here to floats or arrays.
 """
 
 from __future__ import annotations
@@ -11,13 +11,11 @@ from typing import Any
 
 import numpy as np
 
-from swarm_marl.config import RewardPreset
 from swarm_marl.core import _kernels
 from swarm_marl.core.lattice import Lattice
 
-REWARD_TERMS = ("force", "polarisation", "force_change", "action")
 #: Rewards handed to learners are clipped into [-REWARD_BOUND, REWARD_BOUND] (NaN -> -REWARD_BOUND).
-#: Normal episodes stay far inside (|r| < 100); only a swarm that has blown apart reaches it.
+#: Normal episodes stay far inside (|r| < 100 per step); only a swarm that has blown apart reaches it.
 REWARD_BOUND = _kernels.REWARD_BOUND
 
 
@@ -33,20 +31,8 @@ def bounded_reward(value: Any) -> Any:
     return _kernels.bounded_rewards(np.ascontiguousarray(array))
 
 
-def reward_terms(force: Any, previous_force: Any, alignment: Any, mean_action: Any, preset: RewardPreset) -> dict[str, Any]:
-    """The weighted terms of ``-w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a)`` and their sum.
-
-    Works elementwise on floats or arrays of any shape: per swarm for the team reward (F the mean force magnitude, psi
-    the polarisation), per robot for the local one. Returns ``{"force", "polarisation",
-    "force_change", "action", "total"}`` (not bounded; see :func:`bounded_reward`).
-    """
-    values = _kernels._reward_terms.py_func(force, previous_force, alignment, mean_action, preset.w_force,
-                                            preset.w_polarisation, preset.w_force_change, preset.w_action)
-    return dict(zip((*REWARD_TERMS, "total"), values))
-
-
 def robot_force_magnitude(unit_forces: np.ndarray, stiffness: np.ndarray) -> np.ndarray:
-    """(B, N): |k_i f_i|, each robot's spring-force magnitude at its gain k_i (the local reward's F).
+    """(B, N): |k_i f_i|, each robot's spring-force magnitude at its gain k_i.
 
     ``unit_forces`` (B, N, 2) at unit stiffness; ``stiffness`` (B, 1) or (B, N), the k applied.
     """

@@ -8,23 +8,24 @@ rules written here, once:
 
 * **reset**: the random start (``core.dynamics.initial_state``: jitter, then headings) or an exact
   state (``positions`` (N, 2), ``headings`` (N,), validated before anything is drawn); the gains
-  applied last are unit (k = 1) and the previous force is the reset state's F at k = 1;
+  applied last are unit (k = 1); the task then sets what its reward remembers (``reset_memory``);
 * **actions**: a NaN or infinite action raises ``ValueError`` naming its owner before anything
-  changes; finite ones are clipped into [0, 1] and counted; gains = action x ``action_bounds``;
+  changes; finite ones are clipped into [0, 1] and counted; gains = action x the preset's bounds;
 * **step**: the in-place batched driver (``core.backends.numba_batched``, bitwise equal to
   ``core.dynamics.step``); then divergence (a non-finite state or a radius of gyration above
-  ``divergence_factor`` x the lattice's) ends the episode as terminated, and a non-finite state is
-  replaced by the last finite one so no NaN reaches an observation or a reward;
-* **reward**: F measured on the new state at the k just applied (``_kernels.swarm_summary``'s
-  metrics), the terms of ``core.rewards`` (team: per swarm; local: per robot, with the robot's
-  force ``core.rewards.robot_force_magnitude``), every reward bounded by ``core.rewards``'s bound;
-* **episode end**: truncation after ``max_cycles`` steps unless diverged; stepping an ended swarm
-  (or one never reset) raises ``gymnasium.error.ResetNeeded``.
+  ``divergence_factor`` x the lattice's), and a non-finite state is replaced by the last finite one
+  so no NaN reaches an observation or a reward; then the swarm summary on the new state at the k
+  just applied; stepping an ended swarm (or one never reset) raises ``gymnasium.error.ResetNeeded``.
 
-The bookkeeping after a step (divergence, keep-last-finite, step count, gains applied, summary,
-team reward, truncation) is one compiled pass over the swarms (:func:`_finish_step`) that calls the
-core's per-swarm functions, so a B = 1 env pays a few kernel calls per step, not dozens of numpy
-calls.
+What is not physics and not bookkeeping belongs to the task (:mod:`swarm_marl.tasks`, chosen by
+``config.task``): the rewards, which swarms are terminated or truncated, the observations. The core
+receives only ``config.physics``. One step's per-swarm results are one structured array (B,) of
+the task's ``results_dtype``, written by name by the engine's kernels and then the task's.
+
+The engine's part of a step (action check and clip, driver, divergence, keep-last-finite, step
+count, gains applied, summary) is one compiled call for small noise-free batches
+(:func:`_advance_serial`) and the task's (rewards, episode flags) one more, so a B = 1 env pays a
+few kernel calls per step, not dozens of numpy calls.
 
 Randomness and seeds. ``rng_mode="per_swarm"`` (default): swarm b owns a ``np.random.Generator``
 ``rngs[b]``, made exactly as a single env makes its own, ``gymnasium.utils.seeding.np_random(seed_b)``,
@@ -42,7 +43,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -53,36 +54,11 @@ from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.lattice import Lattice, build_lattice
-from swarm_marl.core.observations import (
-    ZSCORE_EPSILON,
-    image_bound,
-    local_observations_with_noise,
-    sensing_noise_scale,
-)
-from swarm_marl.core.rewards import (
-    REWARD_TERMS,
-    bounded_reward,
-    local_alignment,
-    reward_terms,
-    robot_force_magnitude,
-)
+from swarm_marl.core.observations import ZSCORE_EPSILON, image_bound, sensing_noise_scale
+from swarm_marl.tasks import Task
 
 RNG_MODES = ("per_swarm", "shared")
 SeedLike = int | Sequence[int | None] | None
-
-#: Columns of the (B, 16) table a step fills: the summary (``_kernels.SUMMARY_COLUMNS``), the team
-#: reward terms and their bounded total, the mean normalised action and the mean gains.
-STEP_COLUMNS = (
-    *_kernels.SUMMARY_COLUMNS,
-    *(f"reward_{name}" for name in REWARD_TERMS), "reward_total",
-    "mean_action_k", "mean_action_beta", "mean_action_alpha",
-    "mean_gain_k", "mean_gain_beta", "mean_gain_alpha",
-)
-_SUMMARY = slice(0, 5)
-_TERMS = slice(5, 10)
-_MEAN_ACTION = slice(10, 13)
-_MEAN_GAINS = slice(13, 16)
-REWARD_KEYS = (*REWARD_TERMS, "total")
 
 NOT_RESET = "Cannot call step() before calling reset()"
 ENDED = "The episode has ended (terminated or truncated); call reset() before step()"
@@ -122,20 +98,21 @@ def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, pe
 
 # ------------------------------------------------------------------------------ compiled rules
 @njit(**_kernels._JIT)
-def _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
-                  robot_mean_action, n_clipped, backup):
+def _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
+                  robot_mean_action, backup):
     """Check and clip actions (B, G, 3) into gains; save the active swarms' state for keep-last-finite.
 
     Returns the flat index of the first non-finite action component (nothing is then meaningful,
-    and no state has changed) or -1. Fills gains = clip(a) x bounds, ``n_clipped`` (B,), the mean
-    clipped action over G into ``table[:, 10:13]`` and the gains it maps to into ``table[:, 13:16]``,
-    each robot's mean over its 3 components into ``robot_mean_action`` (B, G), and ``backup``
-    (B, N, 7) = (x, y, theta, cos theta, sin theta, f_x, f_y) of the active swarms. Sums run from
-    0.0 in index order, as numpy's sums over these axes do, so the means are bitwise those of
-    ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
+    and no state has changed) or -1. Fills gains = clip(a) x bounds; per swarm, the results'
+    ``n_clipped_actions``, ``mean_action_*`` (the mean clipped action over G) and ``mean_gain_*``
+    (the gains it maps to); each robot's mean over its 3 components into ``robot_mean_action``
+    (B, G); and ``backup`` (B, N, 7) = (x, y, theta, cos theta, sin theta, f_x, f_y) of the active
+    swarms. Sums run from 0.0 in index order, as numpy's sums over these axes do, so the means are
+    bitwise those of ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
     """
     batch, count = actions.shape[0], actions.shape[1]
     sums = np.empty(3)
+    means = np.empty(3)
     for b in range(batch):
         clipped = 0
         sums[:] = 0.0
@@ -155,13 +132,19 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
                 robot_sum += value
                 sums[c] += value
                 if count == 1:
-                    table[b, 10 + c] = value
+                    means[c] = value
             robot_mean_action[b, g] = robot_sum / 3.0
-        n_clipped[b] = clipped
-        for c in range(3):
-            if count > 1:
-                table[b, 10 + c] = sums[c] / count
-            table[b, 13 + c] = table[b, 10 + c] * bounds[c]
+        if count > 1:
+            for c in range(3):
+                means[c] = sums[c] / count
+        row = results[b]
+        row["n_clipped_actions"] = clipped
+        row["mean_action_k"] = means[0]
+        row["mean_action_beta"] = means[1]
+        row["mean_action_alpha"] = means[2]
+        row["mean_gain_k"] = means[0] * bounds[0]
+        row["mean_gain_beta"] = means[1] * bounds[1]
+        row["mean_gain_alpha"] = means[2] * bounds[2]
     n = headings.shape[1]
     for b in range(batch):
         if active[b]:
@@ -177,27 +160,20 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
 
 
 @njit(**_kernels._JIT)
-def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps,
-                 previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table, flags, images,
-                 bound):
-    """The episode rules after the driver has stepped the active swarms; returns how many episodes ended.
+def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
+                 rest_lengths, radius_limit, results, images, bound):
+    """The engine's rules after the driver has stepped the active swarms.
 
-    Per active swarm: divergence (``_kernels._divergence_of``); a non-finite state is replaced by
-    ``backup`` (the last finite one); the step count and the gains applied (stiffness k) advance.
-    Per swarm: the summary (``_kernels._summary_into``) at the k applied last into ``table[:, :5]``,
-    the team reward terms (``_kernels._reward_terms``: F = the summary's mean force, psi its
-    polarisation, mean(a) the mean of the mean action's 3 components) into ``table[:, 5:9]`` and
-    their bounded total into ``table[:, 9]``; ``flags[:, 0]`` = diverged (terminated) and
-    ``flags[:, 1]`` = truncated (``max_cycles`` reached, not diverged), both False for inactive
-    swarms. Active swarms keep F as their previous force and are marked ``ended`` when either flag
-    is set. Rows of inactive swarms are computed but meaningless to callers. ``images``: None, or a
-    zeroed (B, C, side**2) float32 array that receives every swarm's centralised image (clipped
-    to +-``bound``).
+    Per active swarm: divergence (``_kernels._divergence_of``) into the results' ``diverged``; a
+    non-finite state is replaced by ``backup`` (the last finite one); the step count and the gains
+    applied (stiffness k) advance. Per swarm: the summary metrics (``_kernels.SUMMARY_COLUMNS``) at
+    the k applied last. ``diverged`` is False for inactive swarms; their other fields are computed
+    but meaningless to callers. The task's rewards and episode flags follow (``Task.finish_step``).
+    ``images``: None, or a zeroed (B, C, side**2) float32 array that receives every swarm's core
+    image (``_kernels.centralised_image``, clipped to +-``bound``), for tasks that observe it.
     """
     batch, n = headings.shape
     values = np.empty(n)
-    w_force, w_polarisation, w_force_change, w_action = weights
-    newly_ended = 0
     for b in range(batch):
         diverged = False
         if active[b]:
@@ -214,48 +190,49 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
             steps[b] += 1
             for g in range(stiffness.shape[1]):
                 stiffness[b, g] = gains[b, g, 0]
-        _kernels._summary_into(table, b, positions, headings, unit_forces, stiffness, bonds, rest_lengths,
-                               unit_headings)
-        force = table[b, 1]
-        mean_action = (((0.0 + table[b, 10]) + table[b, 11]) + table[b, 12]) / 3.0
-        force_term, polarisation_term, change_term, action_term, total = _kernels._reward_terms(
-            force, previous_force[b], table[b, 0], mean_action, w_force, w_polarisation, w_force_change, w_action)
-        table[b, 5] = force_term
-        table[b, 6] = polarisation_term
-        table[b, 7] = change_term
-        table[b, 8] = action_term
-        table[b, 9] = _kernels._bounded_reward(total)
+        row = results[b]
+        row["diverged"] = diverged
+        row["polarisation"] = _kernels._polarisation_of_unit(unit_headings, b)
+        force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b)
+        row["mean_force"] = force
+        row["mean_force_unit"] = force_unit
+        row["mean_abs_strain"] = _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b)
+        row["radius_of_gyration"] = _kernels._radius_of_gyration_of(positions, b)
         if images is not None:
             _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values)
-        truncated = active[b] and steps[b] >= max_cycles and not diverged
-        flags[b, 0] = diverged
-        flags[b, 1] = truncated
-        if active[b]:
-            previous_force[b] = force
-            if diverged or truncated:
-                ended[b] = True
-                newly_ended += 1
-    return newly_ended
 
 
 @njit(**_kernels._JIT)
-def _advance_serial(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
-                    robot_mean_action, n_clipped, backup, params, substeps, offsets, weight, rest, stiffness, steps,
-                    previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, flags, images, bound):
+def _advance_serial(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
+                    robot_mean_action, backup, params, substeps, offsets, weight, rest, stiffness, steps, bonds,
+                    rest_lengths, radius_limit, images, bound):
     """:func:`_prepare_step`, the serial batched driver and :func:`_finish_step` in one call (no noise).
 
     For the small, noise-free batches where calling the three from Python costs more than their work
-    (one swarm of 100 robots: a few microseconds each). Returns (bad action index or -1, episodes ended).
+    (one swarm of 100 robots: a few microseconds each). Returns the bad action index or -1.
     """
-    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, table,
-                        robot_mean_action, n_clipped, backup)
+    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
+                        robot_mean_action, backup)
     if bad >= 0:
-        return bad, 0
+        return bad
     numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
                                      params, substeps, offsets, weight, rest)
-    return -1, _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps,
-                            previous_force, ended, bonds, rest_lengths, radius_limit, max_cycles, weights, table,
-                            flags, images, bound)
+    _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
+                 rest_lengths, radius_limit, results, images, bound)
+    return -1
+
+
+class StepOutcome(NamedTuple):
+    """One control step of B swarms (new arrays; rows of swarms that did not step are meaningless)."""
+
+    results: np.ndarray
+    """(B,) structured array of the task's ``results_dtype``: ``ENGINE_FIELDS`` (summary, mean
+    action and gains, clipped count, diverged / terminated / truncated), then ``reward_<term>`` and
+    ``reward_total`` (the bounded team reward)."""
+    local_reward: np.ndarray | None
+    """(B, N) bounded per-robot rewards when asked, else None."""
+    images: np.ndarray | None
+    """(B, C, side, side) float32 centralised images of the new states when asked, else None."""
 
 
 # ------------------------------------------------------------------------------------ engine
@@ -287,20 +264,21 @@ class BatchedSwarms:
         if rng_mode not in RNG_MODES:
             raise ValueError(f"rng_mode={rng_mode!r} is invalid: expected one of {RNG_MODES}")
         self.config = config
+        self.task: Task = config.task_spec
         self.num_swarms = int(num_swarms)
         self.per_robot_gains = per_robot_gains
         self.rng_mode = rng_mode
         self.parallel_threshold = parallel_threshold
         self.action_names = None if action_names is None else list(action_names)
-        self.lattice: Lattice = build_lattice(config)
+        physics = config.physics  # the core sees the physics fields only
+        self.lattice: Lattice = build_lattice(physics)
         self.stencil = numba_batched.BondStencil(self.lattice)
-        self.params = dynamics.step_params(config)
+        self.params = dynamics.step_params(physics)
         self.action_bounds = config.action_bounds  # (3,) float64; the config builds a new array per access
-        preset = config.reward_preset
-        self._weights = (float(preset.w_force), float(preset.w_polarisation), float(preset.w_force_change),
-                         float(preset.w_action))
+        self.reward_weights = config.reward_preset.kernel_weights()
+        self.results_dtype = self.task.results_dtype()
         self._divergence_radius = config.divergence_factor * self.lattice.nominal_radius_of_gyration
-        self._noise_scale = sensing_noise_scale(config.sensing_noise, config.substep_length)
+        self.noise_scale = sensing_noise_scale(config.sensing_noise, config.substep_length)
         self._noise_free = config.sensing_noise == 0.0 and config.heading_noise == 0.0
         b, n = self.num_swarms, config.n_robots
         g = n if per_robot_gains else 1
@@ -319,11 +297,14 @@ class BatchedSwarms:
         self._everyone = np.ones(b, dtype=bool)
         self._everyone.setflags(write=False)
         self._gains = np.zeros((b, g, 3))
-        self._robot_mean_action = np.zeros((b, g))
+        self.robot_mean_action = np.zeros((b, g))
         self._backup = np.zeros((b, n, 7))
+        # A task that observes the core's image (the default Task.centralised_images) gets it from
+        # the step kernel, which has the new state in cache: no second pass over the swarms.
+        self._image_in_step = type(self.task).centralised_images is Task.centralised_images
         self._image_shape = (b, config.image_channels, self.lattice.side**2)
         self._image_bound = image_bound(n)
-        # Noise-free batches small enough for the serial driver run the whole step in one compiled call.
+        # Noise-free batches small enough for the serial driver run the engine's step in one compiled call.
         self._fused = self._noise_free and numba_batched.uses_serial_driver(b, n, self.stencil, parallel_threshold)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
         self.shared_rng: np.random.Generator = seeding.np_random(None)[0]
@@ -352,7 +333,7 @@ class BatchedSwarms:
         single envs' reset options do (the random start is still drawn first, as there); they are
         validated before anything is drawn or changed.
         """
-        config, lattice, n = self.config, self.lattice, self.config.n_robots
+        physics, lattice, n = self.config.physics, self.lattice, self.config.n_robots
         exact_positions = checked_option(positions, "positions", (n, 2), self.num_swarms)
         exact_headings = checked_option(headings, "headings", (n,), self.num_swarms)
         index = np.arange(self.num_swarms) if mask is None else np.flatnonzero(mask)
@@ -365,13 +346,13 @@ class BatchedSwarms:
                     if seeds[b] is not None:
                         self.rngs[b] = seeding.np_random(seeds[b])[0]
         if self.rng_mode == "shared":
-            drawn = dynamics.initial_state(lattice, config, self.shared_rng, len(index))
+            drawn = dynamics.initial_state(lattice, physics, self.shared_rng, len(index))
             new_positions, new_headings = drawn.positions, drawn.headings
         else:
             new_positions = np.empty((len(index), n, 2))
             new_headings = np.empty((len(index), n))
             for row, b in enumerate(index):
-                drawn = dynamics.initial_state(lattice, config, self.rngs[b], 1)
+                drawn = dynamics.initial_state(lattice, physics, self.rngs[b], 1)
                 new_positions[row], new_headings[row] = drawn.positions[0], drawn.headings[0]
         if exact_positions is not None:
             new_positions = exact_positions[index]
@@ -389,8 +370,7 @@ class BatchedSwarms:
         self.has_state[index] = True
         self.ended[index] = False
         self._unready = int(np.count_nonzero(~self.has_state | self.ended))
-        self.previous_force[index] = self.summary(index)[:, 1]  # F at unit stiffness
-        self.previous_robot_force[index] = robot_force_magnitude(state.unit_forces, np.ones((len(index), 1)))
+        self.task.reset_memory(self, index)
         return index
 
     # ------------------------------------------------------------------------------- step
@@ -404,21 +384,23 @@ class BatchedSwarms:
         if (self.ended if active is None else self.ended[active]).any():
             raise ResetNeeded(ENDED)
 
-    def advance(
+    def step(
         self,
         actions: np.ndarray,
         active: np.ndarray | None = None,
         want_local_reward: bool = False,
         want_images: bool = False,
-    ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray | None, np.ndarray | None]:
-        """One control step of the swarms in ``active`` (default all); the compact form of :meth:`step`.
+        out: np.ndarray | None = None,
+    ) -> StepOutcome:
+        """One control step of the swarms in ``active`` (default all) with normalised actions.
 
-        Returns ``table`` (B, 16) in ``STEP_COLUMNS`` order, ``flags`` (B, 2) bool (terminated =
-        diverged, truncated), ``n_clipped`` (B,) int64, the bounded local rewards (B, N) when asked
-        (else None) and the centralised images (B, C, side, side) of the new states when asked
-        (else None). All are new arrays.
+        ``actions``: (B, 3) for one set of gains per swarm, (B, N, 3) per robot; non-finite values
+        raise ``ValueError`` before anything changes; finite ones are clipped into [0, 1]. The
+        engine applies them and steps the core; the task (``config.task``) then fills the rewards
+        and the episode flags. Returns a :class:`StepOutcome` over all B swarms, its arrays new
+        except ``results`` when ``out`` (a (B,) array of ``results_dtype``) is given to be filled.
         """
-        config, batch = self.config, self.num_swarms
+        config = self.config
         if active is None:
             active = self._everyone
         if self._unready:
@@ -427,24 +409,22 @@ class BatchedSwarms:
         if actions.shape != self.action_shape:
             raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
         gains, lattice = self._gains, self.lattice
-        table = np.empty((batch, len(STEP_COLUMNS)))
-        n_clipped = np.empty(batch, dtype=np.int64)
-        flags = np.empty((batch, 2), dtype=np.bool_)
-        images = np.zeros(self._image_shape, dtype=np.float32) if want_images else None
+        results = np.empty(self.num_swarms, dtype=self.results_dtype) if out is None else out
+        kernel_images = np.zeros(self._image_shape, dtype=np.float32) if want_images and self._image_in_step else None
         if self._fused:
-            bad, ended = _advance_serial(
+            bad = _advance_serial(
                 actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
-                self.unit_headings, self.unit_forces, gains, table, self._robot_mean_action, n_clipped, self._backup,
+                self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
                 self.params, config.substeps, self.stencil.offsets, self.stencil.weight, self.stencil.rest,
-                self.stiffness, self.steps, self.previous_force, self.ended, lattice.bonds, lattice.rest_lengths,
-                self._divergence_radius, config.max_cycles, self._weights, flags, images, self._image_bound,
+                self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths, self._divergence_radius,
+                kernel_images, self._image_bound,
             )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
         else:
             bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
-                                self.headings, self.unit_headings, self.unit_forces, gains, table,
-                                self._robot_mean_action, n_clipped, self._backup)
+                                self.headings, self.unit_headings, self.unit_forces, gains, results,
+                                self.robot_mean_action, self._backup)
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
             angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
@@ -452,52 +432,17 @@ class BatchedSwarms:
                 self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
                 self.params, config.substeps, lattice, self.stencil, active, self.parallel_threshold,
             )
-            ended = _finish_step(
-                active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup, gains,
-                self.stiffness, self.steps, self.previous_force, self.ended, lattice.bonds, lattice.rest_lengths,
-                self._divergence_radius, config.max_cycles, self._weights, table, flags, images, self._image_bound,
-            )
-        self._unready += ended
-        local = None
-        if want_local_reward:
-            robot_force = robot_force_magnitude(self.unit_forces, self.stiffness)
-            terms = reward_terms(robot_force, self.previous_robot_force, local_alignment(self.headings, lattice),
-                                 self._robot_mean_action, config.reward_preset)
-            local = bounded_reward(terms["total"])
-            if active is self._everyone:
-                self.previous_robot_force[...] = robot_force
-            else:
-                self.previous_robot_force[active] = robot_force[active]
-        if images is not None:
-            images = images.reshape(self._image_shape[0], self._image_shape[1], lattice.side, lattice.side)
-        return table, flags, n_clipped, local, images
-
-    def step(
-        self, actions: np.ndarray, active: np.ndarray | None = None, want_local_reward: bool = False
-    ) -> dict[str, Any]:
-        """One control step of the swarms in ``active`` (default all) with normalised actions.
-
-        ``actions``: (B, 3) for one set of gains per swarm, (B, N, 3) per robot; non-finite values
-        raise ``ValueError`` before anything changes; finite ones are clipped into [0, 1].
-        Returns arrays over all B swarms (rows of inactive swarms are meaningless): "summary"
-        (B, 5) in ``_kernels.SUMMARY_COLUMNS`` order, "reward_terms" (dict of (B,); "total" is the
-        bounded reward), "terminated" (= diverged) and "truncated" (B,) bool,
-        "n_clipped_actions" (B,), "mean_action" (B, 3), "mean_gains" (B, 3), and "local_reward"
-        (B, N, bounded) when asked.
-        """
-        table, flags, n_clipped, local, _ = self.advance(actions, active, want_local_reward)
-        outcome: dict[str, Any] = {
-            "summary": table[:, _SUMMARY],
-            "reward_terms": {key: table[:, 5 + k] for k, key in enumerate(REWARD_KEYS)},
-            "terminated": flags[:, 0],
-            "truncated": flags[:, 1],
-            "n_clipped_actions": n_clipped,
-            "mean_action": table[:, _MEAN_ACTION],
-            "mean_gains": table[:, _MEAN_GAINS],
-        }
-        if local is not None:
-            outcome["local_reward"] = local
-        return outcome
+            _finish_step(active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup,
+                         gains, self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths,
+                         self._divergence_radius, results, kernel_images, self._image_bound)
+        self._unready += self.task.finish_step(results, active, self)
+        local = self.task.local_rewards(self, active) if want_local_reward else None
+        images = None
+        if kernel_images is not None:
+            images = kernel_images.reshape(self._image_shape[0], self._image_shape[1], lattice.side, lattice.side)
+        elif want_images:
+            images = self.task.centralised_images(self)
+        return StepOutcome(results, local, images)
 
     def _non_finite_action(self, actions: np.ndarray, bad: int) -> ValueError:
         b, g, c = np.unravel_index(bad, self._gains.shape)
@@ -509,7 +454,7 @@ class BatchedSwarms:
         return ValueError(f"action of {owner} is not finite: {row.tolist()} (component {c})")
 
     def _step_noise(self, active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
-        config, batch, n = self.config, self.num_swarms, self.config.n_robots
+        config, batch, n = self.config.physics, self.num_swarms, self.config.n_robots
         if self._noise_free:
             return None, None
         if self.rng_mode == "shared":
@@ -537,21 +482,19 @@ class BatchedSwarms:
                                       self.stiffness[index], self.lattice.bonds, self.lattice.rest_lengths)
 
     def centralised_images(self) -> np.ndarray:
-        """(B, C, side, side) float32, the paper's image of every swarm."""
-        config, lattice = self.config, self.lattice  # (the same per-swarm kernel as a step's images)
-        flat = _kernels.centralised_image(self.positions, self.headings, config.image_channels, lattice.side**2,
-                                          ZSCORE_EPSILON, self._image_bound)
-        return flat.reshape(self.num_swarms, config.image_channels, lattice.side, lattice.side)
+        """(B, C, side, side) float32, the task's centralised image of every swarm."""
+        return self.task.centralised_images(self)
 
     def local_observations(self, index: np.ndarray | None = None) -> np.ndarray:
-        """(B, N, 6D + 2) float32; draws each swarm's sensing noise from its own generator.
+        """(B, N, obs) float32, the task's per-robot observations; draws each swarm's sensing noise
+        from its own generator.
 
         ``index``: the swarms whose generators draw (the others' observations are computed but
         meaningless); default all.
         """
         batch, n = self.num_swarms, self.config.n_robots
         angles = None
-        if self._noise_scale > 0.0:
+        if self.noise_scale > 0.0:
             if self.rng_mode == "shared":
                 angles = self.shared_rng.uniform(-np.pi, np.pi, size=(batch, n))
             elif batch == 1 and index is None:
@@ -560,15 +503,17 @@ class BatchedSwarms:
                 angles = np.zeros((batch, n))
                 for b in range(batch) if index is None else index:
                     angles[b] = self.rngs[b].uniform(-np.pi, np.pi, size=(1, n))[0]
-        return local_observations_with_noise(self.positions, self.headings, self.unit_forces, self.lattice,
-                                             self._noise_scale, angles, self.unit_headings)
+        return self.task.local_observations(self, angles)
 
     def metrics_columns(self, summary: np.ndarray) -> dict[str, np.ndarray]:
-        """The single env's per-step metric infos as (B,) arrays."""
-        columns = {name: summary[:, c] for c, name in enumerate(_kernels.SUMMARY_COLUMNS)}
+        """The single env's per-step metric infos as (B,) arrays, from a (B, 5) :meth:`summary` or
+        a step's results (the fields of the same names)."""
+        if summary.dtype.names is None:
+            columns = {name: summary[:, c] for c, name in enumerate(_kernels.SUMMARY_COLUMNS)}
+        else:
+            columns = {name: summary[name] for name in _kernels.SUMMARY_COLUMNS}
         columns["step"] = self.steps.copy()
         return columns
 
 
-__all__ = ["REWARD_KEYS", "REWARD_TERMS", "RNG_MODES", "STEP_COLUMNS", "BatchedSwarms", "checked_option",
-           "swarm_seeds"]
+__all__ = ["RNG_MODES", "BatchedSwarms", "StepOutcome", "checked_option", "swarm_seeds"]

@@ -17,7 +17,7 @@ from gymnasium.error import ResetNeeded
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
-from swarm_marl.envs._engine import REWARD_KEYS, BatchedSwarms, checked_option
+from swarm_marl.envs._engine import BatchedSwarms, checked_option
 
 _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 
@@ -48,6 +48,10 @@ class SwarmEpisode:
     def __init__(self, config: AESFlockConfig, per_robot_gains: bool, action_names: Sequence[str]) -> None:
         self.config = config
         self.engine = BatchedSwarms(config, 1, per_robot_gains=per_robot_gains, action_names=action_names)
+        self._result_names = self.engine.results_dtype.names
+        self._results = np.empty(1, dtype=self.engine.results_dtype)  # refilled every step, read at once
+        task = self.engine.task
+        self._reward_keys = (*((term, f"reward_{term}") for term in task.reward_terms), ("total", "reward_total"))
 
     @property
     def lattice(self) -> Lattice:
@@ -97,16 +101,17 @@ class SwarmEpisode:
         """One control step with normalised actions (1, 3) or (1, N, 3) (checked and clipped by the engine)."""
         engine = self.engine
         engine.rngs[0] = rng
-        table, flags, n_clipped, local, images = engine.advance(actions, None, want_local_reward, want_image)
-        row = table[0].tolist()
-        terminated, truncated = flags[0].tolist()
-        info: dict[str, Any] = dict(zip(_SUMMARY_COLUMNS, row[0:5]))
+        outcome = engine.step(actions, None, want_local_reward, want_image, out=self._results)
+        row = dict(zip(self._result_names, outcome.results.tolist()[0]))
+        terminated, truncated = row["terminated"], row["truncated"]
+        info: dict[str, Any] = {name: row[name] for name in _SUMMARY_COLUMNS}
         info["step"] = int(engine.steps[0])
-        team_reward = dict(zip(REWARD_KEYS, row[5:10]))
+        team_reward = {key: row[field] for key, field in self._reward_keys}
         info["reward_terms"] = team_reward
-        info["diverged"] = terminated
-        info["n_clipped_actions"] = int(n_clipped[0])
-        info["mean_gains"] = row[13:16]
+        info["diverged"] = row["diverged"]
+        info["n_clipped_actions"] = row["n_clipped_actions"]
+        info["mean_gains"] = [row["mean_gain_k"], row["mean_gain_beta"], row["mean_gain_alpha"]]
+        local, images = outcome.local_reward, outcome.images
         return StepOutcome(team_reward, None if local is None else local[0], terminated, truncated, info,
                            None if images is None else images[0])
 

@@ -96,6 +96,7 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 
 | Argument          | Default          | Meaning                                                   |
 |-------------------|------------------|-----------------------------------------------------------|
+| task              | "v0"             | task version: "v0" or "v1" (``docs/tasks.md``)            |
 | n_robots          | 100              | number of robots N (>= 2)                                 |
 | lattice           | "square"         | "square" or "hex"                                         |
 | spacing           | 5.0              | lattice spacing l0                                        |
@@ -110,7 +111,8 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 | max_speed         | None             | optional speed limit                                      |
 | max_turn_rate     | None             | optional turn-rate limit                                  |
 | max_cycles        | 1000             | steps per episode                                         |
-| preset            | "ddpg"           | "ddpg" or "trpo": action bounds and reward weights        |
+| preset            | None             | the task's action bounds and reward weights: "ddpg" (the  |
+|                   |                  | v0 default) or "trpo" on v0; None: the task's default     |
 | action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
@@ -132,7 +134,6 @@ from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
 
 AgentID = str
@@ -157,14 +158,13 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
         self.agents: list[AgentID] = []
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        low, high = local_observation_bounds(self._episode.lattice.max_degree)
-        observation_space = spaces.Box(low, high, dtype=np.float32)
+        task = self.config.task_spec
+        observation_space = task.local_observation_space(self._episode.lattice)
         action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         # One space object per agent, returned every call (spaces are cached, as PettingZoo expects).
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.state_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        self.state_space = task.image_space(self.config.n_robots, self.config.image_channels, self.config.side)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self._renderer = None
 

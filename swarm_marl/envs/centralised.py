@@ -77,7 +77,6 @@ import numpy as np
 from gymnasium import spaces
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
 
 
@@ -94,8 +93,8 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
             raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
         self.render_mode = render_mode
         self._episode = SwarmEpisode(self.config, per_robot_gains=False, action_names=["the swarm"])
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        self.observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
         self.action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         self._renderer = None
 

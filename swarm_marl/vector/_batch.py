@@ -3,6 +3,6 @@
 Kept so that ``from swarm_marl.vector._batch import BatchedSwarms`` goes on working.
 """
 
-from swarm_marl.envs._engine import REWARD_TERMS, RNG_MODES, BatchedSwarms, SeedLike, swarm_seeds
+from swarm_marl.envs._engine import RNG_MODES, BatchedSwarms, SeedLike, swarm_seeds
 
-__all__ = ["REWARD_TERMS", "RNG_MODES", "BatchedSwarms", "SeedLike", "swarm_seeds"]
+__all__ = ["RNG_MODES", "BatchedSwarms", "SeedLike", "swarm_seeds"]

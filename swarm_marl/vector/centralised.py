@@ -32,7 +32,6 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
 
 
@@ -67,9 +66,9 @@ class AESFlockVectorEnv(VectorEnv):
         self.autoreset_mode = autoreset_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": autoreset_mode}
         self.render_mode = None
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.single_observation_space = spaces.Box(
-            -bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        self.single_observation_space = config.task_spec.image_space(config.n_robots, config.image_channels,
+                                                                     config.side)
         self.single_action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -113,21 +112,22 @@ class AESFlockVectorEnv(VectorEnv):
             truncated = np.zeros(self.num_envs, dtype=bool)
             infos: dict[str, Any] = {}
             if outcome is not None:
-                rewards[active] = outcome["reward_terms"]["total"][active]
-                terminated[active] = outcome["terminated"][active]
-                truncated[active] = outcome["truncated"][active]
-                _merge(infos, _step_infos(swarms, outcome), active)
+                results = outcome.results
+                rewards[active] = results["reward_total"][active]
+                terminated[active] = results["terminated"][active]
+                truncated[active] = results["truncated"][active]
+                _merge(infos, _step_infos(swarms, results), active)
             if resetting.any():
                 _merge(infos, _reset_columns(swarms), resetting)
             self._autoreset = terminated | truncated
             return observations, rewards, terminated, truncated, infos
 
-        outcome = swarms.step(actions)
-        rewards = outcome["reward_terms"]["total"].copy()
-        terminated, truncated = outcome["terminated"].copy(), outcome["truncated"].copy()
+        results = swarms.step(actions).results
+        rewards = results["reward_total"].copy()
+        terminated, truncated = results["terminated"].copy(), results["truncated"].copy()
         observations = swarms.centralised_images()
         infos = {}
-        step_infos = _step_infos(swarms, outcome)
+        step_infos = _step_infos(swarms, results)
         done = terminated | truncated
         if done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -172,13 +172,16 @@ def _reset_columns(swarms: BatchedSwarms) -> dict[str, Any]:
     return swarms.metrics_columns(swarms.summary())
 
 
-def _step_infos(swarms: BatchedSwarms, outcome: dict[str, Any]) -> dict[str, Any]:
+def _step_infos(swarms: BatchedSwarms, results: np.ndarray) -> dict[str, Any]:
     """The single env's step info as full (B,) columns (masks are added by :func:`_merge`)."""
-    columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
-    columns["reward_terms"] = dict(outcome["reward_terms"])
-    columns["diverged"] = outcome["terminated"]
-    columns["n_clipped_actions"] = outcome["n_clipped_actions"]
-    columns["mean_gains"] = outcome["mean_gains"]
+    columns: dict[str, Any] = swarms.metrics_columns(results)
+    task = swarms.task
+    columns["reward_terms"] = {term: results[f"reward_{term}"] for term in task.reward_terms}
+    columns["reward_terms"]["total"] = results["reward_total"]
+    columns["diverged"] = results["diverged"]
+    columns["n_clipped_actions"] = results["n_clipped_actions"]
+    columns["mean_gains"] = np.stack([results["mean_gain_k"], results["mean_gain_beta"], results["mean_gain_alpha"]],
+                                     axis=1)
     return columns
 
 

@@ -26,7 +26,6 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._engine import BatchedSwarms
 
 
@@ -77,8 +76,8 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         if self.config.reward_mode != "team":
             raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
         super().__init__(num_envs, observation_space, spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
 
     def reset(self) -> np.ndarray:
@@ -89,14 +88,15 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms = self.swarms
-        outcome = swarms.step(np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 3))
+        results = swarms.step(np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 3)).results
         observations = swarms.centralised_images()
-        terminated, truncated = outcome["terminated"], outcome["truncated"]
-        columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
+        terminated, truncated = results["terminated"], results["truncated"]
+        columns: dict[str, Any] = swarms.metrics_columns(results)
         infos = _info_rows(columns, self.num_envs)
-        terms = outcome["reward_terms"]
-        gains = outcome["mean_gains"].tolist()
-        clipped = outcome["n_clipped_actions"].tolist()
+        terms = {term: results[f"reward_{term}"] for term in swarms.task.reward_terms}
+        terms["total"] = results["reward_total"]
+        gains = np.stack([results["mean_gain_k"], results["mean_gain_beta"], results["mean_gain_alpha"]], axis=1).tolist()
+        clipped = results["n_clipped_actions"].tolist()
         term_rows = _info_rows(terms, self.num_envs)
         for b, info in enumerate(infos):
             info["reward_terms"] = term_rows[b]
@@ -133,8 +133,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
                                     parallel_threshold=parallel_threshold)
         self.num_swarms = self.swarms.num_swarms
         self.n_robots = self.config.n_robots
-        low, high = local_observation_bounds(self.swarms.lattice.max_degree)
-        super().__init__(self.num_swarms * self.n_robots, spaces.Box(low, high, dtype=np.float32),
+        super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
                          spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
         self.swarm_infos: dict[str, np.ndarray] = {}
 
@@ -149,15 +148,17 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         actions = np.asarray(self._actions, dtype=np.float64).reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
         outcome = swarms.step(actions, want_local_reward=local)
+        results = outcome.results
         observations = swarms.local_observations()
-        terminated, truncated = outcome["terminated"], outcome["truncated"]
+        terminated, truncated = results["terminated"], results["truncated"]
         if local:
-            rewards = outcome["local_reward"].astype(np.float32).reshape(-1)
+            rewards = outcome.local_reward.astype(np.float32).reshape(-1)
         else:
-            rewards = np.repeat(outcome["reward_terms"]["total"].astype(np.float32), n)
-        self.swarm_infos = swarms.metrics_columns(outcome["summary"])
-        self.swarm_infos.update({f"reward_{k}": v for k, v in outcome["reward_terms"].items()},
-                                diverged=terminated.copy(), n_clipped_actions=outcome["n_clipped_actions"])
+            rewards = np.repeat(results["reward_total"].astype(np.float32), n)
+        self.swarm_infos = swarms.metrics_columns(results)
+        self.swarm_infos.update({name: results[name].copy() for name in swarms.task.reward_fields()},
+                                diverged=results["diverged"].copy(),
+                                n_clipped_actions=results["n_clipped_actions"].copy())
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = terminated | truncated
         if done.any():
