@@ -77,9 +77,10 @@ def run_episode(
     observation, info = env.reset(seed=seed, options=reset_options)
     if not centralised:
         info = info[env.possible_agents[0]]
-    polarisation = [info["polarisation"]]
-    force = [info["mean_force"]]
-    force_unit = [info["mean_force_unit"]]
+    # Infos hold numpy float64 scalars; the metrics are Python floats of the same values.
+    polarisation = [float(info["polarisation"])]
+    force = [float(info["mean_force"])]
+    force_unit = [float(info["mean_force_unit"])]
     snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
     if 0 in snapshot_steps:
         snapshots[0] = (np.array(env.positions), np.array(env.headings))
@@ -97,9 +98,9 @@ def run_episode(
             terminated, truncated = terminations[agents[0]], truncations[agents[0]]
         steps += 1
         total_return += float(reward)
-        polarisation.append(info["polarisation"])
-        force.append(info["mean_force"])
-        force_unit.append(info["mean_force_unit"])
+        polarisation.append(float(info["polarisation"]))
+        force.append(float(info["mean_force"]))
+        force_unit.append(float(info["mean_force_unit"]))
         diverged = diverged or bool(info["diverged"])
         if steps in snapshot_steps:
             snapshots[steps] = (np.array(env.positions), np.array(env.headings))
@@ -114,9 +115,9 @@ def run_episode(
         "last100_polarisation": float(np.mean(polarisation[-LAST_WINDOW:])),
         "final_mean_force": force[-1],
         "final_mean_force_unit": force_unit[-1],
-        "mean_abs_strain": info["mean_abs_strain"],
+        "mean_abs_strain": float(info["mean_abs_strain"]),
         "time_to_order": float(to_order) if to_order >= 0 else float("nan"),
-        "radius_of_gyration": info["radius_of_gyration"],
+        "radius_of_gyration": float(info["radius_of_gyration"]),
         "largest_component_fraction": float(largest[0]),
         "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),
         "diverged": float(diverged),

@@ -7,10 +7,13 @@ import dataclasses
 import re
 
 import numpy as np
+import pytest
 
 from swarm_marl import aes_flock_v0
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs import aes_flock, centralised
+from swarm_marl.rollout import make_env
+from swarm_marl.tasks import TASKS
 
 
 def header_table(doc: str) -> dict[str, str]:
@@ -96,3 +99,45 @@ def test_action_table_matches_the_presets():
 def test_versioned_name():
     assert aes_flock_v0.parallel_env().metadata["name"] == "aes_flock_v0"
     assert "* v0:" in aes_flock.__doc__ and "* v0:" in centralised.__doc__
+
+
+def info_table(doc: str) -> dict[str, tuple[str, str, str]]:
+    """The Info table of a manual: {key: (type, task, value at reset)} in table order."""
+    section = doc.split("### Info")[1].split("###")[0]
+    rows = re.findall(r"^\| (\w+)\s*\| (\w+)\s*\| (\w+)\s*\|.*\| (\w+)\s*\|$", section, re.M)
+    return {key: (dtype, task, at_reset) for key, dtype, task, at_reset in rows if key != "Key"}
+
+
+INFO_TYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+@pytest.mark.parametrize("setting", ["decentralised", "centralised"])
+def test_info_table_lists_every_live_info_key_with_its_type_and_reset_value(setting: str, task: str) -> None:
+    table = {key: row for key, row in info_table(aes_flock.__doc__).items() if row[1] in ("all", task)}
+    assert table and all(row[0] in INFO_TYPES for row in table.values())
+    env = make_env(setting, {"n_robots": 16, "task": task})
+    if setting == "centralised":
+        assert "aes_flock_v0" in centralised.__doc__.split("### Info")[1].split("###")[0]
+        _, reset_info = env.reset(seed=0)
+        step_info = env.step(np.array([1.5, 0.5, 0.5]))[4]
+    else:
+        _, reset_infos = env.reset(seed=0)
+        actions = {agent: np.array([1.5, 0.5, 0.5]) for agent in env.agents}
+        step_infos = env.step(actions)[4]
+        for infos in (reset_infos, step_infos):
+            assert set(infos) == set(env.possible_agents)
+            first = infos["robot_0"]
+            assert all(info == first and info is not first for agent, info in infos.items() if agent != "robot_0")
+        reset_info, step_info = reset_infos["robot_0"], step_infos["robot_0"]
+    for info in (reset_info, step_info):
+        assert list(info) == list(table)  # the same keys, in the table's order, at reset and at every step
+        for key, (dtype, _, _) in table.items():
+            assert type(info[key]) is INFO_TYPES[dtype], (key, type(info[key]))
+    for key, (_, _, at_reset) in table.items():
+        if at_reset == "measured":
+            assert np.isfinite(reset_info[key]) and reset_info[key] != 0, key
+        else:
+            assert reset_info[key] == ast.literal_eval(at_reset), key
+    assert step_info["step"] == 1 and step_info["n_clipped_actions"] == (1 if setting == "centralised" else 16)
+    assert step_info["mean_action_k"] == 1.0 and step_info["mean_gain_beta"] == 0.5 * env.config.action_bounds[1]

@@ -33,9 +33,9 @@ def test_vector_env_never_returns_a_non_finite_reward_for_an_overflowing_swarm()
     assert terminated.all() and not truncated.any() and info["diverged"].all()
     np.testing.assert_array_equal(env.positions, before)  # the last finite state is kept
     assert np.isfinite(observations).all()
-    assert not np.isfinite(info["reward_terms"]["force"]).any()  # the raw term did overflow ...
+    assert not np.isfinite(info["reward_force"]).any()  # the raw term did overflow ...
     np.testing.assert_array_equal(rewards, -REWARD_BOUND)  # ... and the reward is bounded
-    np.testing.assert_array_equal(info["reward_terms"]["total"], rewards)
+    np.testing.assert_array_equal(info["reward_total"], rewards)
     # the single env agrees
     single = AESFlockCentralisedEnv(**OVERFLOW)
     single.reset(seed=0, options={"positions": HUGE, "headings": np.zeros(4)})

@@ -126,7 +126,7 @@ def test_centralised_bad_actions():
     assert_unchanged(env, before)
     _, _, _, _, info = env.step(np.array([1.5, 0.5, -1.0]))
     assert info["n_clipped_actions"] == 2
-    assert info["mean_gains"] == pytest.approx([1.0, 2.0, 0.0])
+    assert [info["mean_gain_k"], info["mean_gain_beta"], info["mean_gain_alpha"]] == pytest.approx([1.0, 2.0, 0.0])
 
 
 def test_step_before_reset_and_after_the_end_raise_reset_needed():

@@ -79,7 +79,8 @@ def test_team_reward_follows_the_documented_formula(preset):
             + weights.w_action * action.mean()
         )
         assert reward == pytest.approx(expected, rel=1e-12, abs=1e-12)
-        assert sum(v for k, v in info["reward_terms"].items() if k != "total") == pytest.approx(reward)
+        terms = ("reward_force", "reward_polarisation", "reward_force_change", "reward_action")
+        assert sum(info[k] for k in terms) == pytest.approx(reward) and info["reward_total"] == reward
         previous_force = info["mean_force"]
 
 
@@ -104,4 +105,4 @@ def test_team_rewards_are_shared_by_every_robot():
     rng = np.random.default_rng(1)
     _, rewards, _, _, infos = env.step({agent: rng.random(3) for agent in env.agents})
     assert len(set(rewards.values())) == 1
-    assert rewards["robot_0"] == infos["robot_0"]["reward_terms"]["total"]
+    assert rewards["robot_0"] == infos["robot_0"]["reward_total"]

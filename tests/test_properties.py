@@ -65,5 +65,5 @@ def test_centralised_env_observations_stay_in_their_space(options, seed, data):
         action = np.array(data.draw(st.lists(action_values, min_size=3, max_size=3)))
         observation, reward, terminated, truncated, info = env.step(action)
         assert np.isfinite(reward)
-        assert reward == info["reward_terms"]["total"]
+        assert reward == info["reward_total"]
         done = terminated or truncated

@@ -166,7 +166,7 @@ def test_fixed_gains_really_apply_the_hand_tuned_gains(setting: str, preset: str
     else:
         _, _, _, _, infos = env.step(dict(zip(env.agents, actions)))
         info = infos["robot_0"]
-    assert info["mean_gains"] == [1.0, 0.816, 0.181]
+    assert [info["mean_gain_k"], info["mean_gain_beta"], info["mean_gain_alpha"]] == [1.0, 0.816, 0.181]
     # The env moved exactly as the core does with these physical gains, and its forces are at k = 1.
     expected = step(start, np.array([[HAND_TUNED_GAINS]]), env.lattice, env.config, np.random.default_rng(0))
     assert np.array_equal(env.positions, expected.positions[0]) and np.array_equal(env.headings, expected.headings[0])

@@ -50,12 +50,16 @@ def assert_infos_equal(ours: dict, theirs: dict, path: str = "info") -> None:
         if isinstance(value, dict):
             assert_infos_equal(ours[key], value, f"{path}.{key}")
             continue
+        if key != "final_obs":
+            # SyncVectorEnv makes each key's array from the single env's values (an object array for
+            # np.bool_, which it does not count as a number): equal dtypes mean the single env's
+            # infos hold numpy scalars of the vector env's dtypes.
+            theirs_dtype = value.dtype if value.dtype != object else np.asarray(list(value)).dtype
+            assert ours[key].dtype == theirs_dtype, (path, key, ours[key].dtype, theirs_dtype)
         mask = theirs[f"_{key}"]
         for b in np.flatnonzero(mask):
             if key == "final_obs":
                 assert close(ours[key][b], value[b]), f"{path}.{key}[{b}]"
-            elif key == "mean_gains":  # a (B, 3) array here, the single env's list in an object array there
-                assert close(ours[key][b], np.asarray(value[b])), f"{path}.{key}[{b}]"
             else:
                 assert close(ours[key][b], value[b]), f"{path}.{key}[{b}]: {ours[key][b]} != {value[b]}"
 
@@ -157,10 +161,9 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_single_envs() -> None:
             if "terminal_observation" in b:
                 assert close(a["terminal_observation"], b["terminal_observation"])
                 kinds.add("truncated" if b["TimeLimit.truncated"] else "terminated")
-            for key in ("polarisation", "mean_force", "mean_abs_strain", "step", "n_clipped_actions"):
-                assert close(a[key], b[key])
-            for key, value in b["reward_terms"].items():
-                assert close(a["reward_terms"][key], value)
+            for key, value in b.items():
+                if key not in ("terminal_observation", "TimeLimit.truncated"):
+                    assert close(a[key], value) and type(a[key]) is type(value), key
         for a, b in zip(ours.reset_infos, theirs.reset_infos):
             assert a.keys() == b.keys() and all(close(a[k], b[k]) for k in b)
     assert kinds == {"truncated", "terminated"}

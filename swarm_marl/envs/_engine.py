@@ -226,9 +226,9 @@ class StepOutcome(NamedTuple):
     """One control step of B swarms (new arrays; rows of swarms that did not step are meaningless)."""
 
     results: np.ndarray
-    """(B,) structured array of the task's ``results_dtype``: ``ENGINE_FIELDS`` (summary, mean
-    action and gains, clipped count, diverged / terminated / truncated), then ``reward_<term>`` and
-    ``reward_total`` (the bounded team reward)."""
+    """(B,) structured array of the task's ``results_dtype``: the summary, mean action and gains
+    (``ENGINE_FLOAT_FIELDS``), ``reward_<term>`` and ``reward_total`` (the bounded team reward),
+    then the clipped count and diverged / terminated / truncated (``ENGINE_FLAG_FIELDS``)."""
     local_reward: np.ndarray | None
     """(B, N) bounded per-robot rewards when asked, else None."""
     images: np.ndarray | None
@@ -505,14 +505,27 @@ class BatchedSwarms:
                     angles[b] = self.rngs[b].uniform(-np.pi, np.pi, size=(1, n))[0]
         return self.task.local_observations(self, angles)
 
-    def metrics_columns(self, summary: np.ndarray) -> dict[str, np.ndarray]:
-        """The single env's per-step metric infos as (B,) arrays, from a (B, 5) :meth:`summary` or
-        a step's results (the fields of the same names)."""
-        if summary.dtype.names is None:
-            columns = {name: summary[:, c] for c, name in enumerate(_kernels.SUMMARY_COLUMNS)}
-        else:
-            columns = {name: summary[name] for name in _kernels.SUMMARY_COLUMNS}
+    # ------------------------------------------------------------------------------ infos
+    def info_columns(self, results: np.ndarray) -> dict[str, np.ndarray]:
+        """A step's infos as (B,) arrays keyed by ``task.info_keys()`` (views of ``results``)."""
+        columns = {name: results[name] for name in self.task.float_fields()}
         columns["step"] = self.steps.copy()
+        columns["n_clipped_actions"] = results["n_clipped_actions"]
+        columns["diverged"] = results["diverged"]
+        return columns
+
+    def reset_info_columns(self) -> dict[str, np.ndarray]:
+        """The infos of swarms just reset as (B,) arrays, the same keys as a step's: the current
+        state's summary at the gains applied last (unit after a reset), the step count, and neutral
+        values for what only a step has (rewards, actions, gains and clipped count 0, not diverged)."""
+        batch = self.num_swarms
+        columns = {name: np.zeros(batch) for name in self.task.float_fields()}
+        summary = self.summary()
+        for c, name in enumerate(_kernels.SUMMARY_COLUMNS):
+            columns[name] = summary[:, c]
+        columns["step"] = self.steps.copy()
+        columns["n_clipped_actions"] = np.zeros(batch, dtype=np.int64)
+        columns["diverged"] = np.zeros(batch, dtype=np.bool_)
         return columns
 
 

@@ -1,9 +1,10 @@
-"""One swarm's episode for the single envs: the episode engine with B = 1, in Python scalars.
+"""One swarm's episode for the single envs: the episode engine with B = 1.
 
-All episode rules (reset options, action checks and clipping, step, divergence, reward, truncation)
-live in :class:`swarm_marl.envs._engine.BatchedSwarms`; :class:`SwarmEpisode` holds one with a
-single swarm, hands it the env's own generator, and turns its rows into the single envs' infos
-(Python floats, ints and bools).
+All episode rules (reset options, action checks and clipping, step, divergence, truncation) live in
+:class:`swarm_marl.envs._engine.BatchedSwarms` and the task; :class:`SwarmEpisode` holds an engine
+with a single swarm, hands it the env's own generator, and turns its results into the single envs'
+infos: flat dicts of numpy scalars (float64, int64, bool), the keys of ``task.info_keys()`` at
+reset and at every step.
 """
 
 from __future__ import annotations
@@ -25,8 +26,8 @@ _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 class StepOutcome(NamedTuple):
     """What one control step produced, for one swarm."""
 
-    team_reward: dict[str, Any]
-    """The weighted reward terms and their bounded ``"total"``."""
+    reward: np.float64
+    """The bounded team reward (``info["reward_total"]``)."""
     local_reward: np.ndarray | None
     """(N,) bounded per-robot rewards when requested, else None."""
     terminated: bool
@@ -48,10 +49,32 @@ class SwarmEpisode:
     def __init__(self, config: AESFlockConfig, per_robot_gains: bool, action_names: Sequence[str]) -> None:
         self.config = config
         self.engine = BatchedSwarms(config, 1, per_robot_gains=per_robot_gains, action_names=action_names)
-        self._result_names = self.engine.results_dtype.names
-        self._results = np.empty(1, dtype=self.engine.results_dtype)  # refilled every step, read at once
         task = self.engine.task
-        self._reward_keys = (*((term, f"reward_{term}") for term in task.reward_terms), ("total", "reward_total"))
+        self._float_keys = task.float_fields()
+        self._reward_index = self._float_keys.index("reward_total")
+        self._results = np.zeros(1, dtype=self.engine.results_dtype)  # refilled by every step
+        self._bind_views()
+        neutral = self.engine.reset_info_columns()  # (the keys and dtypes; the summary is set per reset)
+        self._reset_template = {key: value[0] for key, value in neutral.items()}
+
+    def _bind_views(self) -> None:
+        """Views of the results buffer: its float64 block and its flags, read after every step.
+
+        Iterating a float64 array yields numpy float64 scalars, so one ``zip`` builds the info.
+        """
+        results, dtype = self._results, self._results.dtype
+        assert [dtype.fields[key][1] for key in self._float_keys] == [8 * i for i in range(len(self._float_keys))]
+        self._floats = results.view(np.uint8)[: 8 * len(self._float_keys)].view(np.float64)
+        self._flags = tuple(results[name] for name in ("n_clipped_actions", "diverged", "terminated", "truncated"))
+
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        del state["_floats"], state["_flags"]  # views do not survive pickling; rebound on load
+        return state
+
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self._bind_views()
 
     @property
     def lattice(self) -> Lattice:
@@ -87,8 +110,8 @@ class SwarmEpisode:
         engine = self.engine
         engine.rngs[0] = rng
         engine.reset(positions=exact.get("positions"), headings=exact.get("headings"))
-        info: dict[str, Any] = dict(zip(_SUMMARY_COLUMNS, engine.summary()[0].tolist()))
-        info["step"] = 0
+        info: dict[str, Any] = dict(self._reset_template)
+        info.update(zip(_SUMMARY_COLUMNS, engine.summary()[0]))
         return info
 
     # ------------------------------------------------------------------------------------ step
@@ -102,18 +125,14 @@ class SwarmEpisode:
         engine = self.engine
         engine.rngs[0] = rng
         outcome = engine.step(actions, None, want_local_reward, want_image, out=self._results)
-        row = dict(zip(self._result_names, outcome.results.tolist()[0]))
-        terminated, truncated = row["terminated"], row["truncated"]
-        info: dict[str, Any] = {name: row[name] for name in _SUMMARY_COLUMNS}
-        info["step"] = int(engine.steps[0])
-        team_reward = {key: row[field] for key, field in self._reward_keys}
-        info["reward_terms"] = team_reward
-        info["diverged"] = row["diverged"]
-        info["n_clipped_actions"] = row["n_clipped_actions"]
-        info["mean_gains"] = [row["mean_gain_k"], row["mean_gain_beta"], row["mean_gain_alpha"]]
+        info: dict[str, Any] = dict(zip(self._float_keys, self._floats))
+        clipped, diverged, terminated, truncated = self._flags
+        info["step"] = engine.steps[0]
+        info["n_clipped_actions"] = clipped[0]
+        info["diverged"] = diverged[0]
         local, images = outcome.local_reward, outcome.images
-        return StepOutcome(team_reward, None if local is None else local[0], terminated, truncated, info,
-                           None if images is None else images[0])
+        return StepOutcome(info["reward_total"], None if local is None else local[0], bool(terminated[0]),
+                           bool(truncated[0]), info, None if images is None else images[0])
 
     # ---------------------------------------------------------------------------- observations
     def image(self) -> np.ndarray:

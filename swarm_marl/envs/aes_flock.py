@@ -60,7 +60,8 @@ Box(0, 1, (3,), float32) per robot: normalised gains, multiplied by the preset's
 | 2     | alpha | [0, 0.1]            | [0, 0.1]            |
 
 Finite values outside [0, 1] are clipped; each agent's info reports ``n_clipped_actions`` (the
-count of clipped components in the step). A NaN or infinite action raises ``ValueError``.
+count of clipped components in the step, over all robots). A NaN or infinite action raises
+``ValueError``.
 
 ### Rewards
 
@@ -88,6 +89,35 @@ pairs nearer than ``cutoff`` on the nominal lattice and are kept for the episode
 Truncation after ``max_cycles`` steps (all agents together, and ``agents`` is emptied in that
 step). Termination with ``info["diverged"] = True`` when the state is not finite (the last finite
 state is kept) or the radius of gyration exceeds ``divergence_factor`` times the lattice's.
+
+### Info
+
+Every agent's info is one flat dict of numpy scalars (float64, int64, bool), the same for all
+agents, with the same keys after ``reset()`` and after every step (``reset()`` gives the values in
+the last column). The reward keys are the team reward's terms, also in ``reward_mode="local"``.
+Keys marked v0 exist on task v0 only.
+
+| Key                 | Type    | Task | Meaning                                                        | At reset |
+|---------------------|---------|------|----------------------------------------------------------------|----------|
+| polarisation        | float64 | all  | psi, abs(mean of exp(i theta)) over the robots                 | measured |
+| mean_force          | float64 | all  | F, (1/N) sum_i abs(k_i f_i) at the gains applied last (k = 1 at reset) | measured |
+| mean_force_unit     | float64 | all  | F at unit stiffness: (1/N) sum_i abs(f_i), whatever the gains  | measured |
+| mean_abs_strain     | float64 | all  | mean over bonds of abs(length - rest length) / rest length     | measured |
+| radius_of_gyration  | float64 | all  | root-mean-square distance of the robots from their centroid    | measured |
+| mean_action_k       | float64 | all  | the clipped normalised action's k component, mean over robots  | 0        |
+| mean_action_beta    | float64 | all  | the same for beta                                              | 0        |
+| mean_action_alpha   | float64 | all  | the same for alpha                                             | 0        |
+| mean_gain_k         | float64 | all  | the gain k that mean action maps to (times the bound)          | 0        |
+| mean_gain_beta      | float64 | all  | the same for beta                                              | 0        |
+| mean_gain_alpha     | float64 | all  | the same for alpha                                             | 0        |
+| reward_force        | float64 | all  | team force term: v0 -w_f F, v1 -10 F_unit (unbounded)          | 0        |
+| reward_polarisation | float64 | all  | team polarisation term: v0 w_psi psi, v1 3 psi                 | 0        |
+| reward_force_change | float64 | v0   | w_d (F_prev - F)                                               | 0        |
+| reward_action       | float64 | v0   | w_a mean(a)                                                    | 0        |
+| reward_total        | float64 | all  | the terms' sum, bounded: the step's team reward                | 0        |
+| step                | int64   | all  | control steps taken in this episode                            | 0        |
+| n_clipped_actions   | int64   | all  | action components clipped into [0, 1] in the step              | 0        |
+| diverged            | bool    | all  | the step ended the episode by divergence (termination)         | False    |
 
 ### Arguments
 
@@ -121,6 +151,11 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 ### Version History
 
 * v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+* v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
+  dicts of numpy scalars with the same keys at reset and at every step; ``reward_terms`` became
+  ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
+  ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
+  ``mean_action_*`` were added.
 """
 
 from __future__ import annotations
@@ -153,6 +188,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
         self.config = AESFlockConfig.from_kwargs(**options)
+        self.metadata = {**type(self).metadata, "name": f"aes_flock_{self.config.task}"}
         self.render_mode = render_mode
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
         self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
@@ -206,7 +242,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if local:
             rewards = dict(zip(agents, outcome.local_reward.tolist()))
         else:
-            rewards = dict.fromkeys(agents, outcome.team_reward["total"])
+            rewards = dict.fromkeys(agents, float(outcome.reward))
         terminations = dict.fromkeys(agents, outcome.terminated)
         truncations = dict.fromkeys(agents, outcome.truncated)
         infos = {agent: outcome.info.copy() for agent in agents}

@@ -39,9 +39,9 @@ clipped (count in ``info["n_clipped_actions"]``); NaN or inf raises ``ValueError
 F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
 (the paper's literal |sum_i f_i| is identically zero); psi the polarisation; F_prev the previous
 step's F (the reset state's F at unit stiffness before the first step); mean(a) the mean of the
-normalised action. ``info["reward_terms"]`` holds each weighted term and their total. Because a
-policy can lower F by lowering k, ``info`` also reports ``mean_force_unit`` (F at k = 1) and
-``mean_abs_strain``, which do not depend on the gains.
+normalised action. ``info`` holds each weighted term (``reward_force``, ...) and their bounded
+sum ``reward_total``. Because a policy can lower F by lowering k, ``info`` also reports
+``mean_force_unit`` (F at k = 1) and ``mean_abs_strain``, which do not depend on the gains.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
 learner; only a swarm that has blown apart comes near that bound.
@@ -57,6 +57,12 @@ Truncation after ``max_cycles`` (1000) steps; termination with ``info["diverged"
 non-finite state or a swarm spread beyond ``divergence_factor`` times the lattice's radius of
 gyration.
 
+### Info
+
+Exactly the keys, types and reset values of the per-robot env's Info table (``aes_flock_v0``): one
+flat dict of numpy scalars, the same keys after ``reset()`` and after every step; equal to any
+agent's info of the per-robot env on the same swarm.
+
 ### Arguments
 
 The same keyword options as ``aes_flock_v0`` (every field of
@@ -66,6 +72,11 @@ The same keyword options as ``aes_flock_v0`` (every field of
 ### Version History
 
 * v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+* v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
+  dicts of numpy scalars with the same keys at reset and at every step; ``reward_terms`` became
+  ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
+  ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
+  ``mean_action_*`` were added.
 """
 
 from __future__ import annotations
@@ -111,7 +122,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         outcome = self._episode.step(array[None], self.np_random, want_image=True)
         if self.render_mode == "human":
             self.render()
-        return outcome.image, outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info
+        return outcome.image, float(outcome.reward), outcome.terminated, outcome.truncated, outcome.info
 
     def _observation(self) -> np.ndarray:
         return self._episode.image()

@@ -12,7 +12,7 @@ from collections.abc import Mapping
 from types import MappingProxyType
 
 from swarm_marl.tasks import v0
-from swarm_marl.tasks.base import ENGINE_FIELDS, Preset, Task
+from swarm_marl.tasks.base import ENGINE_FLAG_FIELDS, ENGINE_FLOAT_FIELDS, Preset, Task
 
 #: Every task version by name (the values of ``AESFlockConfig.task``).
 TASKS: Mapping[str, Task] = MappingProxyType({v0.TASK.name: v0.TASK})
@@ -26,4 +26,4 @@ def get_task(name: str) -> Task:
         raise ValueError(f"task={name!r} is invalid: expected one of {tuple(TASKS)}") from None
 
 
-__all__ = ["ENGINE_FIELDS", "TASKS", "Preset", "Task", "get_task"]
+__all__ = ["ENGINE_FLAG_FIELDS", "ENGINE_FLOAT_FIELDS", "TASKS", "Preset", "Task", "get_task"]

@@ -11,9 +11,12 @@ finite and counts steps; the env classes turn arrays into the Gymnasium / Pettin
 * **episode end**: which swarms are terminated or truncated after a step;
 * **observations**: the per-robot observation and the centralised image, with their spaces.
 
-One step's per-swarm results travel as one numpy structured array of shape (B,), whose fields are
-:data:`ENGINE_FIELDS` (what the engine measures) followed by the task's :meth:`Task.reward_fields`;
-compiled kernels read and write them by name.
+One step's per-swarm results travel as one numpy structured array of shape (B,) of the task's
+:meth:`Task.results_dtype`: the engine's float fields (:data:`ENGINE_FLOAT_FIELDS`), the task's
+:meth:`Task.reward_fields`, then :data:`ENGINE_FLAG_FIELDS`; compiled kernels read and write them
+by name. The envs' infos are these fields (less ``terminated`` and ``truncated``, which the step
+returns) plus ``step`` (:meth:`Task.info_keys`): flat, numeric, the same keys at reset and at
+every step.
 
 Adding a task version: a module ``swarm_marl/tasks/vN.py`` with a :class:`Task` subclass and one
 instance of it, registered in :data:`swarm_marl.tasks.TASKS`.
@@ -41,18 +44,17 @@ from swarm_marl.core.observations import (
 if TYPE_CHECKING:
     from swarm_marl.envs._engine import BatchedSwarms
 
-#: The per-swarm step fields every task's results hold, written by the engine: the swarm summary
-#: (``_kernels.SUMMARY_COLUMNS``, at the gains just applied), the mean clipped normalised action
-#: and the gains it maps to, the number of clipped action components, and the episode flags
-#: (``diverged``: non-finite or spread apart; ``terminated``/``truncated``: set by the task).
-ENGINE_FIELDS: tuple[tuple[str, Any], ...] = (
-    *((name, np.float64) for name in _kernels.SUMMARY_COLUMNS),
-    ("mean_action_k", np.float64),
-    ("mean_action_beta", np.float64),
-    ("mean_action_alpha", np.float64),
-    ("mean_gain_k", np.float64),
-    ("mean_gain_beta", np.float64),
-    ("mean_gain_alpha", np.float64),
+#: The float64 step fields every task's results start with, written by the engine: the swarm
+#: summary (``_kernels.SUMMARY_COLUMNS``, on the new state at the gains just applied), the mean
+#: clipped normalised action and the gains it maps to.
+ENGINE_FLOAT_FIELDS: tuple[str, ...] = (
+    *_kernels.SUMMARY_COLUMNS,
+    "mean_action_k", "mean_action_beta", "mean_action_alpha",
+    "mean_gain_k", "mean_gain_beta", "mean_gain_alpha",
+)
+#: The step fields every task's results end with: the number of clipped action components (engine),
+#: ``diverged`` (engine: a non-finite or spread-apart swarm), ``terminated`` and ``truncated`` (task).
+ENGINE_FLAG_FIELDS: tuple[tuple[str, Any], ...] = (
     ("n_clipped_actions", np.int64),
     ("diverged", np.bool_),
     ("terminated", np.bool_),
@@ -101,9 +103,21 @@ class Task(abc.ABC):
         """The task's fields of the step results: ``reward_<term>`` ..., then ``reward_total``."""
         return (*(f"reward_{term}" for term in self.reward_terms), "reward_total")
 
+    def float_fields(self) -> tuple[str, ...]:
+        """The float64 fields of the results, in order: the engine's, then the task's rewards."""
+        return (*ENGINE_FLOAT_FIELDS, *self.reward_fields())
+
     def results_dtype(self) -> np.dtype:
-        """The structured dtype of one swarm's step results (see the module docstring)."""
-        return np.dtype([*ENGINE_FIELDS, *((name, np.float64) for name in self.reward_fields())], align=True)
+        """The structured dtype of one swarm's step results (see the module docstring).
+
+        Aligned, float fields first: they are one contiguous float64 block (the single envs read
+        their infos through a float64 view of it).
+        """
+        return np.dtype([*((name, np.float64) for name in self.float_fields()), *ENGINE_FLAG_FIELDS], align=True)
+
+    def info_keys(self) -> tuple[str, ...]:
+        """The keys of every env info, reset and step alike, in order (documented in the env manuals)."""
+        return (*self.float_fields(), "step", "n_clipped_actions", "diverged")
 
     # ------------------------------------------------------------------------ rewards and episode end
     @abc.abstractmethod

@@ -15,8 +15,8 @@ Autoreset follows Gymnasium 1.x and is declared in ``metadata["autoreset_mode"]`
   observation and top-level info are those of the reset.
 
 ``info`` is Gymnasium's vector form: one (B,) array per key with a boolean ``"_key"`` mask; the
-keys are those of the single env. (``mean_gains`` is a (B, 3) float array; ``SyncVectorEnv`` would
-hold the single env's lists in an object array.) ``reset(options={"reset_mask": mask})`` resets
+keys are those of the single env (flat and numeric, the same at reset and at every step; see the
+single env's Info table). ``reset(options={"reset_mask": mask})`` resets
 only some swarms; ``options["positions"]`` (N, 2) or (B, N, 2) and ``options["headings"]`` set
 exact states.
 """
@@ -168,30 +168,20 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 
 
 def _reset_columns(swarms: BatchedSwarms) -> dict[str, Any]:
-    """The single env's reset info (metrics and step 0) as (B,) columns (valid for the swarms just reset)."""
-    return swarms.metrics_columns(swarms.summary())
+    """The single env's reset info as (B,) columns (valid for the swarms just reset)."""
+    return swarms.reset_info_columns()
 
 
 def _step_infos(swarms: BatchedSwarms, results: np.ndarray) -> dict[str, Any]:
     """The single env's step info as full (B,) columns (masks are added by :func:`_merge`)."""
-    columns: dict[str, Any] = swarms.metrics_columns(results)
-    task = swarms.task
-    columns["reward_terms"] = {term: results[f"reward_{term}"] for term in task.reward_terms}
-    columns["reward_terms"]["total"] = results["reward_total"]
-    columns["diverged"] = results["diverged"]
-    columns["n_clipped_actions"] = results["n_clipped_actions"]
-    columns["mean_gains"] = np.stack([results["mean_gain_k"], results["mean_gain_beta"], results["mean_gain_alpha"]],
-                                     axis=1)
-    return columns
+    return swarms.info_columns(results)
 
 
 def _merge(infos: dict[str, Any], columns: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """Write ``columns[key][mask]`` into ``infos`` in Gymnasium's vector-info form (value + ``_key`` mask)."""
     everyone = bool(mask.all())
     for key, value in columns.items():
-        if isinstance(value, dict):
-            _merge(infos.setdefault(key, {}), value, mask)
-        elif everyone and key not in infos:  # the common case: a copy, no masked writes
+        if everyone and key not in infos:  # the common case: a copy, no masked writes
             infos[key] = np.array(value)
         else:
             value = np.asarray(value)

@@ -82,8 +82,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
 
     def reset(self) -> np.ndarray:
         self._reset_all()
-        summary = self.swarms.summary()
-        self.reset_infos = _info_rows(self.swarms.metrics_columns(summary), self.num_envs)
+        self.reset_infos = _info_rows(self.swarms.reset_info_columns(), self.num_envs)
         return self.swarms.centralised_images()
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -91,18 +90,8 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         results = swarms.step(np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 3)).results
         observations = swarms.centralised_images()
         terminated, truncated = results["terminated"], results["truncated"]
-        columns: dict[str, Any] = swarms.metrics_columns(results)
-        infos = _info_rows(columns, self.num_envs)
-        terms = {term: results[f"reward_{term}"] for term in swarms.task.reward_terms}
-        terms["total"] = results["reward_total"]
-        gains = np.stack([results["mean_gain_k"], results["mean_gain_beta"], results["mean_gain_alpha"]], axis=1).tolist()
-        clipped = results["n_clipped_actions"].tolist()
-        term_rows = _info_rows(terms, self.num_envs)
+        infos = _info_rows(swarms.info_columns(results), self.num_envs)
         for b, info in enumerate(infos):
-            info["reward_terms"] = term_rows[b]
-            info["diverged"] = bool(terminated[b])
-            info["n_clipped_actions"] = clipped[b]
-            info["mean_gains"] = gains[b]
             info["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
         done = terminated | truncated
         if done.any():
@@ -111,10 +100,10 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
                 infos[b]["terminal_observation"] = observations[b].copy()
             swarms.reset(done)
             observations = swarms.centralised_images()
-            reset_rows = _info_rows(swarms.metrics_columns(swarms.summary()), self.num_envs)
+            reset_rows = _info_rows(swarms.reset_info_columns(), self.num_envs)
             for b in index:
                 self.reset_infos[b] = reset_rows[b]
-        rewards = terms["total"].astype(np.float32)
+        rewards = results["reward_total"].astype(np.float32)
         return observations, rewards, done.copy(), infos
 
 
@@ -139,7 +128,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
 
     def reset(self) -> np.ndarray:
         self._reset_all()
-        self.swarm_infos = self.swarms.metrics_columns(self.swarms.summary())
+        self.swarm_infos = self.swarms.reset_info_columns()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._flat(self.swarms.local_observations())
 
@@ -155,10 +144,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             rewards = outcome.local_reward.astype(np.float32).reshape(-1)
         else:
             rewards = np.repeat(results["reward_total"].astype(np.float32), n)
-        self.swarm_infos = swarms.metrics_columns(results)
-        self.swarm_infos.update({name: results[name].copy() for name in swarms.task.reward_fields()},
-                                diverged=results["diverged"].copy(),
-                                n_clipped_actions=results["n_clipped_actions"].copy())
+        self.swarm_infos = swarms.info_columns(results)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = terminated | truncated
         if done.any():
@@ -179,10 +165,9 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
 
 
 def _info_rows(columns: dict[str, np.ndarray], count: int) -> list[dict[str, Any]]:
-    """One dict of Python scalars per env from (B,) columns."""
+    """One dict of numpy scalars per env from (B,) columns (the single env's info of that swarm)."""
     keys = list(columns)
-    values = [np.asarray(columns[k]).tolist() for k in keys]
-    return [dict(zip(keys, row)) for row in zip(*values)] if keys else [{} for _ in range(count)]
+    return [dict(zip(keys, row)) for row in zip(*columns.values())] if keys else [{} for _ in range(count)]
 
 
 __all__ = ["AESFlockRobotVecEnv", "AESFlockSB3VecEnv"]
