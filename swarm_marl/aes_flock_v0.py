@@ -14,6 +14,7 @@ from typing import Any
 from pettingzoo import AECEnv
 from pettingzoo.utils.conversions import parallel_to_aec
 
+from swarm_marl._registration import with_task
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.aes_flock import __doc__ as _env_doc
 
@@ -21,8 +22,8 @@ __doc__ = _env_doc
 
 
 def parallel_env(render_mode: str | None = None, **options: Any) -> AESFlockEnv:
-    """The per-robot ParallelEnv; ``options`` are fields of :class:`swarm_marl.config.AESFlockConfig`."""
-    return AESFlockEnv(render_mode=render_mode, **options)
+    """The per-robot ParallelEnv on task v0; ``options`` are fields of :class:`swarm_marl.config.AESFlockConfig`."""
+    return AESFlockEnv(render_mode=render_mode, **with_task("v0", options, "aes_flock_v0"))
 
 
 def raw_env(render_mode: str | None = None, **options: Any) -> AECEnv:

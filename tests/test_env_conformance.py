@@ -1,4 +1,4 @@
-"""PettingZoo's and Gymnasium's own checkers on every published configuration, plus what they miss."""
+"""PettingZoo's and Gymnasium's own checkers on every published configuration of both tasks, plus what they miss."""
 
 from __future__ import annotations
 
@@ -14,56 +14,74 @@ from pettingzoo.test.state_test import state_test
 from stable_baselines3.common.env_checker import check_env as sb3_check_env
 
 import swarm_marl
-from swarm_marl import aes_flock_v0
+from swarm_marl import aes_flock_v0, aes_flock_v1
+from swarm_marl.vector import AESFlockVectorEnv
+
+#: Each task's per-robot module and the Gymnasium id of its centralised env.
+MODULES = {"v0": aes_flock_v0, "v1": aes_flock_v1}
+TASKS = list(MODULES)
 
 CONFIGURATIONS = [
     {"n_robots": 25},
     {"n_robots": 100},
-    {"n_robots": 25, "preset": "trpo"},
     {"n_robots": 30, "sensing_noise": 0.1, "heading_noise": 0.05},
     {"n_robots": 20, "lattice": "hex", "reward_mode": "local", "image_channels": 4},
 ]
-IDS = ["n25", "n100", "trpo", "noise-n30", "hex-local-4ch"]
+IDS = ["n25", "n100", "noise-n30", "hex-local-4ch"]
+#: Configurations of one task only: v0's second preset.
+TASK_CONFIGURATIONS = [("v0", {"n_robots": 25, "preset": "trpo"}), ("v1", {"n_robots": 25, "action_bounds_override": (1, 50, 1.2)})]
+ALL = [(task, options) for task in TASKS for options in CONFIGURATIONS] + TASK_CONFIGURATIONS
+ALL_IDS = [f"{task}-{name}" for task in TASKS for name in IDS] + ["v0-trpo", "v1-override"]
 
 
-@pytest.mark.parametrize("options", CONFIGURATIONS, ids=IDS)
-def test_pettingzoo_parallel_and_aec_api(options):
-    parallel_api_test(aes_flock_v0.parallel_env(**options), num_cycles=60)
-    api_test(aes_flock_v0.env(**options), num_cycles=20)
+@pytest.mark.parametrize(("task", "options"), ALL, ids=ALL_IDS)
+def test_pettingzoo_parallel_and_aec_api(task, options):
+    module = MODULES[task]
+    parallel_api_test(module.parallel_env(**options), num_cycles=60)
+    api_test(module.env(**options), num_cycles=20)
 
 
-@pytest.mark.parametrize("options", CONFIGURATIONS, ids=IDS)
-def test_pettingzoo_seed_tests(options):
-    seed_test(lambda: aes_flock_v0.env(**options), num_cycles=10)
-    parallel_seed_test(lambda: aes_flock_v0.parallel_env(**options), num_cycles=10)
+@pytest.mark.parametrize(("task", "options"), ALL, ids=ALL_IDS)
+def test_pettingzoo_seed_tests(task, options):
+    module = MODULES[task]
+    seed_test(lambda: module.env(**options), num_cycles=10)
+    parallel_seed_test(lambda: module.parallel_env(**options), num_cycles=10)
 
 
-@pytest.mark.parametrize("options", CONFIGURATIONS[:1] + CONFIGURATIONS[3:], ids=["n25", "noise-n30", "hex-local-4ch"])
-def test_pettingzoo_state_test(options):
-    state_test(aes_flock_v0.env(**options), aes_flock_v0.parallel_env(**options))
+@pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("options", [CONFIGURATIONS[0], *CONFIGURATIONS[2:]], ids=["n25", "noise-n30", "hex-local-4ch"])
+def test_pettingzoo_state_test(task, options):
+    state_test(MODULES[task].env(**options), MODULES[task].parallel_env(**options))
 
 
-def test_pettingzoo_max_cycles_test():
-    max_cycles_test(aes_flock_v0)
+@pytest.mark.parametrize("task", TASKS)
+def test_pettingzoo_max_cycles_test(task):
+    max_cycles_test(MODULES[task])
 
 
-def test_pettingzoo_render_test():
-    render_test(lambda render_mode=None: aes_flock_v0.env(n_robots=16, render_mode=render_mode))
+@pytest.mark.parametrize("task", TASKS)
+def test_pettingzoo_render_test(task):
+    render_test(lambda render_mode=None: MODULES[task].env(n_robots=16, render_mode=render_mode))
 
 
 @pytest.mark.parametrize(
-    "options", [{}, {"preset": "trpo"}, {"n_robots": 30, "image_channels": 4, "sensing_noise": 0.1}], ids=["ddpg", "trpo", "4ch"]
+    ("task", "options"),
+    [("v0", {}), ("v0", {"preset": "trpo"}), ("v0", {"n_robots": 30, "image_channels": 4, "sensing_noise": 0.1}),
+     ("v1", {}), ("v1", {"n_robots": 30, "image_channels": 4, "sensing_noise": 0.1})],
+    ids=["v0-ddpg", "v0-trpo", "v0-4ch", "v1", "v1-4ch"],
 )
-def test_gymnasium_check_env_passes_without_warnings(options):
-    env = gym.make(swarm_marl.CENTRALISED_ENV_ID, **options)
+def test_gymnasium_check_env_passes_without_warnings(task, options):
+    env = gym.make(swarm_marl.CENTRALISED_ENV_IDS[task], **options)
+    assert env.unwrapped.config.task == task
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         gym_check_env(env.unwrapped)
     assert [str(w.message) for w in caught] == []
 
 
-def test_sb3_check_env_has_no_errors_only_the_expected_advisories():
-    env = gym.make(swarm_marl.CENTRALISED_ENV_ID)
+@pytest.mark.parametrize("task", TASKS)
+def test_sb3_check_env_has_no_errors_only_the_expected_advisories(task):
+    env = gym.make(swarm_marl.CENTRALISED_ENV_IDS[task])
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         sb3_check_env(env)
@@ -87,20 +105,23 @@ def run_actions(env, seed: int, steps: int, action_seed: int):
     return np.array(trace), np.array(rewards), env.positions.copy(), env.headings.copy()
 
 
+@pytest.mark.parametrize("task", TASKS)
 @pytest.mark.parametrize("options", [{}, {"sensing_noise": 0.1, "heading_noise": 0.05}], ids=["plain", "noise"])
-def test_full_length_episodes_are_deterministic_under_a_seed(options):
+def test_full_length_episodes_are_deterministic_under_a_seed(options, task):
     """parallel_seed_test (PettingZoo <= 1.27) checks a single step; this checks all 1000."""
-    first = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
-    second = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
+    module = MODULES[task]
+    first = run_actions(module.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
+    second = run_actions(module.parallel_env(n_robots=25, **options), seed=5, steps=1000, action_seed=1)
     for a, b in zip(first, second):
         np.testing.assert_array_equal(a, b)
-    other = run_actions(aes_flock_v0.parallel_env(n_robots=25, **options), seed=6, steps=10, action_seed=1)
+    other = run_actions(module.parallel_env(n_robots=25, **options), seed=6, steps=10, action_seed=1)
     assert not np.array_equal(first[0][:11], other[0])
 
 
-def test_centralised_full_episode_is_deterministic_and_seeds_differ():
+@pytest.mark.parametrize("task", TASKS)
+def test_centralised_full_episode_is_deterministic_and_seeds_differ(task):
     def episode(seed):
-        env = gym.make(swarm_marl.CENTRALISED_ENV_ID, n_robots=25, heading_noise=0.05)
+        env = gym.make(swarm_marl.CENTRALISED_ENV_IDS[task], n_robots=25, heading_noise=0.05)
         observation, _ = env.reset(seed=seed)
         observations, rewards = [observation], []
         action_rng = np.random.default_rng(0)
@@ -175,3 +196,25 @@ def test_spaces_are_cached_objects():
     env = aes_flock_v0.parallel_env(n_robots=9)
     assert env.observation_space("robot_3") is env.observation_space("robot_3")
     assert env.action_space("robot_3") is env.action_space("robot_0")
+
+
+def test_each_id_names_one_env_with_its_task():
+    """Gymnasium ids are the centralised envs, PettingZoo ids the per-robot ones; an id's task is fixed."""
+    import pettingzoo
+
+    for task, env_id in swarm_marl.CENTRALISED_ENV_IDS.items():
+        env = gym.make(env_id)
+        assert isinstance(env.unwrapped, swarm_marl.AESFlockCentralisedEnv) and env.unwrapped.config.task == task
+        other = "v1" if task == "v0" else "v0"
+        with pytest.raises(ValueError, match=rf"task={other!r} is invalid.*expected {task!r}"):
+            gym.make(env_id, task=other)
+        with pytest.raises(ValueError, match=rf"task={other!r} is invalid.*expected {task!r}"):
+            MODULES[task].parallel_env(task=other)
+        vector = gym.make_vec(env_id, 3, vectorization_mode="vector_entry_point", n_robots=9)
+        assert isinstance(vector, AESFlockVectorEnv) and vector.num_envs == 3
+        assert vector.config.task == task and vector.config.n_robots == 9
+    robot_ids = {**swarm_marl.ROBOTS_ENV_IDS, "v0 (first id)": swarm_marl.PETTINGZOO_ENV_ID}
+    for label, env_id in robot_ids.items():
+        env = pettingzoo.make("parallel", env_id, n_robots=9)
+        assert isinstance(env, swarm_marl.AESFlockEnv) and env.config.task == label[:2]
+        assert env.metadata["name"] == f"aes_flock_{label[:2]}"

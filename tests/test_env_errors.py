@@ -8,7 +8,8 @@ import pytest
 from gymnasium.error import ResetNeeded
 
 import swarm_marl
-from swarm_marl import aes_flock_v0
+from swarm_marl import aes_flock_v0, aes_flock_v1
+from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
 
@@ -21,9 +22,10 @@ def assert_unchanged(env, before):
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.fixture
-def parallel():
-    env = aes_flock_v0.parallel_env(n_robots=9)
+@pytest.fixture(params=["v0", "v1"])
+def parallel(request):
+    """A reset per-robot env of each task (every bad-input test below runs on both)."""
+    env = aes_flock_v0.parallel_env(n_robots=9) if request.param == "v0" else aes_flock_v1.parallel_env(n_robots=9)
     env.reset(seed=0)
     return env
 
@@ -167,10 +169,13 @@ def test_step_before_reset_and_after_the_end_raise_reset_needed():
         ({"image_channels": 2}, "image_channels"),
         ({"reward_mode": "selfish"}, "reward_mode"),
         ({"max_speed": 0.0}, "max_speed"),
+        ({"task": "v2"}, "task"),
+        ({"task": "v1", "preset": "ddpg"}, "preset"),
+        ({"task": "v1", "preset": "trpo"}, "preset"),
     ],
 )
 def test_invalid_configuration_names_the_field_and_range(options, field):
-    for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv):
+    for factory in (AESFlockEnv, AESFlockCentralisedEnv):  # the classes: the v0 module would refuse task="v1" first
         with pytest.raises(ValueError, match=rf"{field}=.*expected"):
             factory(**options)
 

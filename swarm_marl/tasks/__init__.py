@@ -11,11 +11,11 @@ from __future__ import annotations
 from collections.abc import Mapping
 from types import MappingProxyType
 
-from swarm_marl.tasks import v0
+from swarm_marl.tasks import v0, v1
 from swarm_marl.tasks.base import ENGINE_FLAG_FIELDS, ENGINE_FLOAT_FIELDS, Preset, Task
 
 #: Every task version by name (the values of ``AESFlockConfig.task``).
-TASKS: Mapping[str, Task] = MappingProxyType({v0.TASK.name: v0.TASK})
+TASKS: Mapping[str, Task] = MappingProxyType({task.name: task for task in (v0.TASK, v1.TASK)})
 
 
 def get_task(name: str) -> Task:
