@@ -2,7 +2,8 @@
 
 Every keyword that the environments accept is a field of :class:`AESFlockConfig`; the envs build it
 with :meth:`AESFlockConfig.from_kwargs`, so an unknown keyword or an out-of-range value fails at
-construction with a ``ValueError`` that names the field and what it accepts.
+construction with a ``ValueError`` that names the field and what it accepts (an unknown keyword
+raises :class:`UnknownOptionError`, which is also a ``TypeError``).
 """
 
 from __future__ import annotations
@@ -41,6 +42,26 @@ PRESETS: dict[str, RewardPreset] = {
     "ddpg": RewardPreset("ddpg", (1.0, 4.0, 0.1), w_force=10.0, w_polarisation=3.0, w_force_change=0.5, w_action=0.0),
     "trpo": RewardPreset("trpo", (2.0, 5.0, 0.1), w_force=3.0, w_polarisation=0.1, w_force_change=0.0, w_action=0.2),
 }
+
+#: The largest position coordinate magnitude a swarm may start from (reset options, and the nominal
+#: lattice plus jitter): far beyond any real swarm, and far enough below 1e154, where squared
+#: distances overflow, that the metrics stay finite and meaningful.
+MAX_POSITION_MAGNITUDE = 1.0e12
+
+
+class UnknownOptionError(ValueError, TypeError):
+    """An option that :class:`AESFlockConfig` does not have.
+
+    A ``ValueError`` like every invalid option, and a ``TypeError`` worded as Python words an
+    unexpected keyword argument, so that wrappers which probe keyword arguments and retry without
+    them on ``TypeError`` (TorchRL's ``GymEnv`` with ``frameskip``) work.
+    """
+
+
+class InsufficientMemoryError(MemoryError, ValueError):
+    """A configuration (``n_robots`` times the swarms) whose estimated memory exceeds the limit, refused
+    before anything is allocated; also a ``ValueError``, as an invalid option is."""
+
 
 #: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
 HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
@@ -139,14 +160,26 @@ class AESFlockConfig:
             object.__setattr__(self, "action_bounds_override", tuple(float(b) for b in bounds))
         if self.cutoff <= self.spacing:
             fail("cutoff", f"a value > spacing={self.spacing} so that every robot has a bond")
+        if self.spacing * self.side > MAX_POSITION_MAGNITUDE:
+            fail("spacing", f"a value with spacing * side ({self.side}) <= {MAX_POSITION_MAGNITUDE:g}, the largest "
+                 "position magnitude")
+        if self.position_noise > MAX_POSITION_MAGNITUDE:
+            fail("position_noise", f"a value <= {MAX_POSITION_MAGNITUDE:g}, the largest position magnitude")
 
     @classmethod
     def from_kwargs(cls, **kwargs: Any) -> AESFlockConfig:
-        """Build a config from keyword options; unknown names raise ``ValueError`` listing the known ones."""
+        """Build a config from keyword options; unknown names raise :class:`UnknownOptionError`.
+
+        Its message names the first unknown keyword in Python's words ("unexpected keyword
+        argument 'name'"), then every unknown one and the accepted options.
+        """
         known = {f.name for f in dataclasses.fields(cls)}
-        unknown = sorted(set(kwargs) - known)
+        unknown = [name for name in kwargs if name not in known]
         if unknown:
-            raise ValueError(f"unknown option(s) {unknown}; accepted options are {sorted(known)}")
+            raise UnknownOptionError(
+                f"{cls.__name__} got an unexpected keyword argument {unknown[0]!r}: unknown option(s) "
+                f"{sorted(unknown)}; accepted options are {sorted(known)}"
+            )
         return cls(**kwargs)
 
     def replace(self, **changes: Any) -> AESFlockConfig:
