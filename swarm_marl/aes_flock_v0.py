@@ -2,7 +2,7 @@
 
     from swarm_marl import aes_flock_v0
     par = aes_flock_v0.parallel_env(n_robots=100)   # ParallelEnv, one agent per robot
-    aec = aes_flock_v0.env(n_robots=100)            # AEC form, through parallel_to_aec
+    aec = aes_flock_v0.env(n_robots=100)            # AEC form (PettingZoo's parallel_to_aec wrapper)
 
 The full documentation is the docstring of :mod:`swarm_marl.envs.aes_flock`.
 """
@@ -12,9 +12,9 @@ from __future__ import annotations
 from typing import Any
 
 from pettingzoo import AECEnv
-from pettingzoo.utils.conversions import parallel_to_aec
+from pettingzoo.utils.wrappers import OrderEnforcingWrapper
 
-from swarm_marl.envs.aes_flock import AESFlockEnv
+from swarm_marl.envs.aes_flock import AESFlockAECEnv, AESFlockEnv
 from swarm_marl.envs.aes_flock import __doc__ as _env_doc
 
 __doc__ = _env_doc
@@ -26,8 +26,9 @@ def parallel_env(render_mode: str | None = None, **options: Any) -> AESFlockEnv:
 
 
 def raw_env(render_mode: str | None = None, **options: Any) -> AECEnv:
-    """The AEC form (PettingZoo's ``parallel_to_aec``, which enforces call order)."""
-    return parallel_to_aec(parallel_env(render_mode=render_mode, **options))
+    """The AEC form: :class:`AESFlockAECEnv` (``parallel_to_aec``'s wrapper, checking each action at
+    its agent's step) inside PettingZoo's ``OrderEnforcingWrapper``, as ``parallel_to_aec`` builds it."""
+    return OrderEnforcingWrapper(AESFlockAECEnv(parallel_env(render_mode=render_mode, **options)))
 
 
 def env(render_mode: str | None = None, **options: Any) -> AECEnv:
@@ -35,4 +36,4 @@ def env(render_mode: str | None = None, **options: Any) -> AECEnv:
     return raw_env(render_mode=render_mode, **options)
 
 
-__all__ = ["AESFlockEnv", "env", "parallel_env", "raw_env"]
+__all__ = ["AESFlockAECEnv", "AESFlockEnv", "env", "parallel_env", "raw_env"]

@@ -18,10 +18,11 @@ from swarm_marl.core.rewards import REWARD_BOUND, bounded_reward, reward_terms, 
 from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv
 
-# Robot 1 sits near the float limit: one step overflows its position to inf, and the force on the
-# kept (last finite) state is about 1e308 / 5, so the unbounded reward -10 F overflows to -inf.
-HUGE = np.array([[0.0, 0.0], [1e308, 0.0], [0.0, 5.0], [5.0, 5.0]])
-OVERFLOW = {"n_robots": 4, "divergence_factor": 1e300}
+# Robot 1 sits at the largest reset position, 1e12, and the speed is near the float limit: one step
+# overflows every position to inf, and the force on the kept (last finite) state is about 1e12, so
+# the unbounded reward -10 F is far beyond the reward bound.
+HUGE = np.array([[0.0, 0.0], [1e12, 0.0], [0.0, 5.0], [5.0, 5.0]])
+OVERFLOW = {"n_robots": 4, "divergence_factor": 1e300, "v0": 1e308, "dt": 10.0}
 
 
 def test_vector_env_never_returns_a_non_finite_reward_for_an_overflowing_swarm() -> None:
@@ -32,7 +33,7 @@ def test_vector_env_never_returns_a_non_finite_reward_for_an_overflowing_swarm()
     assert terminated.all() and not truncated.any() and info["diverged"].all()
     np.testing.assert_array_equal(env.positions, before)  # the last finite state is kept
     assert np.isfinite(observations).all()
-    assert not np.isfinite(info["reward_terms"]["force"]).any()  # the raw term did overflow ...
+    assert (info["reward_terms"]["force"] < -1e6 * REWARD_BOUND).all()  # the raw term is far beyond the bound ...
     np.testing.assert_array_equal(rewards, -REWARD_BOUND)  # ... and the reward is bounded
     np.testing.assert_array_equal(info["reward_terms"]["total"], rewards)
     # the single env agrees

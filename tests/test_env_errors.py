@@ -9,7 +9,9 @@ from gymnasium.error import ResetNeeded
 
 import swarm_marl
 from swarm_marl import aes_flock_v0
+from swarm_marl.envs import _validation
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+from swarm_marl.vector import AESFlockVectorEnv
 
 
 def snapshot(env):
@@ -205,7 +207,7 @@ def test_reset_options_are_validated_and_set_the_exact_state():
     with pytest.raises(ValueError, match="headings.*finite"):
         env.reset(options={"headings": np.array([0.0, np.nan, 0.0, 0.0])})
     np.testing.assert_array_equal(env.positions, positions)  # a rejected reset changed nothing
-    env.reset(seed=0, options={"unrelated": 1})  # other keys are ignored, as PettingZoo's api_test needs
+    env.reset(seed=0, options={"options": 1})  # the probe of PettingZoo's api_test is ignored
 
 
 def test_exposed_state_is_read_only():
@@ -229,13 +231,268 @@ def test_divergence_ends_the_episode_without_nan():
 
 
 def test_non_finite_state_keeps_the_last_finite_one():
-    # Positions near the float limit overflow to inf in one step: the env keeps the last finite state.
-    env = aes_flock_v0.parallel_env(n_robots=4, divergence_factor=1e300)
-    huge = np.array([[0.0, 0.0], [1e308, 0.0], [0.0, 5.0], [5.0, 5.0]])
-    env.reset(seed=0, options={"positions": huge, "headings": np.zeros(4)})
+    # A speed near the float limit moves the robots to inf in one step: the env keeps the last finite state.
+    env = aes_flock_v0.parallel_env(n_robots=4, v0=1e308, dt=10.0, divergence_factor=1e300)
+    env.reset(seed=0, options={"headings": np.zeros(4)})
     before = env.positions.copy()
     observations, rewards, terminations, _, infos = env.step({a: np.ones(3) for a in env.agents})
     assert all(terminations.values()) and infos["robot_0"]["diverged"]
     np.testing.assert_array_equal(env.positions, before)
     assert all(np.isfinite(o).all() for o in observations.values())
     assert all(np.isfinite(r) for r in rewards.values())
+
+
+# ------------------------------------------------------------------ rejected calls change nothing
+NOISY = {"n_robots": 9, "sensing_noise": 0.2, "heading_noise": 0.05}  # so the generator's state shows
+BAD_RESET_OPTIONS = [
+    {"positions": np.zeros((3, 2))},
+    {"headings": np.array([0.0] * 8 + [np.nan])},
+    {"positions": np.full((9, 2), 2e12)},
+    {"headings": np.zeros(9, dtype=complex)},
+    {"positions": np.zeros((9, 2)), "heading": np.zeros(9)},
+    [("positions", np.zeros((9, 2)))],
+]
+BAD_RESET_IDS = ["shape", "nan", "huge", "complex", "unknown-key", "not-a-dict"]
+
+
+def parallel_trajectory(env, steps=4):
+    rows = []
+    for t in range(steps):
+        observations, rewards, _, _, _ = env.step({a: np.full(3, 0.1 * (t + 1)) for a in env.agents})
+        rows.append((np.stack(list(observations.values())), np.array(list(rewards.values())), env.positions.copy()))
+    return rows
+
+
+def assert_same_trajectories(first, second):
+    for row_a, row_b in zip(first, second, strict=True):
+        for a, b in zip(row_a, row_b, strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+@pytest.mark.parametrize("options", BAD_RESET_OPTIONS, ids=BAD_RESET_IDS)
+def test_rejected_reset_of_the_parallel_env_changes_nothing_not_even_the_generator(options):
+    seen, fresh = aes_flock_v0.parallel_env(**NOISY), aes_flock_v0.parallel_env(**NOISY)
+    for env in (seen, fresh):
+        env.reset(seed=0)
+        parallel_trajectory(env, steps=2)
+    with pytest.raises((ValueError, TypeError)):
+        seen.reset(seed=5, options=options)
+    assert_same_trajectories(parallel_trajectory(seen), parallel_trajectory(fresh))
+
+
+@pytest.mark.parametrize("options", BAD_RESET_OPTIONS, ids=BAD_RESET_IDS)
+def test_rejected_reset_of_the_centralised_and_vector_envs_changes_nothing(options):
+    def trajectory(env, actions):
+        return [tuple(np.copy(v) for v in env.step(actions)[:2]) for _ in range(4)]
+
+    seen, fresh = AESFlockCentralisedEnv(**NOISY), AESFlockCentralisedEnv(**NOISY)
+    for env in (seen, fresh):
+        env.reset(seed=0)
+        env.step(np.full(3, 0.5))
+    with pytest.raises((ValueError, TypeError)):
+        seen.reset(seed=5, options=options)
+    assert_same_trajectories(trajectory(seen, np.full(3, 0.3)), trajectory(fresh, np.full(3, 0.3)))
+
+    seen, fresh = AESFlockVectorEnv(2, **NOISY), AESFlockVectorEnv(2, **NOISY)
+    for env in (seen, fresh):
+        env.reset(seed=0)
+        env.step(np.full((2, 3), 0.5))
+    with pytest.raises((ValueError, TypeError)):
+        seen.reset(seed=5, options=options)
+    assert_same_trajectories(trajectory(seen, np.full((2, 3), 0.3)), trajectory(fresh, np.full((2, 3), 0.3)))
+
+
+def test_reset_options_must_be_a_dict_of_known_keys():
+    env = aes_flock_v0.parallel_env(n_robots=4)
+    with pytest.raises(ValueError, match=r"unknown reset option 'position'.*\['positions', 'headings'\]"):
+        env.reset(seed=0, options={"position": np.zeros((4, 2))})
+    with pytest.raises(ValueError, match=r"reset options must be a dict or None, got list"):
+        env.reset(seed=0, options=[np.zeros((4, 2))])
+    central = AESFlockCentralisedEnv(n_robots=4)
+    with pytest.raises(ValueError, match="unknown reset option 'reset_mask'"):  # a vector-env key
+        central.reset(seed=0, options={"reset_mask": np.ones(1, dtype=bool)})
+    with pytest.raises(ValueError, match="unknown reset option 'seed'"):
+        AESFlockVectorEnv(2, n_robots=4).reset(options={"seed": 3})
+    env.reset(seed=0, options={})  # empty and None are fine
+    central.reset(seed=0, options=None)
+
+
+def test_reset_positions_beyond_the_documented_magnitude_are_rejected():
+    env = AESFlockCentralisedEnv(n_robots=4)
+    nominal = env.lattice.nominal_positions
+    env.reset(seed=0, options={"positions": nominal + 1e12 - 10.0})  # at the bound: accepted
+    with pytest.raises(ValueError, match=r"options\['positions'\] must lie within \|x\|, \|y\| <= 1e\+12"):
+        env.reset(seed=0, options={"positions": nominal - 1.1e12})
+
+
+# -------------------------------------------------------------------------------------- dtypes
+NON_NUMERIC = [
+    np.array([True, False, True]),
+    np.array([0.5, 0.5j, 0.5]),
+    np.array(["0.5", "0.5", "0.5"]),
+    ["0.5", "0.5", "0.5"],
+    np.array([0.5, None, 0.5], dtype=object),
+    np.array([0.5, 0.5, 0.5], dtype=object),  # numbers held as objects are refused too
+]
+NON_NUMERIC_IDS = ["bool", "complex", "str-array", "str-list", "object-none", "object-floats"]
+
+
+@pytest.mark.parametrize("row", NON_NUMERIC, ids=NON_NUMERIC_IDS)
+def test_non_numeric_actions_are_refused_naming_the_agent_not_cast(row, parallel):
+    before = snapshot(parallel)
+    actions = good_actions(parallel)
+    actions["robot_6"] = row
+    with pytest.raises(TypeError, match=r"action of robot_6 must be an array of numbers.*dtype"):
+        parallel.step(actions)
+    assert_unchanged(parallel, before)
+    every = {agent: row for agent in parallel.agents}
+    with pytest.raises(TypeError, match="action of robot_0 must be an array of numbers"):
+        parallel.step(every)
+    central = AESFlockCentralisedEnv(n_robots=9)
+    central.reset(seed=0)
+    with pytest.raises(TypeError, match="action must be an array of numbers"):
+        central.step(row)
+    vector = AESFlockVectorEnv(2, n_robots=9)
+    vector.reset(seed=0)
+    with pytest.raises(TypeError, match="actions must be an array of numbers"):
+        vector.step(np.stack([row, row]))
+
+
+def test_int_actions_are_the_same_as_float_ones_in_the_centralised_env():
+    by_int, by_float = AESFlockCentralisedEnv(n_robots=9), AESFlockCentralisedEnv(n_robots=9)
+    by_int.reset(seed=0)
+    by_float.reset(seed=0)
+    for action in ([1, 0, 1], [0, 1, 1]):
+        observation, reward, _, _, _ = by_int.step(np.array(action, dtype=np.int64))
+        expected, expected_reward, _, _, _ = by_float.step(np.array(action, dtype=np.float64))
+        np.testing.assert_array_equal(observation, expected)
+        assert reward == expected_reward
+
+
+# ------------------------------------------------------------------------------------ AEC form
+def aec_cycle(aec, value):
+    for _ in aec.agents:
+        aec.step(np.full(3, value, dtype=np.float32))
+    return aec.unwrapped.positions.copy(), aec.last()[0].copy()
+
+
+@pytest.mark.parametrize(
+    ("agent_index", "bad", "error"),
+    [
+        (0, np.array([np.nan, 0.5, 0.5]), ValueError),
+        (3, np.array([0.5, 0.5, np.inf]), ValueError),  # the last agent: the ParallelEnv would step here
+        (1, np.zeros(4), ValueError),
+        (2, np.array([0.5, None, 0.5], dtype=object), TypeError),
+        (0, np.array([True, True, False]), TypeError),
+    ],
+    ids=["nan-first", "inf-last", "shape", "object", "bool"],
+)
+def test_aec_rejects_a_bad_action_at_its_own_step_and_stays_usable(agent_index, bad, error):
+    seen, fresh = aes_flock_v0.env(n_robots=4, sensing_noise=0.1), aes_flock_v0.env(n_robots=4, sensing_noise=0.1)
+    for aec in (seen, fresh):
+        aec.reset(seed=0)
+        aec_cycle(aec, 0.5)
+    for _ in range(agent_index):
+        seen.step(np.full(3, 0.3, dtype=np.float32))
+    agent = seen.agent_selection
+    assert agent == f"robot_{agent_index}"
+    with pytest.raises(error, match=agent):
+        seen.step(bad)
+    assert seen.agent_selection == agent  # the same agent's turn again
+    for _ in range(agent_index, 4):
+        seen.step(np.full(3, 0.3, dtype=np.float32))
+    for _ in range(4):
+        fresh.step(np.full(3, 0.3, dtype=np.float32))
+    for value in (0.2, 0.9):
+        for a, b in zip(aec_cycle(seen, value), aec_cycle(fresh, value), strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+# ------------------------------------------------------------------------- sizes and overflow
+def test_huge_swarms_are_refused_before_anything_is_allocated(monkeypatch):
+    import tracemalloc
+
+    monkeypatch.delenv(_validation.MAX_BYTES_VARIABLE, raising=False)
+    monkeypatch.setattr(_validation, "_available_memory", lambda: 4 * 10**9)
+    tracemalloc.start()
+    try:
+        for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv, lambda **o: AESFlockVectorEnv(4, **o)):
+            with pytest.raises(MemoryError, match=r"n_robots=10000000 .* needs about [\d.]+ GB, more than the "
+                               r"available memory \(4 GB\); set SWARM_MARL_MAX_BYTES"):
+                factory(n_robots=10**7)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 10**7  # a refusal allocates nothing of the swarm's size (10^7 robots)
+    with pytest.raises(ValueError, match="n_robots=1000000000"):  # refused on any machine, also a ValueError
+        AESFlockCentralisedEnv(n_robots=10**9)
+
+
+def test_the_memory_limit_variable_sets_the_limit(monkeypatch):
+    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "1e5")
+    with pytest.raises(MemoryError, match=r"more than the SWARM_MARL_MAX_BYTES=1e5 \(0.0001 GB\)"):
+        AESFlockCentralisedEnv(n_robots=400)
+    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "1e6")
+    AESFlockCentralisedEnv(n_robots=400).reset(seed=0)
+    monkeypatch.setattr(_validation, "_available_memory", lambda: 10**3)  # the variable raises the limit too
+    AESFlockCentralisedEnv(n_robots=400).reset(seed=0)
+    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "lots")
+    with pytest.raises(ValueError, match="SWARM_MARL_MAX_BYTES='lots' is invalid"):
+        AESFlockCentralisedEnv(n_robots=4)
+
+
+@pytest.mark.parametrize(
+    ("options", "field"),
+    [
+        ({"spacing": 1e300, "cutoff": 1.5e300}, "spacing"),
+        ({"spacing": 2e11, "cutoff": 3e11}, "spacing"),  # side 10 x 2e11 > 1e12
+        ({"position_noise": 1e300}, "position_noise"),
+    ],
+)
+def test_lengths_beyond_the_position_magnitude_name_the_field(options, field):
+    for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv):
+        with pytest.raises(ValueError, match=rf"{field}=.*expected .*1e\+12"):
+            factory(**options)
+
+
+def numeric_info_values(info):
+    """Every number in an info dict, through nested dicts, lists and arrays (vector infos' "_key" masks aside)."""
+    if isinstance(info, dict):
+        return [v for key, value in info.items() if not str(key).startswith("_") for v in numeric_info_values(value)]
+    if isinstance(info, (list, tuple, np.ndarray)):
+        return [v for value in info for v in numeric_info_values(value)]
+    return [info]
+
+
+@pytest.mark.parametrize(
+    ("options", "positions_scale"),
+    [
+        ({}, 1e12 / 30),  # huge but allowed reset positions
+        ({"v0": 1e300}, 1.0),  # diverging configurations
+        ({"dt": 1e300}, 1.0),
+        ({"sensing_noise": 1e300}, 1.0),
+        ({"v0": 1e300, "divergence_factor": 1e300}, 1.0),
+    ],
+    ids=["huge-positions", "v0", "dt", "sensing-noise", "v0-no-divergence-end"],
+)
+def test_every_info_value_is_finite(options, positions_scale):
+    central = AESFlockCentralisedEnv(n_robots=9, **options)
+    parallel = aes_flock_v0.parallel_env(n_robots=9, reward_mode="local", **options)
+    vector = AESFlockVectorEnv(2, n_robots=9, **options)
+    reset_options = {"positions": central.lattice.nominal_positions * positions_scale}
+    values = numeric_info_values(central.reset(seed=0, options=reset_options)[1])
+    values += numeric_info_values(parallel.reset(seed=0, options=reset_options)[1]["robot_0"])
+    values += numeric_info_values(vector.reset(seed=0, options=reset_options)[1])
+    central_ended = False
+    for _ in range(3):
+        if not central_ended:
+            _, reward, terminated, truncated, info = central.step(np.ones(3))
+            values += [reward, *numeric_info_values(info)]
+            central_ended = terminated or truncated
+        if parallel.agents:
+            _, rewards, _, _, infos = parallel.step({a: np.ones(3) for a in parallel.agents})
+            values += list(rewards.values()) + numeric_info_values(infos["robot_0"])
+        _, rewards, _, _, info = vector.step(np.ones((2, 3)))
+        values += [*rewards, *numeric_info_values(info)]
+    assert len(values) > 100
+    assert np.isfinite(np.asarray(values, dtype=np.float64)).all()

@@ -314,6 +314,10 @@ def diverged(positions, headings, radius_limit):
     return out
 
 
+#: What a summary metric that overflowed (NaN or inf, from a state near the float limit) reports
+#: instead: every metric is a magnitude >= 0, and 1e300 leaves room to sum or average them.
+METRIC_BOUND = 1.0e300
+
 #: Columns of :func:`swarm_summary`.
 SUMMARY_COLUMNS = ("polarisation", "mean_force", "mean_force_unit", "mean_abs_strain", "radius_of_gyration")
 
@@ -323,6 +327,7 @@ def _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, re
     """out[b, :5] = the metrics of SUMMARY_COLUMNS of swarm b.
 
     ``unit_headings``: None, or the (B, N, 2) cos/sin cache of the headings (then no trig is done).
+    A metric that overflowed to NaN or inf is reported as ``METRIC_BOUND`` (infos stay finite).
     """
     if unit_headings is None:
         out[b, 0] = _polarisation_of(headings, b)
@@ -331,6 +336,9 @@ def _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, re
     out[b, 1], out[b, 2] = _mean_forces_of(unit_forces, stiffness, b)
     out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
     out[b, 4] = _radius_of_gyration_of(positions, b)
+    for c in range(5):
+        if not math.isfinite(out[b, c]):
+            out[b, c] = METRIC_BOUND
 
 
 @njit(**_JIT)
@@ -369,6 +377,14 @@ def _bounded_reward(value):
     if math.isnan(value):
         return -REWARD_BOUND
     return min(max(value, -REWARD_BOUND), REWARD_BOUND)
+
+
+@njit(**_JIT)
+def _finite_term(value):
+    """A reward term for the infos: itself when finite, else :func:`_bounded_reward` of it."""
+    if math.isfinite(value):
+        return value
+    return _bounded_reward(value)
 
 
 @njit(**_JIT)

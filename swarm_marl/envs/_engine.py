@@ -7,10 +7,12 @@ envs (:mod:`swarm_marl.vector`) one with B swarms, and the batched static-gain s
 rules written here, once:
 
 * **reset**: the random start (``core.dynamics.initial_state``: jitter, then headings) or an exact
-  state (``positions`` (N, 2), ``headings`` (N,), validated before anything is drawn); the gains
+  state (``positions`` (N, 2), ``headings`` (N,), validated by ``_validation`` before anything is
+  drawn); the gains
   applied last are unit (k = 1) and the previous force is the reset state's F at k = 1;
-* **actions**: a NaN or infinite action raises ``ValueError`` naming its owner before anything
-  changes; finite ones are clipped into [0, 1] and counted; gains = action x ``action_bounds``;
+* **actions**: a NaN or infinite action raises ``ValueError`` naming its owner, a non-numeric one
+  (bool, complex, strings, objects) ``TypeError``, before anything changes; finite ones are
+  clipped into [0, 1] and counted; gains = action x ``action_bounds``;
 * **step**: the in-place batched driver (``core.backends.numba_batched``, bitwise equal to
   ``core.dynamics.step``); then divergence (a non-finite state or a radius of gyration above
   ``divergence_factor`` x the lattice's) ends the episode as terminated, and a non-finite state is
@@ -66,6 +68,7 @@ from swarm_marl.core.rewards import (
     reward_terms,
     robot_force_magnitude,
 )
+from swarm_marl.envs._validation import NUMERIC_KINDS, check_memory, checked_option, not_finite_error, numeric_array
 
 RNG_MODES = ("per_swarm", "shared")
 SeedLike = int | Sequence[int | None] | None
@@ -98,26 +101,6 @@ def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
     if len(seeds) != num_swarms:
         raise ValueError(f"seed must be None, an int or {num_swarms} seeds; got {len(seeds)} seeds")
     return seeds
-
-
-def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, per_swarm: bool = True) -> np.ndarray | None:
-    """An exact-state reset option as a (B, *shape) array (None stays None).
-
-    ``per_swarm``: also accept one value per swarm, (B, *shape) (the vector envs); a single env
-    accepts only ``shape``.
-    """
-    if value is None:
-        return None
-    array = np.array(value, dtype=np.float64)
-    if array.shape == shape:
-        array = np.broadcast_to(array, (batch,) + shape)
-    elif not per_swarm:
-        raise ValueError(f"options[{name!r}] must have shape {shape}, got {array.shape}")
-    if array.shape != (batch,) + shape:
-        raise ValueError(f"options[{name!r}] must have shape {shape} or {(batch,) + shape}, got {array.shape}")
-    if not np.isfinite(array).all():
-        raise ValueError(f"options[{name!r}] must be finite")
-    return array
 
 
 # ------------------------------------------------------------------------------ compiled rules
@@ -220,10 +203,10 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
         mean_action = (((0.0 + table[b, 10]) + table[b, 11]) + table[b, 12]) / 3.0
         force_term, polarisation_term, change_term, action_term, total = _kernels._reward_terms(
             force, previous_force[b], table[b, 0], mean_action, w_force, w_polarisation, w_force_change, w_action)
-        table[b, 5] = force_term
-        table[b, 6] = polarisation_term
-        table[b, 7] = change_term
-        table[b, 8] = action_term
+        table[b, 5] = _kernels._finite_term(force_term)  # (the total is bounded from the raw terms)
+        table[b, 6] = _kernels._finite_term(polarisation_term)
+        table[b, 7] = _kernels._finite_term(change_term)
+        table[b, 8] = _kernels._finite_term(action_term)
         table[b, 9] = _kernels._bounded_reward(total)
         if images is not None:
             _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values)
@@ -286,6 +269,7 @@ class BatchedSwarms:
             raise ValueError(f"num_swarms={num_swarms!r} is invalid: expected an integer >= 1")
         if rng_mode not in RNG_MODES:
             raise ValueError(f"rng_mode={rng_mode!r} is invalid: expected one of {RNG_MODES}")
+        check_memory(config, int(num_swarms), per_robot_gains)
         self.config = config
         self.num_swarms = int(num_swarms)
         self.per_robot_gains = per_robot_gains
@@ -423,6 +407,8 @@ class BatchedSwarms:
             active = self._everyone
         if self._unready:
             self.check_can_step(active)
+        if not (isinstance(actions, np.ndarray) and actions.dtype.kind in NUMERIC_KINDS):
+            actions = numeric_array(actions, "actions")  # bool, complex, strings, objects: refused, not cast
         actions = np.ascontiguousarray(actions, dtype=np.float64)
         if actions.shape != self.action_shape:
             raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
@@ -500,13 +486,13 @@ class BatchedSwarms:
         return outcome
 
     def _non_finite_action(self, actions: np.ndarray, bad: int) -> ValueError:
-        b, g, c = np.unravel_index(bad, self._gains.shape)
+        b, g, _ = np.unravel_index(bad, self._gains.shape)
         row = actions.reshape(self._gains.shape)[b, g]
         if self.action_names is not None:
             owner = self.action_names[g]
         else:
             owner = f"swarm {b}" + (f", robot {g}" if self.per_robot_gains else "")
-        return ValueError(f"action of {owner} is not finite: {row.tolist()} (component {c})")
+        return not_finite_error(owner, row)
 
     def _step_noise(self, active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
         config, batch, n = self.config, self.num_swarms, self.config.n_robots

@@ -17,9 +17,13 @@ from gymnasium.error import ResetNeeded
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
-from swarm_marl.envs._engine import REWARD_KEYS, BatchedSwarms, checked_option
+from swarm_marl.envs._engine import REWARD_KEYS, BatchedSwarms
+from swarm_marl.envs._validation import checked_option, reset_options
 
 _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
+
+#: The keys ``reset(options=...)`` of the single envs accepts.
+RESET_OPTION_KEYS = ("positions", "headings")
 
 
 class StepOutcome(NamedTuple):
@@ -71,15 +75,22 @@ class SwarmEpisode:
         return dynamics.SwarmState(engine.positions, engine.headings, engine.unit_forces)
 
     # ----------------------------------------------------------------------------------- reset
-    def reset(self, rng: np.random.Generator, options: Mapping[str, Any] | None) -> dict[str, Any]:
-        """Start a new episode; ``options`` may set "positions" (N, 2) and "headings" (N,)."""
+    def exact_state(self, options: Any) -> dict[str, np.ndarray | None]:
+        """The validated reset options: "positions" (N, 2) and "headings" (N,) as (1, ...) arrays.
+
+        Raises ``ValueError`` (``TypeError`` for non-numeric values) for options that are not a
+        Mapping or None, unknown keys, wrong shapes, non-finite values and positions beyond
+        ``MAX_POSITION_MAGNITUDE``; the env calls it before it re-seeds or changes anything.
+        """
+        options = reset_options(options, RESET_OPTION_KEYS)
         n = self.config.n_robots
-        options = options or {}
-        exact = {
-            name: checked_option(np.array(options[name], dtype=np.float64), name, shape, 1, per_swarm=False)
+        return {
+            name: checked_option(options.get(name), name, shape, 1, per_swarm=False)
             for name, shape in (("positions", (n, 2)), ("headings", (n,)))
-            if name in options
         }
+
+    def reset(self, rng: np.random.Generator, exact: Mapping[str, np.ndarray | None]) -> dict[str, Any]:
+        """Start a new episode from :meth:`exact_state`'s options (None: the random start)."""
         engine = self.engine
         engine.rngs[0] = rng
         engine.reset(positions=exact.get("positions"), headings=exact.get("headings"))

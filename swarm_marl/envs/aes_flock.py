@@ -59,8 +59,11 @@ Box(0, 1, (3,), float32) per robot: normalised gains, multiplied by the preset's
 | 1     | beta  | [0, 4]              | [0, 5]              |
 | 2     | alpha | [0, 0.1]            | [0, 0.1]            |
 
-Finite values outside [0, 1] are clipped; each agent's info reports ``n_clipped_actions`` (the
-count of clipped components in the step). A NaN or infinite action raises ``ValueError``.
+Float and int actions are accepted; finite values outside [0, 1] are clipped and each agent's info
+reports ``n_clipped_actions`` (the count of clipped components in the step). A NaN or infinite
+action raises ``ValueError``, a bool, complex, string or object one ``TypeError``, both naming the
+agent; the AEC form (``aes_flock_v0.env()``) checks each action at its own agent's step. A
+rejected ``step`` or ``reset`` leaves the env, and its generator, as it was.
 
 ### Rewards
 
@@ -74,14 +77,17 @@ normalised action. "ddpg": w = (10, 3, 0.5, 0); "trpo": w = (3, 0.1, 0, 0.2).
 spring force at its gain k_i and psi_i is the polarisation of robot i and its bonded neighbours.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
-learner; only a swarm that has blown apart comes near that bound.
+learner; only a swarm that has blown apart comes near that bound. No info value is NaN or inf
+either: a metric that overflowed reports 1e300, a reward term the reward's bound.
 
 ### Starting state
 
 Robots on the nominal lattice (square: ((i % side) l0, (i // side) l0)) plus Gaussian jitter of
 standard deviation ``position_noise`` per coordinate; headings uniform on (-pi, pi]. Bonds are all
 pairs nearer than ``cutoff`` on the nominal lattice and are kept for the episode.
-``reset(options={"positions": (N, 2), "headings": (N,)})`` starts from that exact state.
+``reset(options={"positions": (N, 2), "headings": (N,)})`` starts from that exact state; these are
+the only reset options (others, or options that are not a dict, raise ``ValueError``; PettingZoo's
+``api_test`` probe key ``"options"`` is ignored), and positions must be finite with |x|, |y| <= 1e12.
 
 ### Episode end
 
@@ -92,7 +98,9 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 ### Arguments
 
 ``aes_flock_v0.parallel_env(render_mode=None, **options)``; every option is a field of
-:class:`swarm_marl.config.AESFlockConfig` (unknown names raise ``ValueError``):
+:class:`swarm_marl.config.AESFlockConfig` (unknown names raise ``UnknownOptionError``, a
+``ValueError`` and ``TypeError``; a swarm whose estimated memory exceeds the available memory, or
+``SWARM_MARL_MAX_BYTES``, raises ``InsufficientMemoryError`` before anything is allocated):
 
 | Argument          | Default          | Meaning                                                   |
 |-------------------|------------------|-----------------------------------------------------------|
@@ -118,7 +126,9 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+  (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
+  dynamics, space or reward of valid input.
 """
 
 from __future__ import annotations
@@ -130,10 +140,14 @@ import numpy as np
 from gymnasium import spaces
 from gymnasium.utils import seeding
 from pettingzoo import ParallelEnv
+from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+from swarm_marl.envs._validation import NUMERIC_KINDS, action_row, check_memory
+
+_BOOL = np.dtype(bool)
 
 AgentID = str
 
@@ -152,6 +166,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
         self.config = AESFlockConfig.from_kwargs(**options)
+        check_memory(self.config, 1, per_robot_agents=True)  # before the per-agent lists below
         self.render_mode = render_mode
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
         self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
@@ -184,9 +199,10 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
     def reset(
         self, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[dict[AgentID, np.ndarray], dict[AgentID, dict[str, Any]]]:
+        exact = self._episode.exact_state(options)  # a rejected reset changes nothing, not even the generator
         if seed is not None:
             self._np_random, self._np_random_seed = seeding.np_random(seed)
-        common = self._episode.reset(self._np_random, options)
+        common = self._episode.reset(self._np_random, exact)
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: dict(common) for agent in self.agents}
 
@@ -217,25 +233,30 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         return observations, rewards, terminations, truncations, infos
 
     def _stack_actions(self, actions: Mapping[AgentID, Any]) -> np.ndarray:
-        """(N, 3) float64 actions in agent order; ValueError on wrong keys or shapes."""
+        """(N, 3) float64 actions in agent order; ValueError on wrong keys, shapes or non-finite values
+        (the engine finds those), TypeError on non-numeric ones (bool, complex, strings, objects)."""
         if not isinstance(actions, Mapping):
             raise ValueError(f"actions must be a dict from agent name to a (3,) array, got {type(actions).__name__}")
         if len(actions) != len(self.agents) or actions.keys() != self._agent_index.keys():
             missing = [agent for agent in self.agents if agent not in actions]
             unknown = [key for key in actions if key not in self._agent_index]
             raise ValueError(f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}")
+        rows = [actions[agent] for agent in self.agents]
         try:
-            stacked = np.asarray([actions[agent] for agent in self.agents], dtype=np.float64)
+            stacked = np.asarray(rows)
         except (ValueError, TypeError):
             stacked = None
-        if stacked is None or stacked.shape != (len(self.agents), 3):
-            wrong = [
-                (agent, np.shape(actions[agent]))
-                for agent in self.agents
-                if np.shape(actions[agent]) != (3,)
-            ]
-            raise ValueError(f"each action must have shape (3,); wrong shapes: {wrong[:10]}")
-        return stacked
+        # A bool row among float rows would be cast silently by the stacking, so dtypes are checked per row.
+        if (
+            stacked is None
+            or stacked.dtype.kind not in NUMERIC_KINDS
+            or stacked.shape != (len(self.agents), 3)
+            or _BOOL in {getattr(row, "dtype", None) for row in rows}
+        ):
+            for agent, row in zip(self.agents, rows):
+                action_row(row, agent)  # raises for the first malformed action, naming its agent
+            raise ValueError(f"each action must have shape (3,); the actions stack to {np.shape(stacked)}")
+        return stacked.astype(np.float64, copy=False)
 
     def _observations(self) -> dict[AgentID, np.ndarray]:
         return dict(zip(self.possible_agents, self._episode.observations(self._np_random)))
@@ -243,3 +264,17 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
     def state(self) -> np.ndarray:
         """The global state: the paper's centralised image, (C, side, side) float32."""
         return self._episode.image()
+
+
+class AESFlockAECEnv(parallel_to_aec_wrapper):
+    """The AEC form of :class:`AESFlockEnv`: PettingZoo's ``parallel_to_aec`` wrapper, which collects
+    the agents' actions and steps the ParallelEnv at the last agent, with each action checked at
+    its own agent's step (by the ParallelEnv's per-agent check), so a malformed action is refused
+    there and leaves the env as it was, instead of failing at the last agent's step and every
+    step after it."""
+
+    def step(self, action: Any) -> None:
+        agent = self.agent_selection
+        if not (self.terminations[agent] or self.truncations[agent]):
+            action_row(action, agent)
+        super().step(action)

@@ -30,8 +30,10 @@ clip to +-sqrt N never binds for finite states.
 ### Action
 
 Box(0, 1, (3,), float32): one normalised (k, beta, alpha) for every robot, times the preset's
-bounds, (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo". Finite values outside [0, 1] are
-clipped (count in ``info["n_clipped_actions"]``); NaN or inf raises ``ValueError``.
+bounds, (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo". Float and int actions are accepted;
+finite values outside [0, 1] are clipped (count in ``info["n_clipped_actions"]``); NaN or inf
+raises ``ValueError``, bool, complex, string or object input ``TypeError``. A rejected ``step`` or
+``reset`` leaves the env, and its generator, as it was.
 
 ### Reward
 
@@ -44,12 +46,14 @@ policy can lower F by lowering k, ``info`` also reports ``mean_force_unit`` (F a
 ``mean_abs_strain``, which do not depend on the gains.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
-learner; only a swarm that has blown apart comes near that bound.
+learner; only a swarm that has blown apart comes near that bound. No info value is NaN or inf
+either: a metric that overflowed reports 1e300, a reward term the reward's bound.
 
 ### Starting state
 
 As ``aes_flock_v0``: lattice plus jitter, uniform headings; ``reset(options={"positions": (N, 2),
-"headings": (N,)})`` sets the exact state.
+"headings": (N,)})`` sets the exact state. These are the only reset options (others, or options
+that are not a dict, raise ``ValueError``), and positions must be finite with |x|, |y| <= 1e12.
 
 ### Episode end
 
@@ -65,7 +69,9 @@ The same keyword options as ``aes_flock_v0`` (every field of
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``.
+* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+  (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
+  dynamics, space or reward of valid input.
 """
 
 from __future__ import annotations
@@ -79,6 +85,7 @@ from gymnasium import spaces
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+from swarm_marl.envs._validation import numeric_array
 
 
 class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
@@ -100,13 +107,14 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:
+        exact = self._episode.exact_state(options)  # a rejected reset changes nothing, not even the generator
         super().reset(seed=seed)
-        info = self._episode.reset(self.np_random, options)
+        info = self._episode.reset(self.np_random, exact)
         return self._observation(), info
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         self._episode.check_can_step()
-        array = np.asarray(action, dtype=np.float64)
+        array = numeric_array(action, "action")  # bool, complex, strings, objects: TypeError, not cast
         if array.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {array.shape}")
         outcome = self._episode.step(array[None], self.np_random, want_image=True)

@@ -18,7 +18,8 @@ Autoreset follows Gymnasium 1.x and is declared in ``metadata["autoreset_mode"]`
 keys are those of the single env. (``mean_gains`` is a (B, 3) float array; ``SyncVectorEnv`` would
 hold the single env's lists in an object array.) ``reset(options={"reset_mask": mask})`` resets
 only some swarms; ``options["positions"]`` (N, 2) or (B, N, 2) and ``options["headings"]`` set
-exact states.
+exact states; other keys, or options that are not a dict, raise ``ValueError`` before anything
+changes.
 """
 
 from __future__ import annotations
@@ -34,6 +35,7 @@ from gymnasium.vector.utils import batch_space
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
+from swarm_marl.envs._validation import numeric_array, reset_options
 
 
 class AESFlockVectorEnv(VectorEnv):
@@ -80,8 +82,8 @@ class AESFlockVectorEnv(VectorEnv):
     def reset(
         self, *, seed: SeedLike = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        options = dict(options or {})
-        mask = options.pop("reset_mask", None)
+        options = reset_options(options, ("reset_mask", "positions", "headings"))
+        mask = options.get("reset_mask")
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
         elif not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_
@@ -98,7 +100,7 @@ class AESFlockVectorEnv(VectorEnv):
         if not self._started:
             raise ResetNeeded("Cannot call step() before calling reset()")
         swarms = self.swarms
-        actions = np.asarray(actions, dtype=np.float64)
+        actions = numeric_array(actions, "actions")  # bool, complex, strings, objects: TypeError, not cast
         if self.autoreset_mode == AutoresetMode.NEXT_STEP:
             resetting = self._autoreset.copy()
             active = ~resetting

@@ -28,6 +28,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._engine import BatchedSwarms
+from swarm_marl.envs._validation import numeric_array, reset_options
 
 
 class _BatchedVecEnv(VecEnv):
@@ -38,7 +39,7 @@ class _BatchedVecEnv(VecEnv):
     render_mode = None
 
     def _reset_all(self) -> None:
-        options = self._options[0] if self._options and self._options[0] else {}
+        options = reset_options(self._options[0] if self._options else None, ("positions", "headings"))
         # Swarm b takes the seed of row b (seed(s) gives s + b, as for B single envs).
         seeds = list(self._seeds)[: self.swarms.num_swarms]
         self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"))
@@ -89,7 +90,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms = self.swarms
-        outcome = swarms.step(np.asarray(self._actions, dtype=np.float64).reshape(self.num_envs, 3))
+        outcome = swarms.step(numeric_array(self._actions, "actions").reshape(self.num_envs, 3))
         observations = swarms.centralised_images()
         terminated, truncated = outcome["terminated"], outcome["truncated"]
         columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
@@ -146,7 +147,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms, b_count, n = self.swarms, self.num_swarms, self.n_robots
-        actions = np.asarray(self._actions, dtype=np.float64).reshape(b_count, n, 3)
+        actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
         outcome = swarms.step(actions, want_local_reward=local)
         observations = swarms.local_observations()
