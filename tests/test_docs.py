@@ -104,7 +104,7 @@ def test_versioned_name():
 def info_table(doc: str) -> dict[str, tuple[str, str, str]]:
     """The Info table of a manual: {key: (type, task, value at reset)} in table order."""
     section = doc.split("### Info")[1].split("###")[0]
-    rows = re.findall(r"^\| (\w+)\s*\| (\w+)\s*\| (\w+)\s*\|.*\| (\w+)\s*\|$", section, re.M)
+    rows = re.findall(r"^\| (\w+)\s*\| (\w+)\s*\| (\w+)\s*\|.*\| (\w+)\s*\|$", section, re.MULTILINE)
     return {key: (dtype, task, at_reset) for key, dtype, task, at_reset in rows if key != "Key"}
 
 

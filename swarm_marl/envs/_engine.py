@@ -7,10 +7,12 @@ envs (:mod:`swarm_marl.vector`) one with B swarms, and the batched static-gain s
 rules written here, once:
 
 * **reset**: the random start (``core.dynamics.initial_state``: jitter, then headings) or an exact
-  state (``positions`` (N, 2), ``headings`` (N,), validated before anything is drawn); the gains
-  applied last are unit (k = 1); the task then sets what its reward remembers (``reset_memory``);
-* **actions**: a NaN or infinite action raises ``ValueError`` naming its owner before anything
-  changes; finite ones are clipped into [0, 1] and counted; gains = action x the preset's bounds;
+  state (``positions`` (N, 2), ``headings`` (N,), validated by ``_validation`` before anything is
+  drawn); the gains applied last are unit (k = 1); the task then sets what its reward remembers
+  (``reset_memory``);
+* **actions**: a NaN or infinite action raises ``ValueError`` naming its owner, a non-numeric one
+  (bool, complex, strings, objects) ``TypeError``, before anything changes; finite ones are
+  clipped into [0, 1] and counted; gains = action x the preset's bounds;
 * **step**: the in-place batched driver (``core.backends.numba_batched``, bitwise equal to
   ``core.dynamics.step``); then divergence (a non-finite state or a radius of gyration above
   ``divergence_factor`` x the lattice's), and a non-finite state is replaced by the last finite one
@@ -43,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -55,6 +57,7 @@ from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.lattice import Lattice, build_lattice
 from swarm_marl.core.observations import ZSCORE_EPSILON, image_bound, sensing_noise_scale
+from swarm_marl.envs._validation import NUMERIC_KINDS, check_memory, checked_option, not_finite_error, numeric_array
 from swarm_marl.tasks import Task
 
 RNG_MODES = ("per_swarm", "shared")
@@ -74,26 +77,6 @@ def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
     if len(seeds) != num_swarms:
         raise ValueError(f"seed must be None, an int or {num_swarms} seeds; got {len(seeds)} seeds")
     return seeds
-
-
-def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, per_swarm: bool = True) -> np.ndarray | None:
-    """An exact-state reset option as a (B, *shape) array (None stays None).
-
-    ``per_swarm``: also accept one value per swarm, (B, *shape) (the vector envs); a single env
-    accepts only ``shape``.
-    """
-    if value is None:
-        return None
-    array = np.array(value, dtype=np.float64)
-    if array.shape == shape:
-        array = np.broadcast_to(array, (batch,) + shape)
-    elif not per_swarm:
-        raise ValueError(f"options[{name!r}] must have shape {shape}, got {array.shape}")
-    if array.shape != (batch,) + shape:
-        raise ValueError(f"options[{name!r}] must have shape {shape} or {(batch,) + shape}, got {array.shape}")
-    if not np.isfinite(array).all():
-        raise ValueError(f"options[{name!r}] must be finite")
-    return array
 
 
 # ------------------------------------------------------------------------------ compiled rules
@@ -192,12 +175,14 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
                 stiffness[b, g] = gains[b, g, 0]
         row = results[b]
         row["diverged"] = diverged
-        row["polarisation"] = _kernels._polarisation_of_unit(unit_headings, b)
+        # A metric that overflowed (a state near the float limit) is reported as METRIC_BOUND, as in
+        # the core's summary, so infos and the rewards built from these fields stay finite.
+        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b))
         force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b)
-        row["mean_force"] = force
-        row["mean_force_unit"] = force_unit
-        row["mean_abs_strain"] = _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b)
-        row["radius_of_gyration"] = _kernels._radius_of_gyration_of(positions, b)
+        row["mean_force"] = _kernels._finite_metric(force)
+        row["mean_force_unit"] = _kernels._finite_metric(force_unit)
+        row["mean_abs_strain"] = _kernels._finite_metric(_kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b))
+        row["radius_of_gyration"] = _kernels._finite_metric(_kernels._radius_of_gyration_of(positions, b))
         if images is not None:
             _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values)
 
@@ -263,6 +248,7 @@ class BatchedSwarms:
             raise ValueError(f"num_swarms={num_swarms!r} is invalid: expected an integer >= 1")
         if rng_mode not in RNG_MODES:
             raise ValueError(f"rng_mode={rng_mode!r} is invalid: expected one of {RNG_MODES}")
+        check_memory(config, int(num_swarms), per_robot_gains)
         self.config = config
         self.task: Task = config.task_spec
         self.num_swarms = int(num_swarms)
@@ -405,6 +391,8 @@ class BatchedSwarms:
             active = self._everyone
         if self._unready:
             self.check_can_step(active)
+        if not (isinstance(actions, np.ndarray) and actions.dtype.kind in NUMERIC_KINDS):
+            actions = numeric_array(actions, "actions")  # bool, complex, strings, objects: refused, not cast
         actions = np.ascontiguousarray(actions, dtype=np.float64)
         if actions.shape != self.action_shape:
             raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
@@ -445,13 +433,13 @@ class BatchedSwarms:
         return StepOutcome(results, local, images)
 
     def _non_finite_action(self, actions: np.ndarray, bad: int) -> ValueError:
-        b, g, c = np.unravel_index(bad, self._gains.shape)
+        b, g, _ = np.unravel_index(bad, self._gains.shape)
         row = actions.reshape(self._gains.shape)[b, g]
         if self.action_names is not None:
             owner = self.action_names[g]
         else:
             owner = f"swarm {b}" + (f", robot {g}" if self.per_robot_gains else "")
-        return ValueError(f"action of {owner} is not finite: {row.tolist()} (component {c})")
+        return not_finite_error(owner, row)
 
     def _step_noise(self, active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
         config, batch, n = self.config.physics, self.num_swarms, self.config.n_robots

@@ -103,10 +103,10 @@ def _finish(results, active, steps, previous_force, ended, max_cycles, weights):
         force_term, polarisation_term, change_term, action_term, total = _terms(
             force, previous_force[b], row["polarisation"], mean_action, w_force, w_polarisation, w_force_change,
             w_action)
-        row["reward_force"] = force_term
-        row["reward_polarisation"] = polarisation_term
-        row["reward_force_change"] = change_term
-        row["reward_action"] = action_term
+        row["reward_force"] = _kernels._finite_term(force_term)  # (the total is bounded from the raw terms)
+        row["reward_polarisation"] = _kernels._finite_term(polarisation_term)
+        row["reward_force_change"] = _kernels._finite_term(change_term)
+        row["reward_action"] = _kernels._finite_term(action_term)
         row["reward_total"] = _kernels._bounded_reward(total)
         newly_ended += end_episode(results, b, active, steps, ended, max_cycles)
         if active[b]:

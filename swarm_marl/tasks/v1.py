@@ -64,8 +64,8 @@ def _finish(results, active, steps, ended, max_cycles, weights):
         row = results[b]
         force_term = -w_force * row["mean_force_unit"]
         polarisation_term = w_polarisation * row["polarisation"]
-        row["reward_force"] = force_term
-        row["reward_polarisation"] = polarisation_term
+        row["reward_force"] = _kernels._finite_term(force_term)  # (the total is bounded from the raw terms)
+        row["reward_polarisation"] = _kernels._finite_term(polarisation_term)
         row["reward_total"] = _kernels._bounded_reward(force_term + polarisation_term)
         newly_ended += end_episode(results, b, active, steps, ended, max_cycles)
     return newly_ended
