@@ -179,3 +179,26 @@ def test_the_generalisation_suite_evaluates_centralised_policies_only_at_their_i
         else:
             assert evaluated == {spec.train, "sensing_noise", "heading_noise"}, spec.run_id
     assert {spec.setting for spec in plan if spec.label in ("ddpg", "trpo")} == {"centralised"}
+
+
+def test_the_v1_suites_are_the_paper_and_generalisation_suites_on_task_v1() -> None:
+    from swarm_marl.benchmark.runs import plan_runs
+
+    paper, paper_v1 = builtin_suite("paper"), builtin_suite("paper_v1")
+    assert thaw(paper_v1.env)["task"] == "v1" and thaw(paper_v1.env)["n_robots"] == 100
+    assert len(paper_v1.seeds) == 5 and paper_v1.eval_episodes == paper.eval_episodes == 10
+    plan = plan_runs(paper_v1)
+    assert all(thaw(spec.train_options)["task"] == "v1" and thaw(spec.train_options)["preset"] == "v1" for spec in plan)
+    steps = {e.label: e.budget(paper_v1.train_options(e, paper_v1.train[0])) for e in paper_v1.algorithms}
+    assert steps == {"ddpg": 100_000, "trpo": 270_000, "td3_shared": 100_000, "ppo_shared": 270_000, "fixed_gains": 0,
+                     "static_search": 600_000, "random": 0, "ddpg_gamma0995": 100_000}
+    entries = {e.label: e for e in paper_v1.algorithms}
+    assert thaw(entries["ddpg_gamma0995"].hyperparameters) == {"gamma": 0.995}
+    assert thaw(entries["fixed_gains"].hyperparameters)["model_level"] is False
+    for label in ("ddpg", "trpo", "td3_shared", "ppo_shared"):  # the paper's hyperparameters, unchanged
+        assert thaw(entries[label].hyperparameters) == thaw({e.label: e for e in paper.algorithms}[label].hyperparameters)
+    # generalisation_v1 reuses paper_v1's N = 100 training: the same training keys, without the gamma row
+    general = plan_runs(builtin_suite("generalisation_v1"))
+    assert len(general) == 5 * 2 * 6 and builtin_suite("generalisation_v1").reuse_training_from == ("paper_v1",)
+    reusable = {spec.training_key for spec in plan if spec.label not in ("random", "ddpg_gamma0995")}
+    assert {spec.training_key for spec in general if spec.train == "n100"} == reusable

@@ -182,6 +182,8 @@ PARITY_CASES = [
     ("centralised", {"preset": "trpo", "divergence_factor": 1.02, "max_cycles": 250}, True),  # k = 0 drifts apart
     ("centralised", {"sensing_noise": 0.05, "heading_noise": 0.02}, True),  # the env path
     ("decentralised", {"sensing_noise": 0.05, "heading_noise": 0.02, "substeps": 2}, True),
+    ("centralised", {"task": "v1"}, True),
+    ("decentralised", {"task": "v1", "reward_mode": "local"}, False),
 ]
 
 
@@ -202,6 +204,9 @@ def test_batched_static_episodes_equal_the_env_episode_returns(setting: str, ext
         assert batched.mean_force[p] == pytest.approx(np.mean(result.trace["mean_force"][1:]), rel=1e-12)
         assert batched.lengths[p] == result.metrics["length"]
         assert batched.diverged[p] == bool(result.metrics["diverged"])
+        np.testing.assert_array_equal(batched.time_to_order[p], result.metrics["time_to_order"])
+    if extra.get("task") == "v1":
+        assert np.isfinite(batched.time_to_order).any() and np.isnan(batched.time_to_order).any()  # both branches
     if "divergence_factor" in extra:
         assert batched.diverged[2] and batched.lengths[2] < options["max_cycles"]  # the episode-end branch is covered
 

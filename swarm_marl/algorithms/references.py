@@ -1,9 +1,9 @@
 """Non-learning references: the rows every results table needs beside the learners.
 
 * :class:`FixedGains` ("fixed_gains"): the lab's hand-tuned gains k = 1, beta = 0.816, alpha = 0.181.
-  alpha lies outside both presets' bounds, so this runs at *model level*: its policy declares
-  ``env_overrides = {"action_bounds_override": gains}`` and always outputs the action 1, which maps
-  to exactly those gains.
+  alpha lies outside both of task v0's presets, so there this runs at *model level*: its policy
+  declares ``env_overrides = {"action_bounds_override": gains}`` and always outputs the action 1,
+  which maps to exactly those gains. Task v1's box holds them: ``model_level=False`` acts inside it.
 * :class:`StaticGainSearch` ("static_search"): the best constant normalised action within the env's
   bounds found by black-box search on training seeds (a coarse grid, then compass search), the
   "automated hand-tuning" a learner must beat to be worth it.
@@ -49,7 +49,7 @@ from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
-from swarm_marl.rollout import run_episode
+from swarm_marl.rollout import ORDER_THRESHOLD, run_episode
 
 #: Training episode seeds are drawn from [TRAINING_SEED_BASE, 2 * TRAINING_SEED_BASE).
 TRAINING_SEED_BASE = 2**31
@@ -288,13 +288,17 @@ class ConstantAction:
 
 @dataclass(frozen=True)
 class FixedGains:
-    """Fixed physical gains at model level; by default the lab's hand-tuned k = 1, beta = 0.816, alpha = 0.181.
+    """Fixed physical gains; by default the lab's hand-tuned k = 1, beta = 0.816, alpha = 0.181.
 
-    The gains need not lie inside the preset's bounds: the policy's ``env_overrides`` set the env's
-    ``action_bounds_override`` to the gains themselves and the policy always outputs the action
-    (1, 1, 1), so the env applies exactly these gains (no rounding: 1.0 * g == g). The reward's
-    mean-action term (TRPO preset) then sees mean(a) = 1; compare this row with in-bounds rows on
-    the force and polarisation metrics rather than on the return.
+    ``model_level=True`` (default): the gains need not lie inside the preset's bounds: the policy's
+    ``env_overrides`` set the env's ``action_bounds_override`` to the gains themselves and the
+    policy always outputs the action (1, 1, 1), so the env applies exactly these gains (no
+    rounding: 1.0 * g == g). The reward's mean-action term (TRPO preset) then sees mean(a) = 1;
+    compare this row with in-bounds rows on the force and polarisation metrics rather than on the
+    return. ``model_level=False``: the gains must lie inside the training env's box (as the
+    hand-tuned ones do in task v1's); the policy outputs the normalised action gains / bounds, in
+    float32 as every policy's output, so the applied gains equal these to float32 rounding, and the
+    env keeps its own bounds.
     """
 
     name: ClassVar[str] = "fixed_gains"
@@ -304,6 +308,9 @@ class FixedGains:
     """Physical (k, beta, alpha), each finite and >= 0."""
     record_episodes: bool = True
     """``train`` runs whole episodes for the budget to report a flat learning curve; False: none."""
+    model_level: bool = True
+    """True: set the env's action bounds to the gains (any gains); False: act within the env's own
+    bounds, which must contain the gains."""
 
     def __post_init__(self) -> None:
         _checked_setting(self.setting)
@@ -311,15 +318,25 @@ class FixedGains:
 
     @property
     def env_overrides(self) -> dict[str, Any]:
-        """The env options its policies need: action bounds equal to the gains."""
-        return {"action_bounds_override": self.gains}
+        """The env options its policies need: action bounds equal to the gains at model level, else none."""
+        return {"action_bounds_override": self.gains} if self.model_level else {}
+
+    def _action(self, config: AESFlockConfig) -> tuple[float, float, float]:
+        if self.model_level:
+            return (1.0, 1.0, 1.0)
+        bounds = config.action_bounds
+        inside = all((g == 0.0) or (0.0 < g <= b) for g, b in zip(self.gains, bounds))
+        if not inside:
+            raise ValueError(f"gains={self.gains!r} lie outside the env's action bounds {tuple(bounds.tolist())}: "
+                             "expected model_level=True for them")
+        return tuple(float(g / b) if b > 0.0 else 0.0 for g, b in zip(self.gains, bounds))
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
         _checked_budget(total_steps, seed)
         config, options = _training_env(env_factory, self.setting)
         policy = ConstantPolicy(
-            (1.0, 1.0, 1.0),
+            self._action(config),
             self.setting,
             algorithm=algorithm_spec(self),
             hyperparameters=dataclasses.asdict(self),
@@ -375,6 +392,9 @@ class StaticEpisodes:
     """(P,) polarisation after the last step."""
     diverged: np.ndarray
     """(P,) bool, True when the episode ended by divergence."""
+    time_to_order: np.ndarray
+    """(P,) control steps until psi stays >= ``ORDER_THRESHOLD`` to the episode's end, NaN if it
+    never does: :func:`swarm_marl.rollout.run_episode`'s metric."""
 
 
 def static_action_episodes(
@@ -413,7 +433,7 @@ def static_action_episodes(
         _batched_episodes(config, actions[start : start + max_batch], seeds[start : start + max_batch])
         for start in range(0, len(seeds), max_batch)
     ]
-    return StaticEpisodes(*(np.concatenate([part[i] for part in parts]) if parts else np.empty(0) for i in range(5)))
+    return StaticEpisodes(*(np.concatenate([part[i] for part in parts]) if parts else np.empty(0) for i in range(6)))
 
 
 def _env_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[int], setting: Setting) -> StaticEpisodes:
@@ -423,14 +443,15 @@ def _env_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[int],
         policy = ConstantPolicy(action, setting, algorithm="constant", hyperparameters={}, env_options=options)
         result = run_episode(policy, options, seed)
         rows.append((result.metrics["return"], result.metrics["length"], np.mean(result.trace["mean_force"][1:]),
-                     result.metrics["final_polarisation"], result.metrics["diverged"]))
-    columns = list(zip(*rows)) if rows else [()] * 5
+                     result.metrics["final_polarisation"], result.metrics["diverged"], result.metrics["time_to_order"]))
+    columns = list(zip(*rows)) if rows else [()] * 6
     return StaticEpisodes(
         returns=np.asarray(columns[0], dtype=np.float64),
         lengths=np.asarray(columns[1], dtype=np.int64),
         mean_force=np.asarray(columns[2], dtype=np.float64),
         final_polarisation=np.asarray(columns[3], dtype=np.float64),
         diverged=np.asarray(columns[4], dtype=bool),
+        time_to_order=np.asarray(columns[5], dtype=np.float64),
     )
 
 
@@ -446,6 +467,9 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
     lengths = np.zeros(pairs, dtype=np.int64)
     final_polarisation = np.zeros(pairs)
     diverged = np.zeros(pairs, dtype=bool)
+    # The last step whose psi is below the order threshold (0: the reset state, -1: none), as
+    # metrics.time_to_order reads the series of the reset state and every step.
+    last_below = np.where(swarms.summary()[:, 0] < ORDER_THRESHOLD, 0, -1)
     active = np.ones(pairs, dtype=bool)
     while active.any():
         outcome = swarms.step(actions, active, want_local_reward=local)
@@ -456,9 +480,12 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
         force_sum[active] += results["mean_force"][active]
         lengths[active] += 1
         final_polarisation[active] = results["polarisation"][active]
+        below = active & (results["polarisation"] < ORDER_THRESHOLD)
+        last_below[below] = lengths[below]
         diverged |= results["diverged"]
         active &= ~(results["terminated"] | results["truncated"])
-    return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged
+    time_to_order = np.where(last_below == lengths, np.nan, last_below + 1.0)
+    return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged, time_to_order
 
 
 # ------------------------------------------------------------------------ static gain search

@@ -614,6 +614,85 @@ BUILTIN_SUITES["generalisation"] = {
 }
 
 
+# Task v1 (see docs/tasks.md): one preset, "v1", for every algorithm, each with its paper
+# hyperparameters; the hand-tuned gains lie inside v1's box, so fixed_gains acts there without an
+# override; one static search (one box). DDPG's paper gamma = 0.99 looks about 100 steps ahead,
+# while ordering takes 120-160 steps at the best static gains: the gamma = 0.995 row measures that.
+def _paper_v1_algorithms(search_episodes: int) -> list[dict[str, Any]]:
+    preset = {"preset": "v1"}
+    return [
+        {"label": "ddpg", "spec": "ddpg", "episodes": 100, "env": preset},
+        {"label": "trpo", "spec": "trpo", "episodes": 270, "env": preset},
+        {"label": "td3_shared", "spec": "td3_shared", "episodes": 100, "env": preset},
+        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 270, "env": preset},
+        {
+            "label": "fixed_gains",
+            "spec": "fixed_gains",
+            "steps": 0,
+            "hyperparameters": {"setting": "decentralised", "model_level": False},
+            "env": preset,
+        },
+        {
+            "label": "static_search",
+            "spec": "static_search",
+            "episodes": search_episodes,
+            "hyperparameters": {"setting": "decentralised"},
+            "env": preset,
+        },
+        {"label": "random", "spec": "random", "steps": 0, "env": preset},
+    ]
+
+
+#: paper_v1 only: DDPG with a longer horizon (gamma 0.995 instead of the paper's 0.99).
+_DDPG_GAMMA_0995 = {
+    "label": "ddpg_gamma0995", "spec": "ddpg", "episodes": 100, "hyperparameters": {"gamma": 0.995},
+    "env": {"preset": "v1"},
+}
+
+BUILTIN_SUITES["paper_v1"] = {
+    "name": "paper_v1",
+    "description": (
+        "The paper suite on task v1 (reward -10 F_unit + 3 psi, gains a * (1, 100, 2)): N = 100, 1000-step "
+        "episodes; centralised DDPG (100 episodes) and TRPO (270), the decentralised shared-parameter TD3 and "
+        "PPO on those budgets, every one with its paper hyperparameters in the v1 preset; the hand-tuned gains "
+        "(inside v1's box, no override), the best static gains in the box (600 search episodes), random "
+        "actions; plus DDPG with gamma 0.995 (a longer horizon than ordering's 120-160 steps need); 5 seeds, "
+        "10 held-out evaluation episodes per policy."
+    ),
+    "seeds": [0, 1, 2, 3, 4],
+    "env": {"n_robots": 100, "max_cycles": 1000, "task": "v1"},
+    "algorithms": [*_paper_v1_algorithms(search_episodes=600), _DDPG_GAMMA_0995],
+    "train": [{"name": "n100", "env": {}}],
+    "scenarios": [{"name": "nominal", "env": {}}],
+    "eval_episodes": 10,
+    "snapshot_steps": [0, 500, 1000],
+}
+
+BUILTIN_SUITES["generalisation_v1"] = {
+    "name": "generalisation_v1",
+    "description": (
+        "The generalisation suite on task v1: train at N = 25 and N = 100 (paper_v1's algorithms and budgets, "
+        "without the random and gamma 0.995 rows); evaluate at N = 25, 100 and 400 and at the training N under "
+        "sensing noise (D_r = 0.05) and heading noise (D_theta = 0.02); centralised policies only where the "
+        "image has its training shape. The N = 100 training runs are paper_v1's, reused from results/paper_v1."
+    ),
+    "seeds": [0, 1, 2, 3, 4],
+    "env": {"max_cycles": 1000, "task": "v1"},
+    "algorithms": [entry for entry in _paper_v1_algorithms(search_episodes=600) if entry["label"] != "random"],
+    "train": [{"name": "n25", "env": {"n_robots": 25}}, {"name": "n100", "env": {"n_robots": 100}}],
+    "scenarios": [
+        {"name": "n25", "env": {"n_robots": 25}},
+        {"name": "n100", "env": {"n_robots": 100}},
+        {"name": "n400", "env": {"n_robots": 400}},
+        {"name": "sensing_noise", "env": {"sensing_noise": 0.05}},
+        {"name": "heading_noise", "env": {"heading_noise": 0.02}},
+    ],
+    "eval_episodes": 10,
+    "snapshot_steps": [0, 500, 1000],
+    "reuse_training_from": ["paper_v1"],
+}
+
+
 def builtin_suite(name: str) -> Suite:
     """A built-in suite, validated."""
     if name not in BUILTIN_SUITES:
