@@ -135,7 +135,7 @@ def main(argv: list[str] | None = None) -> None:
     plot(args.out / "landscape.png", betas, alphas, rows[: len(gains)])
     best = max(rows[: len(gains)], key=lambda row: row["mean_return"])
     meta = {
-        "command": "python benchmarks/v1_landscape.py " + " ".join(argv if argv is not None else sys.argv[1:]),
+        "command": " ".join(["python benchmarks/v1_landscape.py", *(argv if argv is not None else sys.argv[1:])]),
         "grid": {"k": 1.0, "beta": [0.0, 100.0], "alpha": [0.0, 2.0], "points_per_axis": args.points},
         "reset_seeds": seeds, "n_robots": args.n_robots, "max_cycles": config.max_cycles,
         "episodes": len(episodes.returns), "wall_seconds": round(seconds, 1),

@@ -9,9 +9,10 @@ import re
 import numpy as np
 import pytest
 
-from swarm_marl import aes_flock_v0
+from swarm_marl import aes_flock_v0, aes_flock_v1
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs import aes_flock, centralised
+from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.rollout import make_env
 from swarm_marl.tasks import TASKS
 
@@ -88,17 +89,21 @@ def test_centralised_env_header_matches_live_spaces():
 
 
 def test_action_table_matches_the_presets():
-    for preset_name, column in (("ddpg", 3), ("trpo", 4)):
-        env = aes_flock_v0.parallel_env(preset=preset_name)
-        rows = re.findall(r"^\| (\d)\s*\| (\w+)\s*\| (\[[^]]+\])\s*\| (\[[^]]+\])\s*\|$", aes_flock.__doc__, re.M)
-        assert [name for _, name, *_ in rows] == ["k", "beta", "alpha"]
-        highs = [ast.literal_eval(row[column - 1])[1] for row in rows]
+    rows = re.findall(r"^\| (\d)\s*\| (\w+)\s*\| (\[[^]]+\])\s*\| (\[[^]]+\])\s*\| (\[[^]]+\])\s*\|$", aes_flock.__doc__,
+                      re.MULTILINE)
+    assert [name for _, name, *_ in rows] == ["k", "beta", "alpha"]
+    for column, (task, preset) in enumerate((("v0", "ddpg"), ("v0", "trpo"), ("v1", "v1"))):
+        env = AESFlockEnv(task=task, preset=preset)
+        highs = [ast.literal_eval(row[2 + column])[1] for row in rows]
         np.testing.assert_array_equal(env.config.action_bounds, highs)
+    assert set(TASKS["v0"].presets) == {"ddpg", "trpo"} and set(TASKS["v1"].presets) == {"v1"}
 
 
 def test_versioned_name():
     assert aes_flock_v0.parallel_env().metadata["name"] == "aes_flock_v0"
-    assert "* v0:" in aes_flock.__doc__ and "* v0:" in centralised.__doc__
+    assert aes_flock_v1.parallel_env().metadata["name"] == "aes_flock_v1"
+    for doc in (aes_flock.__doc__, centralised.__doc__):
+        assert "* v0:" in doc and "* v1 (" in doc and "docs/tasks.md" in doc
 
 
 def info_table(doc: str) -> dict[str, tuple[str, str, str]]:
@@ -141,3 +146,14 @@ def test_info_table_lists_every_live_info_key_with_its_type_and_reset_value(sett
             assert reset_info[key] == ast.literal_eval(at_reset), key
     assert step_info["step"] == 1 and step_info["n_clipped_actions"] == (1 if setting == "centralised" else 16)
     assert step_info["mean_action_k"] == 1.0 and step_info["mean_gain_beta"] == 0.5 * env.config.action_bounds[1]
+
+
+def test_the_task_specification_names_every_task_and_preset_bounds() -> None:
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "tasks.md").read_text()
+    for task in TASKS.values():
+        assert f"`swarm_marl/tasks/{task.name}.py`" in text
+        for preset in task.presets.values():
+            bounds = "(" + ", ".join(f"{b:g}" for b in preset.action_bounds) + ")"
+            assert f'"{preset.name}"' in text and bounds in text, (task.name, preset.name, bounds)

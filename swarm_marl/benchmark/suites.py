@@ -617,7 +617,8 @@ BUILTIN_SUITES["generalisation"] = {
 # Task v1 (see docs/tasks.md): one preset, "v1", for every algorithm, each with its paper
 # hyperparameters; the hand-tuned gains lie inside v1's box, so fixed_gains acts there without an
 # override; one static search (one box). DDPG's paper gamma = 0.99 looks about 100 steps ahead,
-# while ordering takes 120-160 steps at the best static gains: the gamma = 0.995 row measures that.
+# while ordering takes about 110-150 steps at the best static gains (results/v1_landscape): the
+# gamma = 0.995 row measures what a longer horizon changes.
 def _paper_v1_algorithms(search_episodes: int) -> list[dict[str, Any]]:
     preset = {"preset": "v1"}
     return [
@@ -656,7 +657,7 @@ BUILTIN_SUITES["paper_v1"] = {
         "episodes; centralised DDPG (100 episodes) and TRPO (270), the decentralised shared-parameter TD3 and "
         "PPO on those budgets, every one with its paper hyperparameters in the v1 preset; the hand-tuned gains "
         "(inside v1's box, no override), the best static gains in the box (600 search episodes), random "
-        "actions; plus DDPG with gamma 0.995 (a longer horizon than ordering's 120-160 steps need); 5 seeds, "
+        "actions; plus DDPG with gamma 0.995 (ordering takes longer than gamma 0.99's ~100-step horizon); 5 seeds, "
         "10 held-out evaluation episodes per policy."
     ),
     "seeds": [0, 1, 2, 3, 4],

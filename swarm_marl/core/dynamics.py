@@ -1,7 +1,7 @@
 """AES dynamics as pure array functions, batch axis first: B swarms x N robots.
 
 The only implementation of the model's physics in swarm_marl; both environments call it, and the
-tests hold it to a per-robot loop written from ``aes-model.md``. Nothing here imports an RL API or
+tests hold it to a per-robot loop written from the specification (``docs/tasks.md``). Nothing here imports an RL API or
 a renderer. Randomness comes only from the ``np.random.Generator`` passed in.
 
 Shapes: positions (B, N, 2), headings (B, N), forces (B, N, 2), gains (B, N, 3) or anything that

@@ -1,7 +1,7 @@
 """
 # AES Flock (per-robot)
 
-| Import             | `from swarm_marl import aes_flock_v0`                      |
+| Import             | `from swarm_marl import aes_flock_v0` (or `aes_flock_v1`)   |
 |--------------------|------------------------------------------------------------|
 | Actions            | Continuous                                                 |
 | Parallel API       | Yes                                                        |
@@ -23,8 +23,9 @@ A swarm of N robots that move by the Active Elastic Sheet (AES) model: each robo
 linear springs to its lattice neighbours, always drives forward at speed v0 plus alpha times the
 force along its heading, and turns at beta times the force across it. Each robot is an agent that
 chooses its own gains (k, beta, alpha) every step from what it senses on board. The aim is a
-cohesive, aligned flock: low spring force, polarisation near 1. The model and every fixed detail
-are in ``shared/notes/aes-model.md`` (task version 0).
+cohesive, aligned flock: low spring force, polarisation near 1. ``aes_flock_v0`` is task v0 (the
+paper's reward), ``aes_flock_v1`` task v1; they differ in reward and presets only. The model, both
+tasks and every fixed detail are specified in ``docs/tasks.md``.
 
 ### Observation
 
@@ -53,11 +54,11 @@ Values are clipped into the bounds, which are generous enough for a swarm that h
 
 Box(0, 1, (3,), float32) per robot: normalised gains, multiplied by the preset's bounds
 
-| Index | Gain  | "ddpg" preset range | "trpo" preset range |
-|-------|-------|---------------------|---------------------|
-| 0     | k     | [0, 1]              | [0, 2]              |
-| 1     | beta  | [0, 4]              | [0, 5]              |
-| 2     | alpha | [0, 0.1]            | [0, 0.1]            |
+| Index | Gain  | v0 "ddpg" range | v0 "trpo" range | v1 "v1" range |
+|-------|-------|-----------------|-----------------|---------------|
+| 0     | k     | [0, 1]          | [0, 2]          | [0, 1]        |
+| 1     | beta  | [0, 4]          | [0, 5]          | [0, 100]      |
+| 2     | alpha | [0, 0.1]        | [0, 0.1]        | [0, 2]        |
 
 Float and int actions are accepted; finite values outside [0, 1] are clipped and each agent's info
 reports ``n_clipped_actions`` (the count of clipped components in the step, over all robots). A
@@ -67,14 +68,17 @@ step. A rejected ``step`` or ``reset`` leaves the env, and its generator, as it 
 
 ### Rewards
 
-``reward_mode="team"`` (default): every robot receives the centralised reward of the step,
+``reward_mode="team"`` (default): every robot receives the centralised reward of the step. Task v0:
 ``r = -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a)`` with F the mean spring-force magnitude
 at the gains just applied, psi the polarisation, F_prev the previous step's F and mean(a) the mean
-normalised action. "ddpg": w = (10, 3, 0.5, 0); "trpo": w = (3, 0.1, 0, 0.2).
+normalised action; "ddpg": w = (10, 3, 0.5, 0), "trpo": w = (3, 0.1, 0, 0.2). Task v1:
+``r = -10 F_unit + 3 psi`` with F_unit the mean force magnitude at unit stiffness, which no gain
+changes (so switching the springs off does not remove the penalty).
 
-``reward_mode="local"``: robot i receives the same formula on its own quantities,
+``reward_mode="local"``: robot i receives the same formula on its own quantities: v0
 ``r_i = -w_f |f_i| + w_psi psi_i + w_d (|f_i|_prev - |f_i|) + w_a mean(a_i)``, where f_i is its
-spring force at its gain k_i and psi_i is the polarisation of robot i and its bonded neighbours.
+spring force at its gain k_i; v1 ``r_i = -10 |f_i|_{k=1} + 3 psi_i``; psi_i is the polarisation of
+robot i and its bonded neighbours.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
 learner; only a swarm that has blown apart comes near that bound. No info value is NaN or inf
@@ -149,7 +153,7 @@ Keys marked v0 exist on task v0 only.
 | max_turn_rate     | None             | optional turn-rate limit                                  |
 | max_cycles        | 1000             | steps per episode                                         |
 | preset            | None             | the task's action bounds and reward weights: "ddpg" (the  |
-|                   |                  | v0 default) or "trpo" on v0; None: the task's default     |
+|                   |                  | v0 default) or "trpo" on v0, "v1" on v1; None: the default |
 | action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
@@ -157,7 +161,7 @@ Keys marked v0 exist on task v0 only.
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``. Later input checks
   (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
   dynamics, space or reward of valid input.
 * v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
@@ -165,6 +169,8 @@ Keys marked v0 exist on task v0 only.
   ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
   ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
   ``mean_action_*`` were added.
+* v1 (``aes_flock_v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi`` and the one
+  preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
 """
 
 from __future__ import annotations

@@ -1,7 +1,7 @@
 """
 # AES Flock, centralised (the paper's single-entity setup)
 
-| Import             | `gym.make("swarm_marl/AESFlock-v0", preset="ddpg")`        |
+| Import             | `gym.make("swarm_marl/AESFlock-v0")` (or `-v1`)            |
 |--------------------|------------------------------------------------------------|
 | Agents             | 1 (the whole swarm)                                        |
 | Action Shape       | (3,)                                                       |
@@ -16,6 +16,8 @@ The swarm of ``aes_flock_v0`` seen as one agent, as in "Learning to Flock with P
 the agent sees every robot's (x, y, theta) as a 10 x 10 x 3 image and chooses one set of gains
 (k, beta, alpha) for all robots each step. Same dynamics, metrics and reward as the per-robot env
 (both are adapters over one episode engine, :mod:`swarm_marl.envs._engine`, over :mod:`swarm_marl.core`).
+``swarm_marl/AESFlock-v0`` is task v0 (the paper's reward), ``swarm_marl/AESFlock-v1`` task v1; the
+model and both tasks are specified in ``docs/tasks.md``.
 
 ### Observation
 
@@ -30,15 +32,15 @@ clip to +-sqrt N never binds for finite states.
 ### Action
 
 Box(0, 1, (3,), float32): one normalised (k, beta, alpha) for every robot, times the preset's
-bounds, (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo". Float and int actions are accepted;
+bounds: on v0 (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo", on v1 (1, 100, 2). Float and int actions are accepted;
 finite values outside [0, 1] are clipped (count in ``info["n_clipped_actions"]``); NaN or inf
 raises ``ValueError``, bool, complex, string or object input ``TypeError``. A rejected ``step`` or
 ``reset`` leaves the env, and its generator, as it was.
 
 ### Reward
 
-"ddpg": ``r = -10 F + 3 psi + 0.5 (F_prev - F)``; "trpo": ``r = -3 F + 0.1 psi + 0.2 mean(a)``.
-F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
+Task v0, "ddpg": ``r = -10 F + 3 psi + 0.5 (F_prev - F)``; "trpo": ``r = -3 F + 0.1 psi + 0.2 mean(a)``.
+Task v1: ``r = -10 F_unit + 3 psi``, F_unit the same F at unit stiffness. F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
 (the paper's literal |sum_i f_i| is identically zero); psi the polarisation; F_prev the previous
 step's F (the reset state's F at unit stiffness before the first step); mean(a) the mean of the
 normalised action. ``info`` holds each weighted term (``reward_force``, ...) and their bounded
@@ -75,7 +77,7 @@ The same keyword options as ``aes_flock_v0`` (every field of
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``. Later input checks
   (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
   dynamics, space or reward of valid input.
 * v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
@@ -83,6 +85,8 @@ The same keyword options as ``aes_flock_v0`` (every field of
   ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
   ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
   ``mean_action_*`` were added.
+* v1 (``swarm_marl/AESFlock-v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi``
+  and the one preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
 """
 
 from __future__ import annotations
