@@ -8,7 +8,8 @@ keep it if its return is higher. It is small on purpose; it shows everything a p
   ``load_policy(path)`` (here a frozen dataclass, whose fields are its hyperparameters);
 * a policy with ``setting``, ``act(observations)`` and ``save(path)``, which writes ``policy.json``
   with ``swarm_marl.algorithms.save_policy_metadata`` so that ``swarm_marl.algorithms.load_policy``
-  can reload it in any process.
+  can reload it in any process (with ``trust_code=True``, or ``--trust-code`` on the command line,
+  until the package registers it as an entry point: a policy naming unregistered code is refused).
 
 Use it without installing anything::
 
@@ -131,7 +132,9 @@ def main() -> None:
     policy = algorithm.train(lambda: make_env("centralised", options), total_steps=20 * 200, seed=0)
     with tempfile.TemporaryDirectory() as directory:
         policy.save(directory)
-        reloaded = load_policy(directory)  # through policy.json, as a fresh process would
+        # Through policy.json, as a fresh process would. It names this file, not a registered or
+        # bundled algorithm, so loading needs trust_code=True: we wrote it a line above.
+        reloaded = load_policy(directory, trust_code=True)
         print(f"saved as {read_policy_metadata(directory).algorithm!r}; reloaded action {reloaded.act(np.zeros((1, 3, 5, 5)))[0]}")
     baseline = get_algorithm("constant", setting="centralised", record_episodes=False).train(
         lambda: make_env("centralised", options), total_steps=0, seed=0)

@@ -27,6 +27,9 @@ from swarm_marl.algorithms import (
     get_algorithm,
     list_algorithms,
     load_torch_state,
+    UntrustedCodeError,
+    is_trusted_spec,
+    load_policy,
     policy_env_options,
     read_policy_metadata,
     references,
@@ -217,10 +220,14 @@ def test_torch_state_round_trips_and_refuses_pickled_code(tmp_path: Path) -> Non
 FRESH_PROCESS = """
 import json, sys
 import numpy as np
-from swarm_marl.algorithms import load_policy
-out = {}
+from swarm_marl.algorithms import UntrustedCodeError, load_policy
+out = {"refused": []}
 for name, path in json.loads(sys.argv[1]).items():
-    policy = load_policy(path)
+    try:
+        policy = load_policy(path)
+    except UntrustedCodeError:  # code named only in policy.json: needs the caller's say-so
+        out["refused"].append(name)
+        policy = load_policy(path, trust_code=True)
     rows = 3
     obs = np.zeros((rows, 3, 3, 3)) if policy.setting == "centralised" else np.zeros((rows, 50))
     out[name] = {"type": type(policy).__name__, "setting": policy.setting, "actions": policy.act(obs).tolist(),
@@ -256,6 +263,7 @@ def test_saved_policies_reload_through_policy_json_in_a_fresh_process(tmp_path: 
         assert loaded[name]["setting"] == policy.setting
         assert loaded[name]["type"] == type(policy).__name__
         assert loaded[name]["actions"] == expected[name], name
+    assert sorted(loaded["refused"]) == ["hill_climb", "tiny"]  # the bundled ones load without trust_code
     assert loaded["fixed_gains"]["env_overrides"] == {"action_bounds_override": [1.0, 0.816, 0.181]}
     assert loaded["static_search"]["env_overrides"] == {}
     assert not loaded["torch_imported"], "loading reference policies must not import torch or SB3"
@@ -287,3 +295,68 @@ def test_the_example_is_importable_as_a_module_spec(monkeypatch: pytest.MonkeyPa
     assert isinstance(policy, Policy)
     actions = policy.act(np.zeros((5, 50)))
     assert actions.shape == (5, 3) and actions.dtype == np.float32 and ((actions >= 0) & (actions <= 1)).all()
+
+
+# --------------------------------------------------------------------- trust and env overrides
+def test_load_policy_refuses_code_named_only_in_policy_json_before_importing_it(tmp_path: Path) -> None:
+    marker = tmp_path / "ran.txt"
+    elsewhere = tmp_path / "elsewhere"
+    elsewhere.mkdir()
+    (elsewhere / "x.py").write_text(f"open({str(marker)!r}, 'w').write('imported')\nclass X: pass\n")
+    for spec in (f"{elsewhere / 'x.py'}:X", "elsewhere/x.py:X", "json:JSONDecoder", "swarm_marl/../x.py:X"):
+        policy_dir = tmp_path / "policy"
+        save_policy_metadata(policy_dir, algorithm=spec, setting="centralised", env_options={}, hyperparameters={})
+        with pytest.raises(UntrustedCodeError, match=r"names the algorithm .*trust_code=True") as caught:
+            load_policy(policy_dir)
+        assert "\n" not in str(caught.value) and str(policy_dir / METADATA_FILE) in str(caught.value)
+        assert not is_trusted_spec(spec)
+    assert not marker.exists()  # refused before the file's top-level code could run
+    # With the caller's say-so the file is imported (and here fails as an algorithm, after running).
+    save_policy_metadata(tmp_path / "policy", algorithm=f"{elsewhere / 'x.py'}:X", setting="centralised",
+                         env_options={}, hyperparameters={})
+    with pytest.raises(TypeError, match="not an algorithm"):
+        load_policy(tmp_path / "policy", trust_code=True)
+    assert marker.read_text() == "imported"
+    for spec in ("fixed_gains", "static_search", "swarm_marl.algorithms.references:FixedGains"):
+        assert is_trusted_spec(spec)
+
+
+def test_a_saved_policy_carries_only_the_env_overrides_its_algorithm_declares(tmp_path: Path) -> None:
+    assert getattr(references.FixedGains, "allowed_env_overrides") == ("action_bounds_override",)
+    assert not hasattr(references.ConstantAction, "allowed_env_overrides")  # plug-ins without it: none allowed
+    fixed = tmp_path / "fixed"
+    get_algorithm("fixed_gains", record_episodes=False).train(factory("centralised"), 0, 0).save(fixed)
+    assert load_policy(fixed).env_overrides == {"action_bounds_override": (1.0, 0.816, 0.181)}
+    state_file = fixed / "reference.json"
+    state = json.loads(state_file.read_text())
+    state["env_overrides"]["max_cycles"] = 1  # an edited policy file shortening its own evaluation
+    state_file.write_text(json.dumps(state))
+    with pytest.raises(ValueError, match=r"env_overrides \['max_cycles'\].*'fixed_gains'"):
+        load_policy(fixed)
+    constant = tmp_path / "constant"
+    get_algorithm("constant", record_episodes=False).train(factory("centralised"), 0, 0).save(constant)
+    state = json.loads((constant / "reference.json").read_text())
+    state["env_overrides"] = {"action_bounds_override": [5.0, 5.0, 5.0]}
+    (constant / "reference.json").write_text(json.dumps(state))
+    with pytest.raises(ValueError, match=r"env_overrides \['action_bounds_override'\].*'constant'"):
+        load_policy(constant)
+
+
+def test_load_torch_state_names_the_file_it_cannot_read(tmp_path: Path) -> None:
+    import pickle
+
+    import torch
+
+    good = save_torch_state(tmp_path / "weights.pt", {"w": torch.zeros(50, 50)})
+    data = good.read_bytes()
+    (tmp_path / "cut.pt").write_bytes(data[: len(data) // 2])
+    (tmp_path / "text.pt").write_text("not a tensor file\n" * 20)
+    (tmp_path / "empty.pt").write_bytes(b"")
+    for name in ("cut.pt", "text.pt", "empty.pt"):
+        with pytest.raises(ValueError, match=f"{tmp_path / name} is not a whole tensor file") as caught:
+            load_torch_state(tmp_path / name)
+        assert "\n" not in str(caught.value)
+    torch.save({"payload": TinyPolicy(0.5, "centralised", {})}, tmp_path / "evil.pt")
+    with pytest.raises(pickle.UnpicklingError, match="evil.pt holds objects that weights_only loading refuses") as caught:
+        load_torch_state(tmp_path / "evil.pt")
+    assert "\n" not in str(caught.value)

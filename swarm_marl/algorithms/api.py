@@ -88,7 +88,17 @@ class Policy(Protocol):
 
 @runtime_checkable
 class Algorithm(Protocol):
-    """A training algorithm. Instances hold their hyperparameters; ``train`` may be called again."""
+    """A training algorithm. Instances hold their hyperparameters; ``train`` may be called again.
+
+    Optional attribute, read with ``getattr`` (so it is not part of the checked protocol):
+
+    * ``allowed_env_overrides``: the env options (:class:`swarm_marl.config.AESFlockConfig` field
+      names) that this algorithm's policies may carry in an ``env_overrides`` mapping, applied on top
+      of the evaluation env's options (:func:`swarm_marl.algorithms.policy_env_options`). Empty when
+      absent: the evaluation env is the scenario's, and ``load_policy`` refuses a saved policy
+      carrying any other option, naming it. Only ``fixed_gains`` declares one
+      (``action_bounds_override``, to act at model level).
+    """
 
     name: str
     setting: Setting

@@ -206,9 +206,30 @@ def load_torch_state(file: str | Path, map_location: str = "cpu") -> dict[str, A
     tampered file raises ``pickle.UnpicklingError`` instead of running code. (SB3 ``.zip`` files are
     not loaded through here: they are pickles and must come from trusted sources.)
     """
+    import pickle
+
     import torch
 
-    state = torch.load(Path(file), map_location=map_location, weights_only=True)
+    file = Path(file)
+    if not file.is_file():
+        raise FileNotFoundError(f"{file} does not exist")
+    try:
+        state = torch.load(file, map_location=map_location, weights_only=True)
+    except pickle.UnpicklingError as error:
+        # torch's message is a page of advice; the reason is the sentence after "WeightsUnpickler error:".
+        text = str(error)
+        detail = text.partition("WeightsUnpickler error:")[2].strip().split("\n\n")[0] or text.strip()
+        detail = " ".join(detail.split()).split(". ")[0].rstrip(".")
+        if "Unsupported global" in detail:
+            raise pickle.UnpicklingError(
+                f"{file} holds objects that weights_only loading refuses (unpickling them could run code): {detail}"
+            ) from None
+        raise ValueError(f"{file} is not a whole tensor file written by save_torch_state ({detail})") from None
+    except Exception as error:  # noqa: BLE001 - torch reports a cut-short or foreign file as OSError, KeyError, EOFError, ...
+        first = str(error).strip().splitlines()[0] if str(error).strip() else "unexpected end of file"
+        raise ValueError(
+            f"{file} is not a whole tensor file written by save_torch_state ({type(error).__name__}: {first})"
+        ) from None
     if not isinstance(state, dict):
         raise ValueError(f"{file} holds a {type(state).__name__}, expected a dict written by save_torch_state")  # noqa: TRY004
     return state

@@ -298,6 +298,8 @@ class FixedGains:
     """
 
     name: ClassVar[str] = "fixed_gains"
+    allowed_env_overrides: ClassVar[tuple[str, ...]] = ("action_bounds_override",)
+    """The only env option its policies may carry in ``env_overrides`` (see the Algorithm protocol)."""
     setting: Setting = "centralised"
     """"centralised" or "decentralised" (every robot gets the same gains)."""
     gains: tuple[float, float, float] = HAND_TUNED_GAINS

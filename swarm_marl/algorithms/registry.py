@@ -13,8 +13,15 @@ An algorithm spec is one of
 
 The named object must be a class whose instances satisfy :class:`~swarm_marl.algorithms.api.Algorithm`;
 it is checked before it is instantiated (it must define ``train`` and ``load_policy``) and after
-(``name`` a non-empty string, ``setting`` one of ``SETTINGS``). Resolving a spec imports code, so
-specs, and the policy directories whose ``policy.json`` names one, must come from trusted sources.
+(``name`` a non-empty string, ``setting`` one of ``SETTINGS``).
+
+Trust: resolving a spec imports code (its module's top-level code runs). A spec that the user names
+directly (a Python call, a command-line argument, the suite file given to ``swarm-marl bench``) is
+trusted for that command. A spec found only inside a saved policy's ``policy.json`` is trusted by
+:func:`load_policy` only when it names a registered entry point or an algorithm bundled with
+swarm_marl (:func:`is_trusted_spec`); any other module or file is refused with
+:class:`UntrustedCodeError` unless the caller passes ``trust_code=True`` (the convention of
+``trust_remote_code`` in the Hugging Face libraries).
 """
 
 from __future__ import annotations
@@ -24,6 +31,7 @@ import importlib
 import importlib.util
 import inspect
 import sys
+from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
@@ -38,6 +46,11 @@ _FILE_MODULE_PREFIX = "_swarm_marl_plugin_"
 
 class UnknownAlgorithmError(LookupError):
     """A spec that names no registered algorithm and is not a "module:Name" string."""
+
+
+class UntrustedCodeError(RuntimeError):
+    """A saved policy names code that is neither registered nor bundled, and the caller did not
+    pass ``trust_code=True``."""
 
 
 def _entry_points() -> dict[str, list[EntryPoint]]:
@@ -195,20 +208,59 @@ def algorithm_spec(algorithm: type | object) -> str:
     return target
 
 
-def load_policy(path: str | Path) -> Policy:
+def is_trusted_spec(spec: str) -> bool:
+    """Whether a spec read from a file may be imported without the user's say-so: an entry-point
+    name (an installed distribution registered it), a "module:Name" of swarm_marl's own package, or
+    exactly the target of a registered entry point. Files and other modules are not. Imports nothing."""
+    if ":" not in spec:
+        return True
+    module_part = spec.rpartition(":")[0]
+    if all(part.isidentifier() for part in module_part.split(".")) and module_part.split(".")[0] == "swarm_marl":
+        return True
+    target = spec.replace(" ", "")
+    return any(point.value.replace(" ", "") == target for points in _entry_points().values() for point in points)
+
+
+def check_env_overrides(algorithm: Any, policy: Any, where: str | Path) -> None:
+    """Refuse a policy whose ``env_overrides`` hold an option that its algorithm does not declare
+    in ``allowed_env_overrides`` (none by default): the evaluation env is the scenario's."""
+    carried = getattr(policy, "env_overrides", None) or {}
+    if not isinstance(carried, Mapping):
+        raise TypeError(f"policy at {where}: env_overrides={carried!r} is invalid: expected a mapping of env options")
+    allowed = sorted(getattr(algorithm, "allowed_env_overrides", ()) or ())
+    refused = sorted(set(carried) - set(allowed))
+    if refused:
+        raise ValueError(
+            f"policy at {where} carries env_overrides {refused}, which its algorithm {algorithm.name!r} does not "
+            f"declare (allowed_env_overrides: {allowed}): the evaluation env is the scenario's"
+        )
+
+
+def load_policy(path: str | Path, *, trust_code: bool = False) -> Policy:
     """Load a saved policy directory in any process: read ``policy.json``, rebuild, dispatch.
 
     The algorithm named in the file is rebuilt with ``get_algorithm(algorithm, **hyperparameters)``
-    and its ``load_policy(path)`` does the rest. This imports the named module: load only policy
-    directories from trusted sources (see :mod:`swarm_marl.algorithms.policy_io`).
+    and its ``load_policy(path)`` does the rest. That imports the named module, so a name that is
+    neither a registered entry point nor bundled with swarm_marl (:func:`is_trusted_spec`) raises
+    :class:`UntrustedCodeError` before anything is imported, unless ``trust_code=True``: pass it
+    only for policy directories from a source you trust (see :mod:`swarm_marl.algorithms.policy_io`
+    on pickles). The loaded policy's ``env_overrides`` must be ones its algorithm declares
+    (:func:`check_env_overrides`).
     """
-    from swarm_marl.algorithms.policy_io import read_policy_metadata
+    from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
 
     metadata = read_policy_metadata(path)
+    if not trust_code and not is_trusted_spec(metadata.algorithm):
+        raise UntrustedCodeError(
+            f"{Path(path) / METADATA_FILE} names the algorithm {metadata.algorithm!r}, which is neither a registered "
+            "entry point nor bundled with swarm_marl; loading it would run that code: pass trust_code=True "
+            "(--trust-code) if you trust where this policy came from"
+        )
     algorithm = get_algorithm(metadata.algorithm, **metadata.hyperparameters)
     policy = algorithm.load_policy(path)
     if not isinstance(policy, Policy):
         raise TypeError(f"{metadata.algorithm}.load_policy returned a {type(policy).__name__}, which is not a Policy")
     if policy.setting != metadata.setting:
         raise ValueError(f"policy at {path} declares setting {metadata.setting!r} but loaded as {policy.setting!r}")
+    check_env_overrides(algorithm, policy, path)
     return policy
