@@ -9,12 +9,29 @@ from __future__ import annotations
 
 import contextlib
 import os
+import re
 import secrets
 from collections.abc import Iterator
 from pathlib import Path
 from typing import IO, Any
 
 TMP_SUFFIX = ".tmp"
+#: The temporary names this package creates, and only those: ".<name>.<12 hex digits>.tmp" (files,
+#: :func:`temporary_name`) and ".<name>.<pid>.tmp" / ".<name>.old.<pid>.tmp" (folders,
+#: :func:`staging_name`). Clean-up removes nothing else, so a stranger's ".editor.tmp" survives.
+_OWN_TEMPORARY = re.compile(r"\..+\.(?:[0-9a-f]{12}|(?:old\.)?[0-9]+)" + re.escape(TMP_SUFFIX))
+
+
+def is_own_temporary(name: str) -> bool:
+    """Whether ``name`` (a file or folder name, no path) follows this package's temporary naming."""
+    return _OWN_TEMPORARY.fullmatch(name) is not None
+
+
+def staging_name(path: Path, old: bool = False) -> Path:
+    """The temporary folder beside ``path`` that this process builds it in (".<name>.<pid>.tmp"), or
+    moves the previous ``path`` aside to before replacing it (``old``: ".<name>.old.<pid>.tmp")."""
+    tag = "old." if old else ""
+    return path.parent / f".{path.name}.{tag}{os.getpid()}{TMP_SUFFIX}"
 
 
 def fsync_dir(path: str | Path) -> None:
@@ -66,9 +83,11 @@ def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as error:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
+        if isinstance(error, OSError) and error.errno is not None and error.filename is None:
+            error.filename = str(path)  # a failed write (disk full) names no file by itself
         raise
     fsync_dir(path.parent)
 

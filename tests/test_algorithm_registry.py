@@ -22,14 +22,14 @@ from swarm_marl.algorithms import (
     Algorithm,
     Policy,
     UnknownAlgorithmError,
+    UntrustedCodeError,
     algorithm_spec,
     env_options_of,
     get_algorithm,
-    list_algorithms,
-    load_torch_state,
-    UntrustedCodeError,
     is_trusted_spec,
+    list_algorithms,
     load_policy,
+    load_torch_state,
     policy_env_options,
     read_policy_metadata,
     references,
@@ -322,7 +322,7 @@ def test_load_policy_refuses_code_named_only_in_policy_json_before_importing_it(
 
 
 def test_a_saved_policy_carries_only_the_env_overrides_its_algorithm_declares(tmp_path: Path) -> None:
-    assert getattr(references.FixedGains, "allowed_env_overrides") == ("action_bounds_override",)
+    assert references.FixedGains.allowed_env_overrides == ("action_bounds_override",)
     assert not hasattr(references.ConstantAction, "allowed_env_overrides")  # plug-ins without it: none allowed
     fixed = tmp_path / "fixed"
     get_algorithm("fixed_gains", record_episodes=False).train(factory("centralised"), 0, 0).save(fixed)

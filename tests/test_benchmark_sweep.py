@@ -25,7 +25,7 @@ from scipy import stats
 from swarm_marl.benchmark import RAW_COLUMNS, run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import main
 from swarm_marl.benchmark.report import AGGREGATE_COLUMNS, SUMMARY_COLUMNS
-from swarm_marl.benchmark.runs import CURVE_COLUMNS, RUN_FILE
+from swarm_marl.benchmark.runs import CURVE_COLUMNS, RUN_DIR_NAME, RUN_FILE
 from swarm_marl.rollout import EPISODE_METRICS
 
 PLUGIN = '''
@@ -174,9 +174,9 @@ def expected_raw_rows(data: dict[str, Any]) -> int:
 
 
 def finished_records(root: Path) -> dict[str, bytes]:
-    """run.json of every finished run folder (not of a staging folder a kill left behind)."""
+    """run.json of every run folder (not of a staging folder a kill left behind, nor a damaged one set aside)."""
     files = sorted(root.glob(f"runs/*/*/*/{RUN_FILE}"))
-    return {str(p.parent.relative_to(root)): p.read_bytes() for p in files if not p.parent.name.startswith(".")}
+    return {str(p.parent.relative_to(root)): p.read_bytes() for p in files if RUN_DIR_NAME.fullmatch(p.parent.name)}
 
 
 def assert_complete_files(root: Path) -> None:
@@ -287,7 +287,9 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
     assert (root / "summary.csv").read_text() == summary_text
     out = tmp_path / "eval.csv"
     policy = root / "runs" / "plugin0" / "default" / "seed_1" / "policy"
-    assert main(["eval", str(policy), "--episodes", "2", "--out", str(out), "--env", "n_robots=16"]) == 0
+    command = ["eval", str(policy), "--episodes", "2", "--out", str(out), "--env", "n_robots=16"]
+    assert main(command) == 2 and not out.exists()  # its policy.json names an unregistered module
+    assert main([*command, "--trust-code"]) == 0
     evaluated = pd.read_csv(out).set_index(["episode", "metric"])["value"]
     mine = raw[(raw.algorithm == "plugin0") & (raw.seed == 1) & (raw.scenario == "n16")].set_index(
         ["episode", "metric"]

@@ -9,8 +9,14 @@ Subcommands:
 * ``render``: write a GIF or MP4 of one episode of a saved policy or of an algorithm's policy
   (fixed gains by default).
 
-Exit status: 0 on success, 1 when a run failed (the others are kept; rerun to retry), 2 for a usage
-or configuration error.
+Exit status: 0 on success; 1 when a run failed (the others are kept; rerun to retry), when
+``report`` found damaged runs (it then writes nothing), or for a file system error (disk full, a
+read-only folder); 2 for a usage or configuration error. Errors are one line naming the file or
+option (``SWARM_MARL_TRACEBACK=1`` shows the traceback).
+
+Trust: ``eval`` and ``render`` import the algorithm a saved policy's ``policy.json`` names only when
+it is a registered entry point or bundled with swarm_marl; other code needs ``--trust-code`` (see
+:func:`swarm_marl.algorithms.load_policy`).
 """
 
 from __future__ import annotations
@@ -18,6 +24,7 @@ from __future__ import annotations
 import argparse
 import functools
 import os
+import pickle
 import sys
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,6 +41,12 @@ examples:
   swarm-marl eval results/quick/runs/ppo_shared/n16/seed_0/policy --env n_robots=36
   swarm-marl render --algorithm fixed_gains -o hand_tuned.gif
 """
+
+
+TRUST_HELP = (
+    "import the algorithm the policy's policy.json names even when it is neither a registered entry point "
+    "nor bundled with swarm_marl (that runs its code: only for policies from a source you trust)"
+)
 
 
 def _assignments(values: Sequence[str] | None) -> list[tuple[str, Any]]:
@@ -53,19 +66,35 @@ def _only(values: Sequence[str] | None) -> dict[str, list[str]]:
 
 
 def _int_list(text: str) -> list[int]:
+    parts = [part.strip() for part in text.split(",")]
     try:
-        return [int(part) for part in text.split(",") if part.strip()]
+        if not all(parts):
+            raise ValueError(text)
+        return [int(part) for part in parts]
     except ValueError:
         raise argparse.ArgumentTypeError(
             f"{text!r} is invalid: expected comma-separated integers, e.g. 0,1,2"
         ) from None
 
 
+def _int_at_least(low: int) -> Any:
+    def parse(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            value = low - 1
+        if value < low:
+            raise argparse.ArgumentTypeError(f"{text!r} is invalid: expected an integer >= {low}")
+        return value
+
+    return parse
+
+
 # ----------------------------------------------------------------------------- bench
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_marl.benchmark.runs import find_trained_runs, plan_runs, run_status, select_runs
+    from swarm_marl.benchmark.runs import find_trained_runs, plan_runs, run_status
     from swarm_marl.benchmark.suites import BUILTIN_SUITES, load_suite
-    from swarm_marl.benchmark.sweep import run_sweep
+    from swarm_marl.benchmark.sweep import folder_suite, results_folder, run_sweep, selected_runs
 
     if args.list:
         for name, data in BUILTIN_SUITES.items():
@@ -74,20 +103,21 @@ def _bench(args: argparse.Namespace) -> int:
     if args.suite is None:
         raise ValueError("bench needs a SUITE: a built-in name (quick, paper, generalisation) or a .toml/.yaml file")
     overrides = _assignments(args.set)
-    if args.seeds is not None:
-        overrides.append(("seeds", args.seeds))
     if args.eval_episodes is not None:
         overrides.append(("eval_episodes", args.eval_episodes))
     suite = load_suite(args.suite, overrides)
     only = _only(args.only)
     if args.dry_run:
-        root = Path(args.results) / (args.name or suite.name)
+        root = results_folder(args.results, suite, args.name)
+        suite = folder_suite(root, suite, args.seeds)
         plan = plan_runs(suite)
-        selected = {spec.run_id for spec in select_runs(plan, only)}
+        selected = {spec.run_id for spec in selected_runs(plan, only, args.seeds)}
         lent = find_trained_runs(Path(args.results), suite.reuse_training_from, exclude=root)
         for spec in plan:
             state = run_status(root, spec)
             mark = "" if spec.run_id in selected else "  (not selected)"
+            if state == "damaged":
+                mark += "  (bench moves it aside and runs it again)"
             if state != "finished" and spec.training_key in lent:
                 mark += f"  (trained policy from {lent[spec.training_key]})"
             print(f"{state:8s} {spec.run_id:48s} {spec.setting:13s} {spec.total_steps:>9d} env steps{mark}")
@@ -101,6 +131,7 @@ def _bench(args: argparse.Namespace) -> int:
         ray_address=args.ray_address,
         force=args.force,
         only=only,
+        seeds=args.seeds,
         max_runs=args.max_runs,
         quiet=args.quiet,
         report=not args.no_report,
@@ -131,20 +162,21 @@ def _eval(args: argparse.Namespace) -> int:
 
     policy_dir = Path(args.policy)
     metadata = read_policy_metadata(policy_dir)
-    policy = load_policy(policy_dir)
+    loader = functools.partial(load_policy, policy_dir, trust_code=args.trust_code)
+    policy = loader()
     train_options = {**metadata.env_options, **dict(_assignments(args.train_env))}
     scenarios: list[tuple[str, dict[str, Any]]]
     episodes, base = args.episodes, args.eval_seed_base
     if args.suite is not None:
         suite = load_suite(args.suite)
         scenarios = [(s.name, {**train_options, **thaw(s.env)}) for s in suite.scenarios]
-        episodes = episodes or suite.eval_episodes
+        episodes = suite.eval_episodes if episodes is None else episodes
         base = suite.eval_seed_base if base is None else base
     else:
         scenarios = [("eval", dict(train_options))]
     env = dict(_assignments(args.env))
     scenarios = [(name, {**options, **env}) for name, options in scenarios]
-    episodes = episodes or 10
+    episodes = 10 if episodes is None else episodes
     base = 1_000_000 if base is None else base
     seeds = evaluation_seeds(base, episodes)
     record = read_run_file(policy_dir.parent) if (policy_dir.parent / RUN_FILE).is_file() else None
@@ -156,7 +188,7 @@ def _eval(args: argparse.Namespace) -> int:
         if reason is not None:
             print(f"{name}: {reason}", file=sys.stderr)
             continue
-        evaluation = evaluate_policy(functools.partial(load_policy, policy_dir), options, seeds)
+        evaluation = evaluate_policy(loader, options, seeds)
         for episode, (seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
             for metric in EPISODE_METRICS:
                 rows.append((metadata.algorithm, policy.setting, name, episode, seed, metric, metrics[metric]))
@@ -182,11 +214,15 @@ def _eval(args: argparse.Namespace) -> int:
 
 # ----------------------------------------------------------------------------- report
 def _report(args: argparse.Namespace) -> int:
-    from swarm_marl.benchmark.report import build_report
+    from swarm_marl.benchmark.report import DamagedRunsError, build_report
 
     target = Path(args.target)
     root = target if (target / "manifest.json").is_file() else Path(args.results) / args.target
-    build_report(root, quiet=args.quiet, plots=not args.no_plots, lock=True)
+    try:
+        build_report(root, quiet=args.quiet, plots=not args.no_plots, lock=True)
+    except DamagedRunsError as error:
+        print(f"swarm-marl report: error: {error}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -200,7 +236,7 @@ def _render(args: argparse.Namespace) -> int:
     if args.policy is not None:
         if args.algorithm is not None:
             raise ValueError("render takes a POLICY_DIR or --algorithm, not both")
-        policy = load_policy(args.policy)
+        policy = load_policy(args.policy, trust_code=args.trust_code)
         options = {**read_policy_metadata(args.policy).env_options, **env}
         what = str(args.policy)
     else:
@@ -260,7 +296,9 @@ def build_parser() -> argparse.ArgumentParser:
         default="results",
         help="folder of all results (default: results); the suite writes <results>/<name>/",
     )
-    bench.add_argument("--name", help="output folder name under --results (default: the suite's name)")
+    bench.add_argument(
+        "--name", help="output folder name under --results (default: the suite's name; one folder, not a path)"
+    )
     bench.add_argument(
         "--set",
         action="append",
@@ -268,8 +306,15 @@ def build_parser() -> argparse.ArgumentParser:
         help="override a suite key (dotted path, TOML value): eval_episodes=3, env.max_cycles=200, "
         "algorithms.ddpg.episodes=5, scenarios.noisy.env.sensing_noise=0.1; repeatable",
     )
-    bench.add_argument("--seeds", type=_int_list, help="training seeds, e.g. 0,1,2 (replaces the suite's)")
-    bench.add_argument("--eval-episodes", type=int, help="evaluation episodes per policy and scenario")
+    bench.add_argument(
+        "--seeds",
+        type=_int_list,
+        help="execute only these training seeds, e.g. 0,1,2 (added to the suite's where it lacks them); "
+        "the report still covers every finished run",
+    )
+    bench.add_argument(
+        "--eval-episodes", type=_int_at_least(1), help="evaluation episodes per policy and scenario"
+    )
     bench.add_argument(
         "--only",
         action="append",
@@ -278,16 +323,20 @@ def build_parser() -> argparse.ArgumentParser:
         "the report still covers every finished run",
     )
     bench.add_argument(
-        "--max-runs", type=int, help="execute at most this many unfinished runs, then stop (resume later)"
+        "--max-runs",
+        type=_int_at_least(0),
+        help="execute at most this many unfinished runs, then stop (resume later)",
     )
-    bench.add_argument("--jobs", "-j", type=int, default=1, help="runs in parallel (processes or Ray CPUs; default 1)")
+    bench.add_argument("--jobs", "-j", type=_int_at_least(1), default=1, help="runs in parallel (processes or Ray CPUs; default 1)")
     bench.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes (default) or Ray tasks")
     bench.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local Ray)")
     bench.add_argument("--force", action="store_true", help="rerun selected runs even if they finished")
     bench.add_argument("--quiet", "-q", action="store_true", help="no progress bars or messages (for logs and CI)")
     bench.add_argument("--no-report", action="store_true", help="do not rebuild tables and plots after the runs")
     bench.add_argument(
-        "--dry-run", action="store_true", help="print the runs and their status (finished, pending, stale), run nothing"
+        "--dry-run",
+        action="store_true",
+        help="print the runs and their status (finished, pending, stale, damaged), run nothing",
     )
     bench.set_defaults(handler=_bench, command=None)
 
@@ -297,7 +346,7 @@ def build_parser() -> argparse.ArgumentParser:
         description=(
             "Evaluate a saved policy directory (policy.json + weights) on held-out seeds: by default in the env it "
             "was trained in (policy.json's env_options), or on every scenario of --suite, with --env overrides. "
-            "Prints the mean of each episode metric with a 95%% t-interval across episodes."
+            "Prints the mean of each episode metric with a 95% t-interval across episodes."
         ),
     )
     evaluate.add_argument("policy", help="saved policy directory")
@@ -311,9 +360,14 @@ def build_parser() -> argparse.ArgumentParser:
         metavar="KEY=VALUE",
         help="correct the recorded training env options (used for the applicability check)",
     )
-    evaluate.add_argument("--episodes", type=int, help="evaluation episodes per scenario (default 10, or the suite's)")
-    evaluate.add_argument("--eval-seed-base", type=int, help="first evaluation seed (default 1000000, or the suite's)")
+    evaluate.add_argument(
+        "--episodes", type=_int_at_least(1), help="evaluation episodes per scenario (default 10, or the suite's)"
+    )
+    evaluate.add_argument(
+        "--eval-seed-base", type=_int_at_least(0), help="first evaluation seed (default 1000000, or the suite's)"
+    )
     evaluate.add_argument("--out", help="write the per-episode rows (long CSV) here")
+    evaluate.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     evaluate.set_defaults(handler=_eval)
 
     report = commands.add_parser(
@@ -341,11 +395,12 @@ def build_parser() -> argparse.ArgumentParser:
     )
     render.add_argument("policy", nargs="?", help="saved policy directory (omit to use --algorithm)")
     render.add_argument("--algorithm", help="algorithm spec whose policy to render (default fixed_gains)")
+    render.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     render.add_argument(
         "--hp", action="append", metavar="KEY=VALUE", help='hyperparameter of --algorithm, e.g. setting="decentralised"'
     )
     render.add_argument(
-        "--train-steps", type=int, default=0, help="train --algorithm for this many env steps first (default 0)"
+        "--train-steps", type=_int_at_least(0), default=0, help="train --algorithm for this many env steps first (default 0)"
     )
     render.add_argument("--train-seed", type=int, default=0, help="seed of that training (default 0)")
     render.add_argument(
@@ -357,12 +412,21 @@ def build_parser() -> argparse.ArgumentParser:
         default=1_000_000,
         help="reset seed of the episode (default 1000000, the first evaluation seed)",
     )
-    render.add_argument("--every", type=int, default=5, help="draw one frame every this many steps (default 5)")
-    render.add_argument("--fps", type=int, default=20, help="frames per second (default 20)")
+    render.add_argument("--every", type=_int_at_least(1), default=5, help="draw one frame every this many steps (default 5)")
+    render.add_argument("--fps", type=_int_at_least(1), default=20, help="frames per second (default 20)")
     render.add_argument("--out", "-o", default="episode.gif", help="output .gif or .mp4 (default episode.gif)")
     render.add_argument("--quiet", "-q", action="store_true")
     render.set_defaults(handler=_render)
     return parser
+
+
+def _one_line_error(command: str, error: BaseException, status: int) -> int:
+    if os.environ.get("SWARM_MARL_TRACEBACK"):
+        raise error
+    text = " ".join(str(error).split()) or type(error).__name__
+    print(f"swarm-marl {command}: error: {text}", file=sys.stderr)
+    print("(set SWARM_MARL_TRACEBACK=1 for the traceback)", file=sys.stderr)
+    return status
 
 
 def main(argv: Sequence[str] | None = None) -> int:
@@ -377,14 +441,21 @@ def main(argv: Sequence[str] | None = None) -> int:
         # torch on one thread, as in the sweep's runs: several times faster for these small nets.
         with single_thread():
             return int(args.handler(args))
-    except (ValueError, TypeError, LookupError, FileNotFoundError, ImportError, RuntimeError) as error:
-        # Configuration mistakes (unknown suite key, bad option, unknown algorithm, busy folder) read
-        # best as one line; SWARM_MARL_TRACEBACK=1 shows where they came from.
-        if os.environ.get("SWARM_MARL_TRACEBACK"):
-            raise
-        print(f"swarm-marl {args.command_name}: error: {error}", file=sys.stderr)
-        print("(set SWARM_MARL_TRACEBACK=1 for the traceback)", file=sys.stderr)
-        return 2
+    except (
+        ValueError,
+        TypeError,
+        LookupError,
+        FileNotFoundError,
+        ImportError,
+        RuntimeError,
+        pickle.UnpicklingError,
+    ) as error:
+        # Configuration mistakes (unknown suite key, bad option, unknown algorithm, busy folder,
+        # unreadable policy files) read best as one line; SWARM_MARL_TRACEBACK=1 shows where they came from.
+        return _one_line_error(args.command_name, error, 2)
+    except OSError as error:
+        # The file system refused (disk full, read-only folder): strerror and file name say it all.
+        return _one_line_error(args.command_name, error, 1)
     except KeyboardInterrupt:
         print("swarm-marl: interrupted; finished runs are kept, rerun to resume", file=sys.stderr)
         return 130

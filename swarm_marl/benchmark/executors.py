@@ -8,7 +8,9 @@ shared file system: outcomes, saved policies included, travel back to the driver
 * ``"local"`` with ``jobs=1``: in this process, one run after another.
 * ``"local"`` with ``jobs > 1``: a ``ProcessPoolExecutor`` of ``jobs`` spawned processes, one run
   each at a time, torch on one thread in each (two 1-thread runs side by side were measured to give
-  about twice the throughput of one 2-thread run on 2 cores).
+  about twice the throughput of one 2-thread run on 2 cores). Each worker watches its parent and
+  exits when the driver dies, SIGKILL included (:func:`_exit_with_parent`), so no worker (nor the
+  multiprocessing resource tracker, which ends with its last client) outlives a killed sweep.
 * ``"ray"``: each run is a Ray task with ``num_cpus=1`` on the cluster at ``ray_address`` (or a
   Ray instance already initialised in this process, or a local one started with ``jobs`` CPUs).
   Ray is an optional dependency, imported only here.
@@ -20,6 +22,7 @@ import multiprocessing
 import os
 import queue as queue_module
 import threading
+import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
@@ -37,8 +40,26 @@ OnOutcome = Callable[[RunSpec, RunOutcome], None]
 _WORKER_QUEUE: Any = None
 
 
-def _init_worker(progress_queue: Any) -> None:
+#: How often (seconds) a worker checks that the driver that started it is still alive.
+PARENT_CHECK_SECONDS = 0.5
+
+
+def _exit_with_parent(parent: int) -> None:
+    """Start a daemon thread that ends this process when its parent ``parent`` has gone (the
+    process is re-parented, so ``os.getppid()`` changes). A kill of the driver cannot run any clean-up
+    of its own, so the workers notice it themselves; their run is lost, as the driver's would be."""
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(PARENT_CHECK_SECONDS)
+        os._exit(1)
+
+    threading.Thread(target=watch, name="swarm-marl-parent-watch", daemon=True).start()
+
+
+def _init_worker(progress_queue: Any, parent: int) -> None:
     global _WORKER_QUEUE
+    _exit_with_parent(parent)
     _WORKER_QUEUE = progress_queue
     for variable in ("OMP_NUM_THREADS", "MKL_NUM_THREADS", "OPENBLAS_NUM_THREADS", "NUMBA_NUM_THREADS"):
         os.environ.setdefault(variable, "1")
@@ -91,7 +112,7 @@ def run_process_pool(specs: Sequence[RunSpec], jobs: int, on_outcome: OnOutcome,
     progress_queue = context.Queue(maxsize=10_000)
     with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress):
         with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue,)
+            max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue, os.getpid())
         ) as pool:
             futures = {pool.submit(_execute_in_worker, spec): spec for spec in specs}
             for future in as_completed(futures):

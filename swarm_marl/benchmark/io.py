@@ -20,6 +20,7 @@ import os
 import shutil
 import subprocess
 import tarfile
+from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
@@ -33,6 +34,8 @@ from swarm_marl._atomic import (  # noqa: F401
     atomic_write_text,
     atomic_writer,
     fsync_dir,
+    is_own_temporary,
+    staging_name,
     temporary_name,
 )
 
@@ -64,7 +67,7 @@ def replace_dir(source: str | Path, destination: str | Path) -> None:
     destination.parent.mkdir(parents=True, exist_ok=True)
     old: Path | None = None
     if destination.exists():
-        old = destination.parent / f".{destination.name}.old.{os.getpid()}{TMP_SUFFIX}"
+        old = staging_name(destination, old=True)
         if old.exists():
             shutil.rmtree(old)
         os.replace(destination, old)
@@ -86,26 +89,30 @@ def fsync_tree(root: str | Path) -> None:
         fsync_dir(folder)
 
 
-def remove_stale_temporaries(root: str | Path) -> list[Path]:
-    """Delete the temporary files and folders (".*.tmp") that killed writers left under ``root``.
+def remove_stale_temporaries(root: str | Path, subfolders: Iterable[str | Path] = ()) -> list[Path]:
+    """Delete the temporary files and folders that killed writers of this package left in ``root``
+    and in ``root/<subfolder>`` for each of ``subfolders`` (not below them; symbolic links are never
+    followed or removed). Only names of this package's scheme (:func:`swarm_marl._atomic.is_own_temporary`)
+    go: anything else, a stranger's ".editor.tmp" included, stays.
 
     Call only while holding the :class:`SweepLock` of ``root``: then no live writer owns them.
     """
     removed: list[Path] = []
     root = Path(root)
-    if not root.exists():
-        return removed
-    for folder, dirs, files in os.walk(root, topdown=True):
-        for name in list(dirs):
-            if name.startswith(".") and name.endswith(TMP_SUFFIX):
-                shutil.rmtree(os.path.join(folder, name), ignore_errors=True)
-                removed.append(Path(folder, name))
-                dirs.remove(name)
-        for name in files:
-            if name.startswith(".") and name.endswith(TMP_SUFFIX):
-                with contextlib.suppress(FileNotFoundError):
-                    os.unlink(os.path.join(folder, name))
-                removed.append(Path(folder, name))
+    for folder in (root, *(root / sub for sub in subfolders)):
+        if folder.is_symlink() or not folder.is_dir():
+            continue
+        with os.scandir(folder) as entries:
+            for entry in list(entries):
+                if not is_own_temporary(entry.name) or entry.is_symlink():
+                    continue
+                path = Path(entry.path)
+                if entry.is_dir(follow_symlinks=False):
+                    shutil.rmtree(path, ignore_errors=True)
+                else:
+                    with contextlib.suppress(FileNotFoundError):
+                        path.unlink()
+                removed.append(path)
     return removed
 
 

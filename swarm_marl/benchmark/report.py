@@ -1,7 +1,9 @@
 """Tables from the finished runs of a results folder: raw rows, curves, runtimes, summaries, export.
 
-Everything here is derived from the run folders alone (``swarm-marl report`` rebuilds it at any time)
-and written atomically, so a report killed half-way leaves the previous complete files.
+Everything here is derived from the run folders alone (``swarm-marl report`` rebuilds it at any time).
+Every run folder is read and checked first (:func:`swarm_marl.benchmark.runs.read_run`): if any is
+damaged, :class:`DamagedRunsError` names them all and nothing is written. The tables are then built
+in memory and each file written atomically, so a report killed half-way leaves complete files.
 
 Files (under ``results/<suite>/``):
 
@@ -40,13 +42,12 @@ import pandas as pd
 from swarm_marl.benchmark.io import SweepLock, atomic_write_csv, atomic_write_json, atomic_write_text
 from swarm_marl.benchmark.runs import (
     CURVE_COLUMNS,
-    CURVE_FILE,
-    EVAL_FILE,
     RAW_COLUMNS,
+    DamagedRunError,
     RunSpec,
     failure_file,
     plan_runs,
-    read_run_file,
+    read_run,
 )
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
 from swarm_marl.benchmark.suites import Suite, suite_from_mapping, thaw
@@ -124,22 +125,43 @@ class Collected:
     runtime: pd.DataFrame = field(default_factory=lambda: pd.DataFrame(columns=RUNTIME_COLUMNS))
 
 
+class DamagedRunsError(RuntimeError):
+    """Run folders of a results folder that exist but are not whole finished runs: the report
+    writes nothing from them (``swarm-marl bench`` moves them aside and runs them again)."""
+
+    def __init__(self, root: Path, damaged: Sequence[DamagedRunError]) -> None:
+        self.damaged = list(damaged)
+        names = "; ".join(f"{error.run_dir.relative_to(root)}: {error.reason}" for error in self.damaged)
+        super().__init__(
+            f"{len(self.damaged)} damaged run folder(s) in {root}, nothing written: {names} "
+            "(rerun swarm-marl bench to set them aside and redo them)"
+        )
+
+
 def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
-    """Read every finished run of ``plan`` (same fingerprint) under ``root``."""
+    """Read every finished run of ``plan`` (same fingerprint) under ``root``; raise
+    :class:`DamagedRunsError` naming every damaged run folder of the plan."""
     collected = Collected()
     raws, curves, runtimes = [], [], []
+    damaged: list[DamagedRunError] = []
     for spec in plan:
-        record = read_run_file(root / spec.path)
-        if record is None or record.get("fingerprint") != spec.fingerprint:
+        try:
+            run = read_run(root / spec.path)
+        except FileNotFoundError:
+            run = None
+        except DamagedRunError as error:
+            damaged.append(error)
+            continue
+        if run is None or run.record["fingerprint"] != spec.fingerprint:
             collected.pending.append(spec.run_id)
             if failure_file(root, spec).is_file():
                 collected.failed.append(spec.run_id)
             continue
+        record = run.record
         collected.finished.append((spec, record))
-        raws.append(pd.read_csv(root / spec.path / EVAL_FILE))
-        curve = pd.read_csv(root / spec.path / CURVE_FILE)
-        if not curve.empty:
-            curves.append(curve)
+        raws.append(run.eval)
+        if not run.curve.empty:
+            curves.append(run.curve)
         runtimes.append(
             {
                 "suite": spec.suite,
@@ -152,6 +174,8 @@ def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
                 "training_reused_from": (record.get("training_reused_from") or {}).get("run", ""),
             }
         )
+    if damaged:
+        raise DamagedRunsError(root, damaged)
     if raws:
         collected.raw = pd.concat(raws, ignore_index=True)[list(RAW_COLUMNS)]
     if curves:
@@ -613,19 +637,20 @@ def build_report(
     suite = suite or suite_of(root)
     plan = list(plan) if plan is not None else plan_runs(suite)
     collected = collect(root, plan)
+    # Everything is computed before the first file is written.
     summary = summarise(collected.raw, suite.confidence, suite.bootstrap_reps, suite.bootstrap_seed)
-    atomic_write_csv(root / "raw.csv", collected.raw)
-    atomic_write_csv(root / "learning_curves.csv", collected.curves)
-    atomic_write_csv(root / "runtime.csv", collected.runtime)
-    atomic_write_csv(root / "summary.csv", summary)
     aggregate = aggregate_over_scenarios(collected.raw, suite.confidence, suite.bootstrap_reps, suite.bootstrap_seed)
-    atomic_write_csv(root / "aggregate.csv", aggregate)
     export = marl_eval_export(collected)
     markdown = (
         summary_markdown(suite, plan, collected, summary)
         + _aggregate_markdown(suite, aggregate)
         + _marl_eval_note(collected, export)
     )
+    atomic_write_csv(root / "raw.csv", collected.raw)
+    atomic_write_csv(root / "learning_curves.csv", collected.curves)
+    atomic_write_csv(root / "runtime.csv", collected.runtime)
+    atomic_write_csv(root / "summary.csv", summary)
+    atomic_write_csv(root / "aggregate.csv", aggregate)
     atomic_write_text(root / "summary.md", markdown + "\n")
     # Key order matters to marl-eval (it reads a run's last key as its absolute metrics).
     atomic_write_json(root / "marl_eval.json", export, sort_keys=False)

@@ -10,8 +10,12 @@
   another results folder (``Suite.reuse_training_from``): a run whose :func:`training_key` matches
   one finished there is evaluated on the saved policy instead of training again.
 * :func:`store_run` (driver only) writes the outcome into a temporary folder, fsyncs it and renames
-  it to ``runs/<label>/<train>/seed_<seed>/`` in one step; ``run.json`` inside marks it finished. A
-  run folder therefore exists complete or not at all: a kill loses at most the runs in flight.
+  it to ``runs/<label>/<train>/seed_<seed>/`` in one step. A run folder therefore exists complete
+  or not at all: a kill loses at most the runs in flight.
+* :func:`read_run` is the one definition of a finished run: every file of :data:`RUN_FILES` is
+  there and reads back whole (the digests ``run.json`` records, the rows its description implies).
+  A run folder that fails it is *damaged* (:class:`DamagedRunError`): ``report`` refuses to write
+  tables from it, and a sweep moves it aside (:func:`set_aside`, never deleted) and runs it again.
 """
 
 from __future__ import annotations
@@ -22,6 +26,7 @@ import hashlib
 import json
 import os
 import platform
+import re
 import shutil
 import socket
 import tempfile
@@ -37,10 +42,12 @@ import numpy as np
 import pandas as pd
 
 from swarm_marl.algorithms.api import EpisodeRecord, Setting, TrainingCallback
+from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
 from swarm_marl.benchmark.io import (
     fsync_tree,
     pack_dir,
     replace_dir,
+    staging_name,
     unpack_dir,
 )
 from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
@@ -87,8 +94,23 @@ TRACES_FILE = "traces.npz"
 POLICY_DIR = "policy"
 FAILURES_DIR = "failures"
 RUN_FORMAT = 1
+#: The files of a finished run folder (``run.json`` written last); see :func:`read_run`.
+RUN_FILES = (RUN_FILE, EVAL_FILE, CURVE_FILE, TRACES_FILE, f"{POLICY_DIR}/{METADATA_FILE}")
+#: A run folder's name: ``seed_<seed>``. Folders set aside (``seed_<s>.damaged-<time>``) do not match.
+RUN_DIR_NAME = re.compile(r"seed_[0-9]+")
 
-RunStatus = Literal["finished", "pending", "stale"]
+#: "finished": :func:`read_run` accepts the folder and its fingerprint is the planned one; "stale":
+#: finished under another definition; "damaged": the folder exists but is not a whole finished run;
+#: "pending": no folder.
+RunStatus = Literal["finished", "pending", "stale", "damaged"]
+
+
+class DamagedRunError(ValueError):
+    """A run folder that exists but does not hold a whole finished run (see :func:`read_run`)."""
+
+    def __init__(self, run_dir: Path, reason: str) -> None:
+        super().__init__(f"{run_dir}: {reason}")
+        self.run_dir, self.reason = Path(run_dir), reason
 
 #: The fields of a run's description that decide its training, and so its saved policy. Two runs
 #: equal in these train the same policy, whatever their suite, label or evaluation scenarios.
@@ -277,22 +299,135 @@ def failure_file(root: Path, spec: RunSpec) -> Path:
 
 
 def read_run_file(run_dir: Path) -> dict[str, Any] | None:
-    """The run's ``run.json``, or None when the run has not finished."""
+    """The run's ``run.json``, or None when it is missing or unreadable (see :func:`read_run` for
+    the whole check)."""
     file = run_dir / RUN_FILE
     if not file.is_file():
         return None
     try:
-        return json.loads(file.read_text(encoding="utf-8"))
-    except (OSError, json.JSONDecodeError):  # pragma: no cover - files are written atomically
+        record = json.loads(file.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError):
         return None
+    return record if isinstance(record, dict) else None
+
+
+def file_digests(run_dir: Path) -> dict[str, str]:
+    """sha256 of every file under ``run_dir`` but ``run.json``, by relative POSIX path (what
+    ``run.json`` records, so that :func:`read_run` notices a file changed or cut short later)."""
+    digests = {}
+    for path in sorted(run_dir.rglob("*")):
+        relative = path.relative_to(run_dir).as_posix()
+        if path.is_file() and relative != RUN_FILE:
+            digests[relative] = hashlib.sha256(path.read_bytes()).hexdigest()
+    return digests
+
+
+@dataclass
+class FinishedRun:
+    """A finished run folder, read back and checked by :func:`read_run`."""
+
+    record: dict[str, Any]
+    """Its ``run.json``."""
+    eval: pd.DataFrame
+    """Its ``eval.csv`` (:data:`RAW_COLUMNS`)."""
+    curve: pd.DataFrame
+    """Its ``curve.csv`` (:data:`CURVE_COLUMNS`)."""
+
+
+def _read_csv(run_dir: Path, name: str, columns: Sequence[str]) -> pd.DataFrame:
+    try:
+        frame = pd.read_csv(run_dir / name)
+    except (OSError, ValueError, pd.errors.ParserError) as error:
+        raise DamagedRunError(run_dir, f"{name} cannot be read: {str(error).splitlines()[0]}") from None
+    if list(frame.columns) != list(columns):
+        raise DamagedRunError(run_dir, f"{name} has the columns {list(frame.columns)}, expected {list(columns)}")
+    return frame
+
+
+def read_run(run_dir: Path) -> FinishedRun:
+    """Read a run folder and check that it holds a whole finished run, or raise.
+
+    ``FileNotFoundError`` when there is no folder (the run is pending); :class:`DamagedRunError`,
+    naming the file, when the folder exists but any file of :data:`RUN_FILES` is missing or does not
+    read back whole: a file whose digest differs from the one in ``run.json``, ``eval.csv`` without
+    exactly one row per evaluated scenario, evaluation seed and metric, ``curve.csv`` without one row
+    per training episode, an unreadable ``traces.npz`` or ``policy/policy.json``.
+    """
+    if not run_dir.is_dir():
+        raise FileNotFoundError(f"{run_dir} does not exist")
+    missing = [name for name in RUN_FILES if not (run_dir / name).is_file()]
+    if missing:
+        raise DamagedRunError(run_dir, f"{', '.join(missing)} missing")
+    record = read_run_file(run_dir)
+    if record is None or not isinstance(record.get("run"), dict) or not isinstance(record.get("fingerprint"), str):
+        raise DamagedRunError(run_dir, f"{RUN_FILE} is not a run record")
+    recorded = record.get("files")
+    if recorded is not None:  # runs stored before the digests were recorded are checked by content only
+        present = file_digests(run_dir)  # files added later (a user's notes) are no damage
+        changed = sorted(name for name in recorded if recorded[name] != present.get(name))
+        if changed:
+            raise DamagedRunError(run_dir, f"{', '.join(changed)} differ from what {RUN_FILE} recorded")
+    try:
+        description = record["run"]
+        scenarios = [s["name"] for s in description["scenarios"] if s.get("skip_reason") is None]
+        eval_seeds = [int(seed) for seed in description["eval_seeds"]]
+        episodes = int(record["training_episodes"])
+    except (KeyError, TypeError, ValueError):
+        raise DamagedRunError(run_dir, f"{RUN_FILE} lacks its run description") from None
+
+    rows = _read_csv(run_dir, EVAL_FILE, RAW_COLUMNS)
+    keys = [column for column in RAW_COLUMNS if column != "value"]
+    if len(rows) and (rows[keys].isna().any().any() or not pd.api.types.is_numeric_dtype(rows["value"])):
+        raise DamagedRunError(run_dir, f"{EVAL_FILE} has incomplete rows")
+    names, metric_names = rows["scenario"].astype(str), rows["metric"].astype(str)
+    metrics = sorted(set(metric_names))
+    expected = {(s, e, eval_seeds[e], m) for s in scenarios for e in range(len(eval_seeds)) for m in metrics}
+    found = set(zip(names, rows["episode"], rows["eval_seed"], metric_names, strict=True))
+    if found != expected or len(rows) != len(expected) or (scenarios and not metrics):
+        raise DamagedRunError(
+            run_dir,
+            f"{EVAL_FILE} holds {len(rows)} rows, not one per evaluated scenario ({len(scenarios)}), "
+            f"evaluation seed ({len(eval_seeds)}) and metric",
+        )
+    curve = _read_csv(run_dir, CURVE_FILE, CURVE_COLUMNS)
+    if len(curve) != episodes or curve[["episode", "env_steps", "length"]].isna().any().any():
+        raise DamagedRunError(run_dir, f"{CURVE_FILE} holds {len(curve)} complete rows, expected {episodes}")
+    try:
+        with np.load(run_dir / TRACES_FILE, allow_pickle=False) as traces:
+            for key in traces.files:
+                traces[key]
+    except Exception as error:  # noqa: BLE001 - any failure to read the archive back means damage
+        raise DamagedRunError(run_dir, f"{TRACES_FILE} cannot be read: {error}") from None
+    try:
+        read_policy_metadata(run_dir / POLICY_DIR)
+    except (OSError, ValueError) as error:
+        raise DamagedRunError(run_dir, str(error)) from None
+    return FinishedRun(record=record, eval=rows, curve=curve)
 
 
 def run_status(root: Path, spec: RunSpec) -> RunStatus:
-    """ "finished" (same fingerprint), "stale" (finished under another definition) or "pending"."""
-    record = read_run_file(root / spec.path)
-    if record is None:
+    """The state of ``spec``'s folder under ``root`` (see :data:`RunStatus`)."""
+    try:
+        finished = read_run(root / spec.path)
+    except FileNotFoundError:
         return "pending"
-    return "finished" if record.get("fingerprint") == spec.fingerprint else "stale"
+    except DamagedRunError:
+        return "damaged"
+    return "finished" if finished.record["fingerprint"] == spec.fingerprint else "stale"
+
+
+def set_aside(root: Path, spec: RunSpec) -> Path:
+    """Rename ``spec``'s (damaged) folder to ``seed_<s>.damaged-<UTC time>`` beside it, keeping
+    everything in it, so that the run can be redone; returns the new name."""
+    run_dir = root / spec.path
+    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    target = run_dir.with_name(f"{run_dir.name}.damaged-{stamp}")
+    index = 1
+    while target.exists():
+        index += 1
+        target = run_dir.with_name(f"{run_dir.name}.damaged-{stamp}-{index}")
+    os.replace(run_dir, target)
+    return target
 
 
 # ----------------------------------------------------------------------------- reuse
@@ -305,11 +440,12 @@ def find_trained_runs(results: Path, sources: Sequence[str], exclude: Path | Non
         if exclude is not None and folder.resolve() == exclude.resolve():
             continue
         for file in sorted(folder.glob(f"runs/*/*/*/{RUN_FILE}")):
-            if file.parent.name.startswith("."):
+            if not RUN_DIR_NAME.fullmatch(file.parent.name):
                 continue
-            record = read_run_file(file.parent)
-            if record is None or not (file.parent / POLICY_DIR).is_dir():
-                continue
+            try:
+                record = read_run(file.parent).record
+            except (FileNotFoundError, DamagedRunError):
+                continue  # a damaged run lends nothing
             found.setdefault(training_key(record["run"]), file.parent)
     return found
 
@@ -393,7 +529,13 @@ def single_thread() -> Iterator[None]:
 def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
     """Train (or take ``spec.reuse``'s trained policy) and evaluate one run; never raises for a
     failing algorithm (the outcome holds the error)."""
-    from swarm_marl.algorithms import get_algorithm, load_policy
+    from swarm_marl.algorithms import (
+        algorithm_spec,
+        get_algorithm,
+        is_trusted_spec,
+        load_policy,
+        resolve_algorithm_class,
+    )
 
     outcome = RunOutcome(run_id=spec.run_id, started=_now(), host=socket.gethostname())
     try:
@@ -418,13 +560,21 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
                 outcome.records = list(spec.reuse.records)
                 outcome.train_seconds = spec.reuse.train_seconds
                 outcome.env_steps = spec.reuse.env_steps
+            # The suite named spec.spec, so its code is trusted; a policy trained here was saved by
+            # it. A lent policy comes from another folder: trusted only if it names that same code.
+            named = read_policy_metadata(saved).algorithm
+            trusted = (
+                spec.reuse is None
+                or is_trusted_spec(named)
+                or named in (spec.spec, algorithm_spec(resolve_algorithm_class(spec.spec)))
+            )
             # What is evaluated is the saved policy, reloaded for every episode: the tables
             # describe the artefact in the run folder, and `swarm-marl eval` reproduces them.
             start = time.perf_counter()
             for scenario in spec.scenarios:
                 if scenario.skip_reason is None:
                     outcome.evaluations[scenario.name] = evaluate_policy(
-                        functools.partial(load_policy, saved),
+                        functools.partial(load_policy, saved, trust_code=trusted),
                         thaw(scenario.options),
                         spec.eval_seeds,
                         spec.snapshot_steps,
@@ -508,7 +658,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
         raise ValueError(f"run {spec.run_id} failed; its outcome cannot be stored as finished")
     run_dir = root / spec.path
     run_dir.parent.mkdir(parents=True, exist_ok=True)
-    staging = run_dir.parent / f".{run_dir.name}.{os.getpid()}.tmp"
+    staging = staging_name(run_dir)
     if staging.exists():
         shutil.rmtree(staging)
     staging.mkdir()
@@ -525,6 +675,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
             "format": RUN_FORMAT,
             "status": "finished",
             "fingerprint": spec.fingerprint,
+            "files": file_digests(staging),
             "run": spec.describe(),
             "skipped_scenarios": {s.name: s.skip_reason for s in spec.scenarios if s.skip_reason is not None},
             "training_episodes": len(outcome.records),
@@ -544,8 +695,10 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
         )
         fsync_tree(staging)
         replace_dir(staging, run_dir)
-    except BaseException:
+    except BaseException as error:
         shutil.rmtree(staging, ignore_errors=True)
+        if isinstance(error, OSError) and error.errno is not None and error.filename is None:
+            error.filename = str(run_dir)  # a failed write (disk full) names no file by itself
         raise
     return run_dir
 
@@ -561,6 +714,9 @@ __all__ = [
     "CURVE_COLUMNS",
     "FILTER_KEYS",
     "RAW_COLUMNS",
+    "RUN_FILES",
+    "DamagedRunError",
+    "FinishedRun",
     "RecordingCallback",
     "ReusedTraining",
     "RunOutcome",
@@ -572,10 +728,12 @@ __all__ = [
     "find_trained_runs",
     "plan_runs",
     "provenance_now",
+    "read_run",
     "read_run_file",
     "reused_training",
     "run_status",
     "select_runs",
+    "set_aside",
     "store_run",
     "trace_arrays",
     "training_key",

@@ -72,7 +72,20 @@ class FrozenMap(tuple):  # type: ignore[type-arg]
     """A nested mapping inside a :data:`Frozen` value (told apart from a list of pairs by its type)."""
 
 
-_NAME = re.compile(r"^[A-Za-z0-9][A-Za-z0-9_.+-]*$")
+_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
+
+
+def check_folder_name(name: Any, what: str) -> str:
+    """``name`` if it can name one folder under the results root (letters, digits and ``_ . + -``,
+    not starting with ``.`` or a separator: never ``..``, ``.`` or a path); ``ValueError`` naming
+    ``what`` otherwise. Every name that becomes a folder (suite, ``--name``, labels, training
+    conditions, ``reuse_training_from``) goes through here."""
+    if not isinstance(name, str) or not _NAME.fullmatch(name):
+        raise ValueError(
+            f"{what} {name!r} is invalid: expected letters, digits and _ . + - , not starting with '.' "
+            "(it names one folder)"
+        )
+    return name
 
 
 def freeze(mapping: Mapping[str, Any] | None) -> Frozen:
@@ -171,10 +184,7 @@ class Suite:
         def fail(message: str) -> None:
             raise ValueError(f"suite {self.name!r}: {message}")
 
-        if not isinstance(self.name, str) or not _NAME.match(self.name):
-            raise ValueError(
-                f"suite name {self.name!r} is invalid: expected letters, digits and _ . + - (a folder name)"
-            )
+        check_folder_name(self.name, "suite name")
         if not self.algorithms:
             fail("algorithms is empty: expected at least one [[algorithms]] table")
         for kind, names in (
@@ -183,8 +193,10 @@ class Suite:
             ("scenario name", [scenario.name for scenario in self.scenarios]),
         ):
             for name in names:
-                if not isinstance(name, str) or not _NAME.match(name):
-                    fail(f"{kind} {name!r} is invalid: expected letters, digits and _ . + - (it names a folder)")
+                try:
+                    check_folder_name(name, kind)
+                except ValueError as error:
+                    fail(str(error))
             duplicates = sorted({name for name in names if names.count(name) > 1})
             if duplicates:
                 fail(f"duplicate {kind}(s) {duplicates}")
@@ -224,7 +236,7 @@ class Suite:
         ):
             fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
         if not isinstance(self.reuse_training_from, tuple) or any(
-            not isinstance(source, str) or not _NAME.match(source) for source in self.reuse_training_from
+            not isinstance(source, str) or not _NAME.fullmatch(source) for source in self.reuse_training_from
         ):
             fail(
                 f"reuse_training_from={self.reuse_training_from!r} is invalid: "
@@ -434,7 +446,10 @@ def read_suite_file(path: str | Path) -> dict[str, Any]:
     path = Path(path)
     if path.suffix == ".toml":
         with open(path, "rb") as handle:
-            return tomllib.load(handle)
+            try:
+                return tomllib.load(handle)
+            except tomllib.TOMLDecodeError as error:
+                raise ValueError(f"{path} is not valid TOML: {error}") from None
     if path.suffix in (".yaml", ".yml"):
         try:
             import yaml
@@ -443,7 +458,13 @@ def read_suite_file(path: str | Path) -> dict[str, Any]:
                 f"reading {path} needs pyyaml: pip install pyyaml (or write the suite as TOML)"
             ) from error
         with open(path, encoding="utf-8") as handle:
-            data = yaml.safe_load(handle)
+            try:
+                data = yaml.safe_load(handle)
+            except yaml.YAMLError as error:
+                where = getattr(error, "problem_mark", None)
+                at = f" at line {where.line + 1}, column {where.column + 1}" if where is not None else ""
+                problem = getattr(error, "problem", None) or str(error).splitlines()[0]
+                raise ValueError(f"{path} is not valid YAML{at}: {problem}") from None
         if not isinstance(data, dict):
             raise ValueError(f"{path} must hold a mapping at the top level, got {type(data).__name__}")
         return data
@@ -630,6 +651,7 @@ __all__ = [
     "Suite",
     "apply_overrides",
     "builtin_suite",
+    "check_folder_name",
     "freeze",
     "load_suite",
     "parse_assignment",

@@ -5,7 +5,7 @@ Layout of ``<results>/<suite>/``::
     manifest.json        the suite (as a mapping), train and evaluation seeds, every run's id and
                          fingerprint, and every invocation: exact command, executor, jobs, commit
     runs/<algorithm>/<train>/seed_<s>/
-        run.json         written last inside the folder; its presence marks the run finished
+        run.json         written last inside the folder, with the digests of the other files
         eval.csv         raw per-episode rows of this run
         curve.csv        learning curve of this run
         traces.npz       polarisation and force over time at evaluation; swarm snapshots
@@ -18,9 +18,15 @@ A suite with ``reuse_training_from`` takes the trained policy (and learning curv
 time) of a run finished in another results folder under the same root whose training is defined
 identically (:func:`swarm_marl.benchmark.runs.training_key`); only the evaluation runs again.
 
-A run is skipped when its folder holds a ``run.json`` with the same fingerprint (a hash of
-everything that determines its results); ``force`` reruns it. A finished run whose fingerprint
-differs (the suite was edited) stops the sweep with an error rather than mixing two definitions.
+A run is skipped when its folder holds a whole finished run (:func:`swarm_marl.benchmark.runs.read_run`)
+with the same fingerprint (a hash of everything that determines its results); ``force`` reruns it.
+A finished run whose fingerprint differs (the suite was edited) stops the sweep with an error rather
+than mixing two definitions. A damaged run folder (a file missing, cut short or changed) is renamed
+to ``seed_<s>.damaged-<time>/`` beside it, never deleted, and the run is done again.
+
+``seeds``, ``only`` and ``max_runs`` choose what executes in one invocation; the folder's suite
+keeps every seed it has held (the manifest's ``train_seeds``), so the tables always cover every
+finished run of the folder: ``seeds=[8]`` on a folder with seeds 0-7 adds seed 8 to them.
 """
 
 from __future__ import annotations
@@ -43,6 +49,7 @@ from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_t
 from swarm_marl.benchmark.progress import SweepProgress
 from swarm_marl.benchmark.report import MANIFEST_FILE, build_report
 from swarm_marl.benchmark.runs import (
+    FAILURES_DIR,
     RunOutcome,
     RunSpec,
     failure_file,
@@ -52,9 +59,10 @@ from swarm_marl.benchmark.runs import (
     reused_training,
     run_status,
     select_runs,
+    set_aside,
     store_run,
 )
-from swarm_marl.benchmark.suites import Suite
+from swarm_marl.benchmark.suites import Suite, check_folder_name
 
 
 @dataclass
@@ -94,6 +102,37 @@ def write_manifest(root: Path, suite: Suite, plan: Sequence[RunSpec], invocation
     atomic_write_json(file, manifest)
 
 
+def results_folder(results: str | Path, suite: Suite, name: str | None = None) -> Path:
+    """``<results>/<name or suite.name>``, the name checked to be one folder (never ``..``)."""
+    return Path(results) / check_folder_name(name if name is not None else suite.name, "results folder name (--name)")
+
+
+def folder_suite(root: Path, suite: Suite, seeds: Sequence[int] | None = None) -> Suite:
+    """``suite`` with every training seed the folder ``root`` has held (its manifest's
+    ``train_seeds``) and ``seeds`` added after its own, so that the folder's tables keep covering
+    every run it holds whichever seeds one invocation selects."""
+    recorded: list[int] = []
+    file = root / MANIFEST_FILE
+    if file.is_file():
+        try:
+            recorded = [int(seed) for seed in json.loads(file.read_text(encoding="utf-8")).get("train_seeds", [])]
+        except (ValueError, TypeError, AttributeError) as error:
+            raise ValueError(f"{file} cannot be read: {error}") from None
+    merged = list(dict.fromkeys([*suite.seeds, *recorded, *(seeds or ())]))
+    return suite if merged == list(suite.seeds) else dataclasses.replace(suite, seeds=tuple(merged))
+
+
+def selected_runs(
+    plan: Sequence[RunSpec], only: Mapping[str, Sequence[str]] | None, seeds: Sequence[int] | None
+) -> list[RunSpec]:
+    """The runs of ``plan`` that ``only`` (see :func:`select_runs`) and ``seeds`` both select."""
+    selected = select_runs(plan, only or {})
+    if seeds is not None:
+        wanted = {int(seed) for seed in seeds}
+        selected = [spec for spec in selected if spec.seed in wanted]
+    return selected
+
+
 def run_sweep(
     suite: Suite,
     results: str | Path = "results",
@@ -104,33 +143,39 @@ def run_sweep(
     ray_address: str | None = None,
     force: bool = False,
     only: Mapping[str, Sequence[str]] | None = None,
+    seeds: Sequence[int] | None = None,
     max_runs: int | None = None,
     quiet: bool = False,
     report: bool = True,
     command: Sequence[str] | None = None,
 ) -> SweepResult:
     """Run the unfinished runs of ``suite`` into ``<results>/<name or suite.name>/``, then rebuild
-    the report from every finished run of the suite.
+    the report from every finished run of the folder.
 
-    ``only`` and ``max_runs`` limit what executes in this invocation (for finishing a long suite in
-    pieces); the report always covers every finished run of the whole suite.
+    ``seeds`` (training seeds, added to the suite's where it lacks them), ``only`` and ``max_runs``
+    limit what executes in this invocation (for finishing a long suite in pieces, or adding seeds);
+    the report always covers every finished run of the folder (see the module docstring).
     """
-    root = Path(results) / (name or suite.name)
+    root = results_folder(results, suite, name)
+    if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 0):
+        raise ValueError(f"max_runs={max_runs!r} is invalid: expected an integer >= 0")
     with SweepLock(root):
-        remove_stale_temporaries(root)
+        suite = folder_suite(root, suite, seeds)
         plan = plan_runs(suite)
+        remove_stale_temporaries(root, ["plots", FAILURES_DIR, *sorted({str(spec.path.parent) for spec in plan})])
         status = {spec.run_id: run_status(root, spec) for spec in plan}
+        set_aside_now = {spec.run_id: set_aside(root, spec) for spec in plan if status[spec.run_id] == "damaged"}
+        for run_id in set_aside_now:
+            status[run_id] = "pending"
         stale = [run_id for run_id, value in status.items() if value == "stale"]
         if stale and not force:
             raise RuntimeError(
                 f"{len(stale)} finished run(s) in {root} were made under a different definition of suite "
                 f"{suite.name!r} (e.g. {stale[0]}); rerun with --force to replace them, or write elsewhere with --name"
             )
-        selected = select_runs(plan, only or {})
+        selected = selected_runs(plan, only, seeds)
         todo = [spec for spec in selected if force or status[spec.run_id] != "finished"]
         if max_runs is not None:
-            if max_runs < 0:
-                raise ValueError(f"max_runs={max_runs} is invalid: expected an integer >= 0")
             todo = todo[:max_runs]
         lent = find_trained_runs(Path(results), suite.reuse_training_from, exclude=root)
         todo = [
@@ -148,7 +193,9 @@ def run_sweep(
             "jobs": jobs,
             "force": force,
             "only": {key: list(values) for key, values in (only or {}).items()},
+            "seeds": list(seeds) if seeds is not None else None,
             "max_runs": max_runs,
+            "set_aside": {run_id: str(path.relative_to(root)) for run_id, path in set_aside_now.items()},
             "to_run": [spec.run_id for spec in todo],
             "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
             "host": socket.gethostname(),
@@ -159,6 +206,8 @@ def run_sweep(
         write_manifest(root, suite, plan, invocation)
         result = SweepResult(root=root, planned=len(plan), selected=len(selected), skipped=len(selected) - len(todo))
         progress = SweepProgress(len(todo), quiet=quiet, description=f"{suite.name}")
+        for run_id, path in set_aside_now.items():
+            progress.message(f"damaged run {run_id} moved aside to {path}; it runs again")
         if result.skipped:
             progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
         reused = sum(spec.reuse is not None for spec in todo)
