@@ -361,3 +361,87 @@ def test_loose_eval_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtu
         main(["eval", "--help"])
     text = capsys.readouterr().out
     assert "95% t-interval" in text and "%%" not in text
+
+
+# ----------------------------------------------------------------------------- the bare protocol
+BARE_PLUGIN = '''
+"""An algorithm written from swarm_marl/algorithms/api.py alone: it imports nothing from swarm_marl."""
+
+import json
+from pathlib import Path
+
+import numpy as np
+
+
+class BarePolicy:
+    def __init__(self, level, setting):
+        self.level, self.setting = float(level), setting
+
+    def act(self, observations):
+        return np.full((len(observations), 3), self.level, dtype=np.float32)
+
+    def save(self, path):
+        Path(path).mkdir(parents=True, exist_ok=True)
+        (Path(path) / "level.json").write_text(json.dumps(self.level))  # its own file only, no policy.json
+
+
+class Bare:
+    name = "bare"
+
+    def __init__(self, setting="decentralised", level=0.4):
+        self.setting, self.level = setting, level
+
+    def train(self, env_factory, total_steps, seed, callback=None):
+        env = env_factory()
+        env.reset(seed=seed)
+        env.close()
+        if callback is not None:
+            callback.on_start(total_steps)
+            callback.on_end(0)
+        return BarePolicy(self.level, self.setting)
+
+    def load_policy(self, path):
+        return BarePolicy(json.loads((Path(path) / "level.json").read_text()), self.setting)
+'''
+
+
+def test_a_plug_in_implementing_only_the_two_protocols_runs_through_bench_eval_and_render(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    plugin = tmp_path / "bare_plugin.py"
+    plugin.write_text(BARE_PLUGIN)
+    assert "swarm_marl" not in BARE_PLUGIN.split('"""', 2)[2]
+    spec = f"{plugin}:Bare"
+    data = {
+        "name": "bare",
+        "seeds": [0],
+        "env": {"n_robots": 9, "max_cycles": 20},
+        "algorithms": [
+            {"label": "bare", "spec": spec, "steps": 0, "hyperparameters": {"level": 0.25}},
+            {"label": "bare_c", "spec": spec, "steps": 0, "hyperparameters": {"setting": "centralised"}},
+        ],
+        "scenarios": [{"name": "nominal"}],
+        "eval_episodes": 2,
+        "snapshot_steps": [0, 20],
+        "bootstrap_reps": 100,
+    }
+    suite_file = write_toml(tmp_path / "bare.toml", data)
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--quiet"]) == 0
+    root = tmp_path / "bare"
+    raw = pd.read_csv(root / "raw.csv")
+    assert set(raw["algorithm"]) == {"bare", "bare_c"} and len(raw) == 2 * 2 * len(set(raw["metric"]))
+    policy = root / "runs" / "bare" / "default" / "seed_0" / "policy"
+    metadata = json.loads((policy / "policy.json").read_text())  # written by the harness around level.json
+    assert metadata["algorithm"] == spec and metadata["hyperparameters"] == {"level": 0.25}
+    assert metadata["setting"] == "decentralised" and metadata["env_options"]["n_robots"] == 9
+    assert sorted(p.name for p in policy.iterdir()) == ["level.json", "policy.json"]
+    out = tmp_path / "eval.csv"
+    assert main(["eval", str(policy), "--episodes", "2", "--out", str(out), "--trust-code"]) == 0
+    evaluated = pd.read_csv(out).set_index(["episode", "metric"])["value"].sort_index()
+    mine = raw[raw.algorithm == "bare"].set_index(["episode", "metric"])["value"].sort_index()
+    pd.testing.assert_series_equal(evaluated, mine, check_names=False)
+    gif = tmp_path / "bare.gif"
+    assert main(["render", str(policy), "--trust-code", "-o", str(gif), "--every", "10", "-q"]) == 0
+    assert gif.read_bytes()[:6] == b"GIF89a"
+    assert main(["render", "--algorithm", spec, "--hp", "setting=\"centralised\"", "-o", str(gif), "-q"]) == 0
+    capsys.readouterr()

@@ -82,7 +82,11 @@ class Policy(Protocol):
         ...
 
     def save(self, path: str | Path) -> None:
-        """Write the policy (with whatever config it needs to reload) under ``path`` (a directory)."""
+        """Write the policy's own files (weights, config) under ``path`` (a directory), for its
+        algorithm's ``load_policy(path)`` to read back. ``swarm-marl bench`` then writes
+        ``policy.json`` (algorithm spec, setting, env options, hyperparameters) beside them if the
+        policy did not (:func:`swarm_marl.algorithms.save_policy_metadata` writes one itself), so that
+        :func:`swarm_marl.algorithms.load_policy`, ``swarm-marl eval`` and ``render`` find the algorithm."""
         ...
 
 

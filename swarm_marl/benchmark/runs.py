@@ -21,6 +21,7 @@
 from __future__ import annotations
 
 import contextlib
+import dataclasses
 import functools
 import hashlib
 import json
@@ -526,6 +527,26 @@ def single_thread() -> Iterator[None]:
         torch.set_num_threads(previous)
 
 
+def write_missing_metadata(saved: Path, algorithm: Any, spec: RunSpec) -> None:
+    """Write ``policy.json`` beside what ``Policy.save`` wrote when it wrote none: the protocol asks a
+    policy for its own files only, and the harness knows the rest (the algorithm's spec, setting,
+    hyperparameters and training env), so a plug-in implementing only the two protocols of
+    :mod:`swarm_marl.algorithms.api` reloads through its own ``load_policy``. A ``policy.json`` that
+    the policy wrote itself (every bundled one does) is kept as it is."""
+    from swarm_marl.algorithms import algorithm_spec, save_policy_metadata
+    from swarm_marl.config import AESFlockConfig
+
+    if (saved / METADATA_FILE).is_file():
+        return
+    save_policy_metadata(
+        saved,
+        algorithm=algorithm_spec(algorithm),
+        setting=spec.setting,
+        env_options=dataclasses.asdict(AESFlockConfig.from_kwargs(**thaw(spec.train_options))),
+        hyperparameters=thaw(spec.hyperparameters),
+    )
+
+
 def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
     """Train (or take ``spec.reuse``'s trained policy) and evaluate one run; never raises for a
     failing algorithm (the outcome holds the error)."""
@@ -553,6 +574,7 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
                 outcome.records = list(callback.records)
                 outcome.env_steps = callback.env_steps or spec.total_steps
                 policy.save(saved)
+                write_missing_metadata(saved, algorithm, spec)
                 outcome.policy_archive = pack_dir(saved)
             else:
                 unpack_dir(spec.reuse.policy_archive, saved)
