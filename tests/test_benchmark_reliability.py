@@ -351,9 +351,16 @@ def test_unreadable_weights_are_one_line_errors_naming_the_file(
 
 
 def test_loose_eval_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
-    for flag, value in (("--episodes", "0"), ("--episodes", "-3"), ("--eval-seed-base", "-5")):
+    for command, flag, value in (
+        ("eval", "--episodes", "0"),
+        ("eval", "--episodes", "-3"),
+        ("eval", "--eval-seed-base", "-5"),
+        ("render", "--seed", "-1"),
+        ("bench", "--max-runs", "-1"),
+        ("bench", "--jobs", "0"),
+    ):
         with pytest.raises(SystemExit) as caught:
-            main(["eval", str(tmp_path), flag, value])
+            main([command, str(tmp_path), flag, value])
         assert caught.value.code == 2
         err = capsys.readouterr().err
         assert f"{value!r} is invalid: expected an integer >=" in err and "Traceback" not in err

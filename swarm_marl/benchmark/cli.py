@@ -402,13 +402,13 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--train-steps", type=_int_at_least(0), default=0, help="train --algorithm for this many env steps first (default 0)"
     )
-    render.add_argument("--train-seed", type=int, default=0, help="seed of that training (default 0)")
+    render.add_argument("--train-seed", type=_int_at_least(0), default=0, help="seed of that training (default 0)")
     render.add_argument(
         "--env", action="append", metavar="KEY=VALUE", help="env option, e.g. n_robots=25 or max_cycles=500"
     )
     render.add_argument(
         "--seed",
-        type=int,
+        type=_int_at_least(0),
         default=1_000_000,
         help="reset seed of the episode (default 1000000, the first evaluation seed)",
     )
