@@ -12,7 +12,7 @@ import pytest
 from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
+from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import build_lattice, dynamics
 from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv, BatchedSwarms
@@ -27,6 +27,7 @@ CONFIGS = {
                                   "preset": "trpo", "image_channels": 4, "max_cycles": 5},
     "diverging": {"n_robots": 16, "v0": 2.0, "divergence_factor": 1.5, "max_cycles": 9},
     "default_n100": {"max_cycles": 4},
+    "task_v1": {"task": "v1", "n_robots": 16, "heading_noise": 0.02, "max_cycles": 5},
 }
 
 
@@ -169,13 +170,15 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_single_envs() -> None:
     assert kinds == {"truncated", "terminated"}
 
 
+@pytest.mark.parametrize("task", ["v0", "v1"])
 @pytest.mark.parametrize("reward_mode", ["team", "local"])
-def test_robot_vec_env_equals_parallel_envs(reward_mode: str) -> None:
-    options = {"n_robots": 20, "sensing_noise": 0.1, "heading_noise": 0.05, "max_cycles": 4, "reward_mode": reward_mode}
+def test_robot_vec_env_equals_parallel_envs(reward_mode: str, task: str) -> None:
+    options = {"n_robots": 20, "sensing_noise": 0.1, "heading_noise": 0.05, "max_cycles": 4, "reward_mode": reward_mode,
+               "task": task}
     swarms, n = 3, 20
     ours = AESFlockRobotVecEnv(swarms, **options)
     assert ours.num_envs == swarms * n
-    envs = [aes_flock_v0.parallel_env(**options) for _ in range(swarms)]
+    envs = [AESFlockEnv(**options) for _ in range(swarms)]
     ours.seed(9)
     obs_a = ours.reset()
     obs_b = np.concatenate([np.stack(list(env.reset(seed=9 + b)[0].values())) for b, env in enumerate(envs)])

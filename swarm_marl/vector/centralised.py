@@ -38,7 +38,7 @@ from swarm_marl.envs._validation import numeric_array, reset_options
 
 
 class AESFlockVectorEnv(VectorEnv):
-    """B copies of ``swarm_marl/AESFlock-v0`` stepped together (see the module docstring).
+    """B copies of the centralised env (``swarm_marl/AESFlock-v0`` or ``-v1``, by ``task``) stepped together.
 
     Arguments: ``num_envs`` (B), ``autoreset_mode`` (NEXT_STEP or SAME_STEP), ``rng_mode``
     ("per_swarm": parity with single envs; "shared": one generator), ``parallel_threshold``
