@@ -318,6 +318,14 @@ def diverged(positions, headings, radius_limit):
 #: instead: every metric is a magnitude >= 0, and 1e300 leaves room to sum or average them.
 METRIC_BOUND = 1.0e300
 
+@njit(**_JIT)
+def _finite_metric(value):
+    """A summary metric as reported: itself when finite, else ``METRIC_BOUND``."""
+    if math.isfinite(value):
+        return value
+    return METRIC_BOUND
+
+
 #: Columns of :func:`swarm_summary`.
 SUMMARY_COLUMNS = ("polarisation", "mean_force", "mean_force_unit", "mean_abs_strain", "radius_of_gyration")
 
@@ -337,8 +345,7 @@ def _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, re
     out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
     out[b, 4] = _radius_of_gyration_of(positions, b)
     for c in range(5):
-        if not math.isfinite(out[b, c]):
-            out[b, c] = METRIC_BOUND
+        out[b, c] = _finite_metric(out[b, c])
 
 
 @njit(**_JIT)
@@ -354,21 +361,6 @@ def swarm_summary(positions, headings, unit_forces, stiffness, bonds, rest_lengt
 # ------------------------------------------------------------------------------------ rewards
 #: Rewards handed to learners are clipped into [-REWARD_BOUND, REWARD_BOUND] (NaN -> -REWARD_BOUND).
 REWARD_BOUND = 1.0e6
-
-
-@njit(**_JIT)
-def _reward_terms(force, previous_force, alignment, mean_action, w_force, w_polarisation, w_force_change, w_action):
-    """The weighted terms of -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a) and their total.
-
-    Pure arithmetic: compiled here for the envs' fused step, and evaluated elementwise on floats or
-    numpy arrays as ``_reward_terms.py_func`` by ``swarm_marl.core.rewards.reward_terms``, so the
-    formula is written once.
-    """
-    force_term = -w_force * force
-    polarisation_term = w_polarisation * alignment
-    change_term = w_force_change * (previous_force - force)
-    action_term = w_action * mean_action
-    return force_term, polarisation_term, change_term, action_term, force_term + polarisation_term + change_term + action_term
 
 
 @njit(**_JIT)

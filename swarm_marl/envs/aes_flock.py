@@ -1,7 +1,7 @@
 """
 # AES Flock (per-robot)
 
-| Import             | `from swarm_marl import aes_flock_v0`                      |
+| Import             | `from swarm_marl import aes_flock_v0` (or `aes_flock_v1`)   |
 |--------------------|------------------------------------------------------------|
 | Actions            | Continuous                                                 |
 | Parallel API       | Yes                                                        |
@@ -23,8 +23,9 @@ A swarm of N robots that move by the Active Elastic Sheet (AES) model: each robo
 linear springs to its lattice neighbours, always drives forward at speed v0 plus alpha times the
 force along its heading, and turns at beta times the force across it. Each robot is an agent that
 chooses its own gains (k, beta, alpha) every step from what it senses on board. The aim is a
-cohesive, aligned flock: low spring force, polarisation near 1. The model and every fixed detail
-are in ``shared/notes/aes-model.md`` (task version 0).
+cohesive, aligned flock: low spring force, polarisation near 1. ``aes_flock_v0`` is task v0 (the
+paper's reward), ``aes_flock_v1`` task v1; they differ in reward and presets only. The model, both
+tasks and every fixed detail are specified in ``docs/tasks.md``.
 
 ### Observation
 
@@ -53,28 +54,31 @@ Values are clipped into the bounds, which are generous enough for a swarm that h
 
 Box(0, 1, (3,), float32) per robot: normalised gains, multiplied by the preset's bounds
 
-| Index | Gain  | "ddpg" preset range | "trpo" preset range |
-|-------|-------|---------------------|---------------------|
-| 0     | k     | [0, 1]              | [0, 2]              |
-| 1     | beta  | [0, 4]              | [0, 5]              |
-| 2     | alpha | [0, 0.1]            | [0, 0.1]            |
+| Index | Gain  | v0 "ddpg" range | v0 "trpo" range | v1 "v1" range |
+|-------|-------|-----------------|-----------------|---------------|
+| 0     | k     | [0, 1]          | [0, 2]          | [0, 1]        |
+| 1     | beta  | [0, 4]          | [0, 5]          | [0, 100]      |
+| 2     | alpha | [0, 0.1]        | [0, 0.1]        | [0, 2]        |
 
 Float and int actions are accepted; finite values outside [0, 1] are clipped and each agent's info
-reports ``n_clipped_actions`` (the count of clipped components in the step). A NaN or infinite
-action raises ``ValueError``, a bool, complex, string or object one ``TypeError``, both naming the
-agent; the AEC form (``aes_flock_v0.env()``) checks each action at its own agent's step. A
-rejected ``step`` or ``reset`` leaves the env, and its generator, as it was.
+reports ``n_clipped_actions`` (the count of clipped components in the step, over all robots). A
+NaN or infinite action raises ``ValueError``, a bool, complex, string or object one ``TypeError``,
+both naming the agent; the AEC form (``aes_flock_v0.env()``) checks each action at its own agent's
+step. A rejected ``step`` or ``reset`` leaves the env, and its generator, as it was.
 
 ### Rewards
 
-``reward_mode="team"`` (default): every robot receives the centralised reward of the step,
+``reward_mode="team"`` (default): every robot receives the centralised reward of the step. Task v0:
 ``r = -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a)`` with F the mean spring-force magnitude
 at the gains just applied, psi the polarisation, F_prev the previous step's F and mean(a) the mean
-normalised action. "ddpg": w = (10, 3, 0.5, 0); "trpo": w = (3, 0.1, 0, 0.2).
+normalised action; "ddpg": w = (10, 3, 0.5, 0), "trpo": w = (3, 0.1, 0, 0.2). Task v1:
+``r = -10 F_unit + 3 psi`` with F_unit the mean force magnitude at unit stiffness, which no gain
+changes (so switching the springs off does not remove the penalty).
 
-``reward_mode="local"``: robot i receives the same formula on its own quantities,
+``reward_mode="local"``: robot i receives the same formula on its own quantities: v0
 ``r_i = -w_f |f_i| + w_psi psi_i + w_d (|f_i|_prev - |f_i|) + w_a mean(a_i)``, where f_i is its
-spring force at its gain k_i and psi_i is the polarisation of robot i and its bonded neighbours.
+spring force at its gain k_i; v1 ``r_i = -10 |f_i|_{k=1} + 3 psi_i``; psi_i is the polarisation of
+robot i and its bonded neighbours.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
 learner; only a swarm that has blown apart comes near that bound. No info value is NaN or inf
@@ -95,6 +99,35 @@ Truncation after ``max_cycles`` steps (all agents together, and ``agents`` is em
 step). Termination with ``info["diverged"] = True`` when the state is not finite (the last finite
 state is kept) or the radius of gyration exceeds ``divergence_factor`` times the lattice's.
 
+### Info
+
+Every agent's info is one flat dict of numpy scalars (float64, int64, bool), the same for all
+agents, with the same keys after ``reset()`` and after every step (``reset()`` gives the values in
+the last column). The reward keys are the team reward's terms, also in ``reward_mode="local"``.
+Keys marked v0 exist on task v0 only.
+
+| Key                 | Type    | Task | Meaning                                                        | At reset |
+|---------------------|---------|------|----------------------------------------------------------------|----------|
+| polarisation        | float64 | all  | psi, abs(mean of exp(i theta)) over the robots                 | measured |
+| mean_force          | float64 | all  | F, (1/N) sum_i abs(k_i f_i) at the gains applied last (k = 1 at reset) | measured |
+| mean_force_unit     | float64 | all  | F at unit stiffness: (1/N) sum_i abs(f_i), whatever the gains  | measured |
+| mean_abs_strain     | float64 | all  | mean over bonds of abs(length - rest length) / rest length     | measured |
+| radius_of_gyration  | float64 | all  | root-mean-square distance of the robots from their centroid    | measured |
+| mean_action_k       | float64 | all  | the clipped normalised action's k component, mean over robots  | 0        |
+| mean_action_beta    | float64 | all  | the same for beta                                              | 0        |
+| mean_action_alpha   | float64 | all  | the same for alpha                                             | 0        |
+| mean_gain_k         | float64 | all  | the gain k that mean action maps to (times the bound)          | 0        |
+| mean_gain_beta      | float64 | all  | the same for beta                                              | 0        |
+| mean_gain_alpha     | float64 | all  | the same for alpha                                             | 0        |
+| reward_force        | float64 | all  | team force term: v0 -w_f F, v1 -10 F_unit (unbounded)          | 0        |
+| reward_polarisation | float64 | all  | team polarisation term: v0 w_psi psi, v1 3 psi                 | 0        |
+| reward_force_change | float64 | v0   | w_d (F_prev - F)                                               | 0        |
+| reward_action       | float64 | v0   | w_a mean(a)                                                    | 0        |
+| reward_total        | float64 | all  | the terms' sum, bounded: the step's team reward                | 0        |
+| step                | int64   | all  | control steps taken in this episode                            | 0        |
+| n_clipped_actions   | int64   | all  | action components clipped into [0, 1] in the step              | 0        |
+| diverged            | bool    | all  | the step ended the episode by divergence (termination)         | False    |
+
 ### Arguments
 
 ``aes_flock_v0.parallel_env(render_mode=None, **options)``; every option is a field of
@@ -104,6 +137,7 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 
 | Argument          | Default          | Meaning                                                   |
 |-------------------|------------------|-----------------------------------------------------------|
+| task              | "v0"             | task version: "v0" or "v1" (``docs/tasks.md``)            |
 | n_robots          | 100              | number of robots N (>= 2)                                 |
 | lattice           | "square"         | "square" or "hex"                                         |
 | spacing           | 5.0              | lattice spacing l0                                        |
@@ -118,7 +152,8 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 | max_speed         | None             | optional speed limit                                      |
 | max_turn_rate     | None             | optional turn-rate limit                                  |
 | max_cycles        | 1000             | steps per episode                                         |
-| preset            | "ddpg"           | "ddpg" or "trpo": action bounds and reward weights        |
+| preset            | None             | the task's action bounds and reward weights: "ddpg" (the  |
+|                   |                  | v0 default) or "trpo" on v0, "v1" on v1; None: the default |
 | action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
@@ -126,9 +161,16 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``. Later input checks
   (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
   dynamics, space or reward of valid input.
+* v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
+  dicts of numpy scalars with the same keys at reset and at every step; ``reward_terms`` became
+  ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
+  ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
+  ``mean_action_*`` were added.
+* v1 (``aes_flock_v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi`` and the one
+  preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
 """
 
 from __future__ import annotations
@@ -143,7 +185,6 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
 from swarm_marl.envs._validation import NUMERIC_KINDS, action_row, check_memory
 
@@ -166,20 +207,20 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
         self.config = AESFlockConfig.from_kwargs(**options)
+        self.metadata = {**type(self).metadata, "name": f"aes_flock_{self.config.task}"}
         check_memory(self.config, 1, per_robot_agents=True)  # before the per-agent lists below
         self.render_mode = render_mode
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]
         self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
         self.agents: list[AgentID] = []
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
-        low, high = local_observation_bounds(self._episode.lattice.max_degree)
-        observation_space = spaces.Box(low, high, dtype=np.float32)
+        task = self.config.task_spec
+        observation_space = task.local_observation_space(self._episode.lattice)
         action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         # One space object per agent, returned every call (spaces are cached, as PettingZoo expects).
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.state_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        self.state_space = task.image_space(self.config.n_robots, self.config.image_channels, self.config.side)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self._renderer = None
 
@@ -222,7 +263,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if local:
             rewards = dict(zip(agents, outcome.local_reward.tolist()))
         else:
-            rewards = dict.fromkeys(agents, outcome.team_reward["total"])
+            rewards = dict.fromkeys(agents, float(outcome.reward))
         terminations = dict.fromkeys(agents, outcome.terminated)
         truncations = dict.fromkeys(agents, outcome.truncated)
         infos = {agent: outcome.info.copy() for agent in agents}
