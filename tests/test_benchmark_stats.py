@@ -58,15 +58,15 @@ def test_stratified_bootstrap_is_reproducible_and_covers_the_iqm() -> None:
         stratified_bootstrap_ci(np.zeros((2, 2, 2)), np.random.default_rng(0))
 
 
-def test_plot_means_skip_steps_that_every_episode_ended_before() -> None:
+def test_trace_means_skip_steps_that_every_episode_ended_before() -> None:
     import warnings
 
-    from swarm_marl.benchmark.plots import _column_means
+    from swarm_marl.benchmark.stats import column_means
 
     table = np.array([[1.0, 2.0, np.nan], [3.0, np.nan, np.nan]])
     with warnings.catch_warnings():
         warnings.simplefilter("error")
-        means = _column_means(table)
+        means = column_means(table)
     np.testing.assert_array_equal(means, [2.0, 2.0, np.nan])
 
 

@@ -22,7 +22,8 @@ import numpy as np
 import pandas as pd
 
 from swarm_marl.benchmark.io import atomic_writer
-from swarm_marl.benchmark.runs import TRACES_FILE, RunSpec
+from swarm_marl.benchmark.runs import TRACES_FILE, RunSpec, mean_trace
+from swarm_marl.benchmark.stats import column_means
 from swarm_marl.benchmark.suites import Suite, thaw
 from swarm_marl.config import CONFIG_DEFAULTS
 
@@ -52,21 +53,12 @@ def _colours(labels: Sequence[str]) -> dict[str, Any]:
     return {label: cmap(index % cmap.N) for index, label in enumerate(labels)}
 
 
-def _column_means(table: np.ndarray) -> np.ndarray:
-    """Mean of each column over its finite entries; NaN for a column with none (a step that every
-    episode ended before), without numpy's empty-slice warning."""
-    finite = np.isfinite(table)
-    counts = finite.sum(axis=0)
-    sums = np.where(finite, table, 0.0).sum(axis=0)
-    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
-
-
 def _band(axis: Any, x: np.ndarray, table: np.ndarray, colour: Any, label: str) -> None:
     """Mean line over rows of ``table`` (seeds x points, NaN where a seed has no value), min-max band."""
     keep = np.isfinite(table).any(axis=0)
     if not keep.any():
         return
-    mean = _column_means(table[:, keep])
+    mean = column_means(table[:, keep])
     low, high = np.nanmin(table[:, keep], axis=0), np.nanmax(table[:, keep], axis=0)
     axis.plot(x[keep], mean, color=colour, label=label, linewidth=1.4)
     if table.shape[0] > 1:
@@ -152,9 +144,9 @@ def evaluation_plots(root: Path, suite: Suite, finished: Sequence[tuple[RunSpec,
             for label in labels:
                 per_seed = []
                 for spec in mine:
-                    series = traces[spec.run_id].get(f"{scenario.name}/polarisation")
+                    series = mean_trace(traces[spec.run_id], scenario.name, "polarisation")
                     if spec.label == label and series is not None:
-                        per_seed.append(_column_means(series))
+                        per_seed.append(series)
                 if per_seed:
                     width = max(s.shape[0] for s in per_seed)
                     table = np.full((len(per_seed), width), np.nan)

@@ -52,7 +52,8 @@ from swarm_marl.benchmark.io import (
     unpack_dir,
 )
 from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
-from swarm_marl.benchmark.protocol import ScenarioEvaluation, applicability, evaluate_policy
+from swarm_marl.benchmark.protocol import TRACE_KEYS, ScenarioEvaluation, applicability, evaluate_policy
+from swarm_marl.benchmark.stats import column_means
 from swarm_marl.benchmark.suites import Frozen, Suite, freeze, thaw
 from swarm_marl.rollout import EPISODE_METRICS, make_env
 
@@ -661,8 +662,41 @@ def curve_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str]
     return pd.DataFrame(rows, columns=list(CURVE_COLUMNS))
 
 
+#: Suffix of a stored trace: ``<scenario>/<key>_mean`` is the per-step mean over the evaluation
+#: episodes of :data:`~swarm_marl.benchmark.protocol.TRACE_KEYS` ``key`` (what the evaluation plot draws).
+MEAN_TRACE_SUFFIX = "_mean"
+
+
+def compact_traces(arrays: Mapping[str, np.ndarray]) -> dict[str, np.ndarray]:
+    """The arrays of ``traces.npz`` kept under the results-size rule (``results/README.md``): per
+    scenario and trace key, the per-step mean over the evaluation episodes (float64, NaN at a step
+    that every episode ended before), and the snapshots of the first episode. Per-episode traces
+    (``<scenario>/<key>``, episodes x steps) are dropped; ``swarm-marl eval`` replays any episode.
+    Arrays already compact pass through unchanged, so applying it twice changes nothing."""
+    compact: dict[str, np.ndarray] = {}
+    for name, values in arrays.items():
+        scenario, _, key = name.rpartition("/")
+        if key in TRACE_KEYS:
+            compact[f"{scenario}/{key}{MEAN_TRACE_SUFFIX}"] = column_means(np.asarray(values))
+        else:
+            compact[name] = np.asarray(values)
+    return compact
+
+
+def mean_trace(arrays: Mapping[str, np.ndarray], scenario: str, key: str) -> np.ndarray | None:
+    """The per-step mean over the evaluation episodes of trace ``key`` in ``scenario``, from a run's
+    ``traces.npz`` arrays, compact or (written before the rule) per episode; None when absent."""
+    stored = arrays.get(f"{scenario}/{key}{MEAN_TRACE_SUFFIX}")
+    if stored is not None:
+        return np.asarray(stored)
+    per_episode = arrays.get(f"{scenario}/{key}")
+    return None if per_episode is None else column_means(np.asarray(per_episode))
+
+
 def trace_arrays(outcome: RunOutcome) -> dict[str, np.ndarray]:
-    """Evaluation traces and snapshots as named arrays: "<scenario>/<key>"."""
+    """What a run stores in ``traces.npz``: for each evaluated scenario "<scenario>/<key>_mean" per
+    trace key (:func:`compact_traces`) and, when snapshots were taken, "<scenario>/snapshot_steps",
+    "<scenario>/positions" and "<scenario>/headings"."""
     arrays: dict[str, np.ndarray] = {}
     for name, evaluation in outcome.evaluations.items():
         for key, values in evaluation.traces.items():
@@ -671,7 +705,18 @@ def trace_arrays(outcome: RunOutcome) -> dict[str, np.ndarray]:
             arrays[f"{name}/snapshot_steps"] = np.asarray(evaluation.snapshot_steps, dtype=np.int64)
             arrays[f"{name}/positions"] = evaluation.positions
             arrays[f"{name}/headings"] = evaluation.headings
-    return arrays
+    return compact_traces(arrays)
+
+
+def write_traces(path: Path, arrays: Mapping[str, np.ndarray]) -> None:
+    with open(path, "wb") as handle:
+        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]  # numpy stub: allow_pickle
+
+
+def write_run_file(run_dir: Path, record: Mapping[str, Any]) -> None:
+    (run_dir / RUN_FILE).write_text(
+        json.dumps(record, indent=2, sort_keys=True, allow_nan=False) + "\n", encoding="utf-8"
+    )
 
 
 def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str]) -> Path:
@@ -687,8 +732,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
     try:
         eval_rows(spec, outcome, provenance).to_csv(staging / EVAL_FILE, index=False, lineterminator="\n")
         curve_rows(spec, outcome, provenance).to_csv(staging / CURVE_FILE, index=False, lineterminator="\n")
-        with open(staging / TRACES_FILE, "wb") as handle:
-            np.savez_compressed(handle, **trace_arrays(outcome))  # type: ignore[arg-type]  # numpy stub: allow_pickle
+        write_traces(staging / TRACES_FILE, trace_arrays(outcome))
         unpack_dir(outcome.policy_archive, staging / POLICY_DIR)
         steps_per_second = (
             outcome.env_steps / outcome.train_seconds if outcome.train_seconds > 0 and outcome.env_steps > 0 else None
@@ -712,9 +756,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
             "python": platform.python_version(),
             **provenance,
         }
-        (staging / RUN_FILE).write_text(
-            json.dumps(record, indent=2, sort_keys=True, allow_nan=False) + "\n", encoding="utf-8"
-        )
+        write_run_file(staging, record)
         fsync_tree(staging)
         replace_dir(staging, run_dir)
     except BaseException as error:
@@ -723,6 +765,36 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
             error.filename = str(run_dir)  # a failed write (disk full) names no file by itself
         raise
     return run_dir
+
+
+def compact_run(run_dir: Path) -> bool:
+    """Apply the results-size rule (:func:`compact_traces`) to a finished run folder written before
+    it; True when the folder changed. Only ``traces.npz`` and its digest in ``run.json`` (where it
+    records digests) change, so
+    the run stays finished with the same fingerprint and tables. The folder is rewritten in a staging
+    copy and renamed into place, like :func:`store_run`: a kill leaves the old or the new folder."""
+    run_dir = Path(run_dir)
+    record = read_run(run_dir).record
+    with np.load(run_dir / TRACES_FILE, allow_pickle=False) as data:
+        arrays = {key: data[key] for key in data.files}
+    compact = compact_traces(arrays)
+    if compact.keys() == arrays.keys():
+        return False
+    staging = staging_name(run_dir)
+    if staging.exists():
+        shutil.rmtree(staging)
+    try:
+        shutil.copytree(run_dir, staging)
+        write_traces(staging / TRACES_FILE, compact)
+        if "files" in record:  # a run stored before the digests were recorded keeps its run.json
+            write_run_file(staging, {**record, "files": file_digests(staging)})
+        fsync_tree(staging)
+        read_run(staging)
+        replace_dir(staging, run_dir)
+    except BaseException:
+        shutil.rmtree(staging, ignore_errors=True)
+        raise
+    return True
 
 
 def provenance_now() -> dict[str, str]:
@@ -735,6 +807,7 @@ def provenance_now() -> dict[str, str]:
 __all__ = [
     "CURVE_COLUMNS",
     "FILTER_KEYS",
+    "MEAN_TRACE_SUFFIX",
     "RAW_COLUMNS",
     "RUN_FILES",
     "DamagedRunError",
@@ -744,10 +817,13 @@ __all__ = [
     "RunOutcome",
     "RunSpec",
     "ScenarioPlan",
+    "compact_run",
+    "compact_traces",
     "curve_rows",
     "eval_rows",
     "execute_run",
     "find_trained_runs",
+    "mean_trace",
     "plan_runs",
     "provenance_now",
     "read_run",

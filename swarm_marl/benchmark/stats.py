@@ -1,5 +1,6 @@
 """Aggregate statistics across seeds, as rliable (Agarwal et al., 2021) and marl-eval report them.
 
+* :func:`column_means`: per column, the mean of its finite entries (a trace's mean over episodes).
 * :func:`mean_ci`: the mean across runs with a Student-t confidence interval.
 * :func:`iqm`: the interquartile mean, the mean of the middle 50% of scores. Like rliable's
   ``scipy.stats.trim_mean(scores, 0.25, axis=None)`` it drops ``int(0.25 n)`` scores at each end, so
@@ -17,6 +18,15 @@ from collections.abc import Callable
 
 import numpy as np
 from scipy import stats as _scipy_stats
+
+
+def column_means(table: np.ndarray) -> np.ndarray:
+    """Mean of each column over its finite entries; NaN for a column with none (a step that every
+    episode ended before), without numpy's empty-slice warning."""
+    finite = np.isfinite(table)
+    counts = finite.sum(axis=0)
+    sums = np.where(finite, table, 0.0).sum(axis=0)
+    return np.where(counts > 0, sums / np.maximum(counts, 1), np.nan)
 
 
 def mean_ci(values: np.ndarray, confidence: float = 0.95) -> tuple[float, float, float]:

@@ -8,7 +8,8 @@ Layout of ``<results>/<suite>/``::
         run.json         written last inside the folder, with the digests of the other files
         eval.csv         raw per-episode rows of this run
         curve.csv        learning curve of this run
-        traces.npz       polarisation and force over time at evaluation; swarm snapshots
+        traces.npz       polarisation and force over time at evaluation (means over the
+                         episodes); swarm snapshots of the first episode
         policy/          the saved policy (reload with swarm_marl.algorithms.load_policy)
     failures/<run>.txt   traceback of a run that failed (removed when it later succeeds)
     raw.csv, learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/
