@@ -202,3 +202,44 @@ def test_the_v1_suites_are_the_paper_and_generalisation_suites_on_task_v1() -> N
     assert len(general) == 5 * 2 * 6 and builtin_suite("generalisation_v1").reuse_training_from == ("paper_v1",)
     reusable = {spec.training_key for spec in plan if spec.label not in ("random", "ddpg_gamma0995")}
     assert {spec.training_key for spec in general if spec.train == "n100"} == reusable
+
+
+@pytest.mark.parametrize("name", sorted(BUILTIN_SUITES))
+def test_a_builtin_suite_is_its_package_file_and_a_copy_gives_the_same_suite(tmp_path: Path, name: str) -> None:
+    import shutil
+    import tomllib
+
+    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.suites import builtin_suite_file
+
+    file = builtin_suite_file(name)
+    with open(file, "rb") as handle:
+        assert BUILTIN_SUITES[name] == tomllib.load(handle)
+    copy = shutil.copy(file, tmp_path / f"{name}.toml")
+    suite, copied = builtin_suite(name), load_suite(str(copy))
+    assert copied == suite and load_suite(name) == suite
+    assert [(s.run_id, s.fingerprint) for s in plan_runs(copied)] == [(s.run_id, s.fingerprint) for s in plan_runs(suite)]
+
+
+def test_the_builtin_suite_files_are_package_data() -> None:
+    import tomllib
+
+    from swarm_marl.benchmark.suites import BUILTIN_SUITE_DIR
+
+    package = Path(__file__).resolve().parents[1] / "swarm_marl"
+    with open(package.parent / "pyproject.toml", "rb") as handle:
+        patterns = tomllib.load(handle)["tool"]["setuptools"]["package-data"]["swarm_marl"]
+    files = sorted(BUILTIN_SUITE_DIR.glob("*.toml"))
+    assert [f.stem for f in files] == sorted(BUILTIN_SUITES)
+    shipped = {path.resolve() for pattern in patterns for path in package.glob(pattern)}  # setuptools globs them
+    assert set(files) <= shipped, sorted(set(files) - shipped)
+    with pytest.raises(ValueError, match="unknown built-in suite '../paper'"):
+        builtin_suite("../paper")
+
+
+def test_the_generalisation_suite_trains_at_n100_exactly_as_the_paper_suite() -> None:
+    from swarm_marl.benchmark.runs import plan_runs
+
+    paper = {spec.training_key for spec in plan_runs(builtin_suite("paper"))}
+    n100 = [spec for spec in plan_runs(builtin_suite("generalisation")) if spec.train == "n100"]
+    assert len(n100) == 5 * 7 and {spec.training_key for spec in n100} <= paper

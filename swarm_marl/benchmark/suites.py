@@ -1,7 +1,8 @@
 """Benchmark suites: which algorithms, trained where, for how long, from which seeds, evaluated where.
 
-A suite is a frozen :class:`Suite`, built from a plain mapping (a TOML or YAML file, or one of the
-built-ins in :data:`BUILTIN_SUITES`) by :func:`suite_from_mapping`, which rejects unknown keys at
+A suite is a frozen :class:`Suite`, built from a plain mapping (a TOML or YAML file; the built-ins,
+:data:`BUILTIN_SUITES`, are the TOML files of ``swarm_marl/benchmark/builtin_suites/``, read by the
+same :func:`read_suite_file`) by :func:`suite_from_mapping`, which rejects unknown keys at
 every level and checks every env option against :class:`swarm_marl.config.AESFlockConfig`. A suite
 file looks like this (TOML; YAML with the same structure works when pyyaml is installed)::
 
@@ -474,7 +475,7 @@ def read_suite_file(path: str | Path) -> dict[str, Any]:
 def suite_mapping(name_or_path: str) -> tuple[dict[str, Any], str]:
     """The raw mapping of a built-in suite name or a suite file, and where it came from."""
     if name_or_path in BUILTIN_SUITES:
-        return copy.deepcopy(BUILTIN_SUITES[name_or_path]), f"built-in suite {name_or_path!r}"
+        return read_suite_file(builtin_suite_file(name_or_path)), f"built-in suite {name_or_path!r}"
     path = Path(name_or_path)
     if path.suffix in (".toml", ".yaml", ".yml") or path.exists():
         if not path.is_file():
@@ -490,247 +491,47 @@ def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = ()) -> 
 
 
 # ----------------------------------------------------------------------------- built-ins
-# Every algorithm of a suite is trained and evaluated in its own reward preset: the centralised
-# learners in the paper's (DDPG "ddpg", TRPO "trpo"); the decentralised learners in the preset of
-# their centralised counterpart of the same family (off-policy td3_shared with DDPG, on-policy
-# ppo_shared with TRPO), on the same env-step budget; the static search once in each preset's box.
-# The references act per robot ("decentralised" setting: one action for all robots), so they apply
-# at any N; random actions are drawn per swarm, as a centralised agent would.
-def _paper_algorithms(search_episodes: int) -> list[dict[str, Any]]:
-    return [
-        {"label": "ddpg", "spec": "ddpg", "episodes": 100, "env": {"preset": "ddpg"}},
-        {"label": "trpo", "spec": "trpo", "episodes": 270, "env": {"preset": "trpo"}},
-        {"label": "td3_shared", "spec": "td3_shared", "episodes": 100, "env": {"preset": "ddpg"}},
-        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 270, "env": {"preset": "trpo"}},
-        {"label": "fixed_gains", "spec": "fixed_gains", "steps": 0, "hyperparameters": {"setting": "decentralised"}},
-        {
-            "label": "static_search_ddpg",
-            "spec": "static_search",
-            "episodes": search_episodes,
-            "hyperparameters": {"setting": "decentralised"},
-            "env": {"preset": "ddpg"},
-        },
-        {
-            "label": "static_search_trpo",
-            "spec": "static_search",
-            "episodes": search_episodes,
-            "hyperparameters": {"setting": "decentralised"},
-            "env": {"preset": "trpo"},
-        },
-        {"label": "random", "spec": "random", "steps": 0, "env": {"preset": "ddpg"}},
-    ]
+#: The folder of the built-in suite files, shipped as package data: ``<name>.toml`` per suite.
+BUILTIN_SUITE_DIR = Path(__file__).resolve().parent / "builtin_suites"
 
 
-BUILTIN_SUITES: dict[str, dict[str, Any]] = {}
-"""Built-in suites by name, as the plain mappings a suite file would hold."""
+def builtin_suite_file(name: str) -> Path:
+    """The file of built-in suite ``name`` (a suite file like any other: a copy gives the same suite)."""
+    if name not in BUILTIN_SUITES:
+        raise ValueError(f"unknown built-in suite {name!r}: expected one of {sorted(BUILTIN_SUITES)}")
+    return BUILTIN_SUITE_DIR / f"{name}.toml"
 
-BUILTIN_SUITES["quick"] = {
-    "name": "quick",
-    "description": (
-        "Smoke benchmark, a few minutes on 2 cores: every kind of algorithm once (the centralised DDPG and "
-        "TRPO, the decentralised shared-parameter TD3 and PPO, the hand-tuned gains, the static-gain "
-        "search, random and constant actions) on tiny budgets (8 training episodes of 100 steps), "
-        "N = 16, 2 seeds, 3 evaluation episodes; evaluated at the training N, under sensing and heading "
-        "noise, and at N = 36, where the centralised policies do not apply. Its numbers show that the "
-        "harness works, not how well anything learns."
-    ),
-    "seeds": [0, 1],
-    "env": {"n_robots": 16, "max_cycles": 100},
-    "algorithms": [
-        {
-            "label": "ddpg",
-            "spec": "ddpg",
-            "episodes": 8,
-            "env": {"preset": "ddpg"},
-            "hyperparameters": {"learning_starts": 100, "buffer_size": 10_000},
-        },
-        {
-            "label": "trpo",
-            "spec": "trpo",
-            "episodes": 8,
-            "env": {"preset": "trpo"},
-            "hyperparameters": {"batch_size": 200, "n_envs": 2, "value_batch_size": 100},
-        },
-        {
-            "label": "td3_shared",
-            "spec": "td3_shared",
-            "episodes": 8,
-            "env": {"preset": "ddpg"},
-            "hyperparameters": {"learning_starts": 100},
-        },
-        {
-            "label": "ppo_shared",
-            "spec": "ppo_shared",
-            "episodes": 8,
-            "env": {"preset": "trpo"},
-            "hyperparameters": {"n_steps": 100},
-        },
-        {"label": "fixed_gains", "spec": "fixed_gains", "steps": 0, "hyperparameters": {"setting": "decentralised"}},
-        {
-            "label": "static_search",
-            "spec": "static_search",
-            "episodes": 40,
-            "hyperparameters": {"setting": "decentralised", "grid_points": 3},
-            "env": {"preset": "ddpg"},
-        },
-        {"label": "random", "spec": "random", "steps": 0, "env": {"preset": "ddpg"}},
-        {"label": "constant", "spec": "constant", "steps": 0, "env": {"preset": "ddpg"}},
-    ],
-    "train": [{"name": "n16", "env": {}}],
-    "scenarios": [
-        {"name": "nominal", "env": {}},
-        {"name": "noisy", "env": {"sensing_noise": 0.05, "heading_noise": 0.02}},
-        {"name": "n36", "env": {"n_robots": 36}},
-    ],
-    "eval_episodes": 3,
-    "snapshot_steps": [0, 50, 100],
-    "bootstrap_reps": 2000,
+
+#: The order ``swarm-marl bench --list`` shows them in (smallest first); other files follow by name.
+_LISTED_FIRST = ("quick", "paper", "generalisation", "paper_v1", "generalisation_v1")
+
+BUILTIN_SUITES: dict[str, dict[str, Any]] = {
+    file.stem: read_suite_file(file)
+    for file in sorted(
+        BUILTIN_SUITE_DIR.glob("*.toml"),
+        key=lambda f: (_LISTED_FIRST.index(f.stem) if f.stem in _LISTED_FIRST else len(_LISTED_FIRST), f.stem),
+    )
 }
-
-BUILTIN_SUITES["paper"] = {
-    "name": "paper",
-    "description": (
-        "The seed paper's setup: N = 100, 1000-step episodes; centralised DDPG (100 episodes, ddpg preset) "
-        "and TRPO (270 episodes, trpo preset); the decentralised shared-parameter learners on the env-step "
-        "budget of their centralised counterpart of the same family (td3_shared with DDPG's, ppo_shared "
-        "with TRPO's); the lab's hand-tuned gains (k = 1, beta = 0.816, alpha = 0.181, at model level), the "
-        "best static gains found inside each preset's box (600 search episodes), and random actions; "
-        "5 seeds, 10 held-out evaluation episodes per policy."
-    ),
-    "seeds": [0, 1, 2, 3, 4],
-    "env": {"n_robots": 100, "max_cycles": 1000},
-    "algorithms": _paper_algorithms(search_episodes=600),
-    "train": [{"name": "n100", "env": {}}],
-    "scenarios": [{"name": "nominal", "env": {}}],
-    "eval_episodes": 10,
-    "snapshot_steps": [0, 500, 1000],
-}
-
-BUILTIN_SUITES["generalisation"] = {
-    "name": "generalisation",
-    "description": (
-        "Train at N = 25 and N = 100 (the paper's budgets, as in the paper suite); evaluate at N = 25, 100 "
-        "and 400, and at the training N under sensing noise (D_r = 0.05) and heading noise "
-        "(D_theta = 0.02). Decentralised policies act per robot on a per-robot observation, so they apply "
-        "at any N. A centralised policy sees an image of side ceil(sqrt N): it is evaluated only where "
-        "that image has its training shape (its training N here), and the tables list the other cells "
-        "as not applicable rather than padding or cropping the image. The N = 100 training runs are "
-        "defined exactly as the paper suite's, so their trained policies are taken from results/paper "
-        "where it holds them (reuse_training_from) rather than trained twice."
-    ),
-    "seeds": [0, 1, 2, 3, 4],
-    "env": {"max_cycles": 1000},
-    "algorithms": [entry for entry in _paper_algorithms(search_episodes=600) if entry["label"] != "random"],
-    "train": [{"name": "n25", "env": {"n_robots": 25}}, {"name": "n100", "env": {"n_robots": 100}}],
-    "scenarios": [
-        {"name": "n25", "env": {"n_robots": 25}},
-        {"name": "n100", "env": {"n_robots": 100}},
-        {"name": "n400", "env": {"n_robots": 400}},
-        {"name": "sensing_noise", "env": {"sensing_noise": 0.05}},
-        {"name": "heading_noise", "env": {"heading_noise": 0.02}},
-    ],
-    "eval_episodes": 10,
-    "snapshot_steps": [0, 500, 1000],
-    "reuse_training_from": ["paper"],
-}
-
-
-# Task v1 (see docs/tasks.md): one preset, "v1", for every algorithm, each with its paper
-# hyperparameters; the hand-tuned gains lie inside v1's box, so fixed_gains acts there without an
-# override; one static search (one box). DDPG's paper gamma = 0.99 looks about 100 steps ahead,
-# while ordering takes about 110-150 steps at the best static gains (results/v1_landscape): the
-# gamma = 0.995 row measures what a longer horizon changes.
-def _paper_v1_algorithms(search_episodes: int) -> list[dict[str, Any]]:
-    preset = {"preset": "v1"}
-    return [
-        {"label": "ddpg", "spec": "ddpg", "episodes": 100, "env": preset},
-        {"label": "trpo", "spec": "trpo", "episodes": 270, "env": preset},
-        {"label": "td3_shared", "spec": "td3_shared", "episodes": 100, "env": preset},
-        {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 270, "env": preset},
-        {
-            "label": "fixed_gains",
-            "spec": "fixed_gains",
-            "steps": 0,
-            "hyperparameters": {"setting": "decentralised", "model_level": False},
-            "env": preset,
-        },
-        {
-            "label": "static_search",
-            "spec": "static_search",
-            "episodes": search_episodes,
-            "hyperparameters": {"setting": "decentralised"},
-            "env": preset,
-        },
-        {"label": "random", "spec": "random", "steps": 0, "env": preset},
-    ]
-
-
-#: paper_v1 only: DDPG with a longer horizon (gamma 0.995 instead of the paper's 0.99).
-_DDPG_GAMMA_0995 = {
-    "label": "ddpg_gamma0995", "spec": "ddpg", "episodes": 100, "hyperparameters": {"gamma": 0.995},
-    "env": {"preset": "v1"},
-}
-
-BUILTIN_SUITES["paper_v1"] = {
-    "name": "paper_v1",
-    "description": (
-        "The paper suite on task v1 (reward -10 F_unit + 3 psi, gains a * (1, 100, 2)): N = 100, 1000-step "
-        "episodes; centralised DDPG (100 episodes) and TRPO (270), the decentralised shared-parameter TD3 and "
-        "PPO on those budgets, every one with its paper hyperparameters in the v1 preset; the hand-tuned gains "
-        "(inside v1's box, no override), the best static gains in the box (600 search episodes), random "
-        "actions; plus DDPG with gamma 0.995 (ordering takes longer than gamma 0.99's ~100-step horizon); 5 seeds, "
-        "10 held-out evaluation episodes per policy."
-    ),
-    "seeds": [0, 1, 2, 3, 4],
-    "env": {"n_robots": 100, "max_cycles": 1000, "task": "v1"},
-    "algorithms": [*_paper_v1_algorithms(search_episodes=600), _DDPG_GAMMA_0995],
-    "train": [{"name": "n100", "env": {}}],
-    "scenarios": [{"name": "nominal", "env": {}}],
-    "eval_episodes": 10,
-    "snapshot_steps": [0, 500, 1000],
-}
-
-BUILTIN_SUITES["generalisation_v1"] = {
-    "name": "generalisation_v1",
-    "description": (
-        "The generalisation suite on task v1: train at N = 25 and N = 100 (paper_v1's algorithms and budgets, "
-        "without the random and gamma 0.995 rows); evaluate at N = 25, 100 and 400 and at the training N under "
-        "sensing noise (D_r = 0.05) and heading noise (D_theta = 0.02); centralised policies only where the "
-        "image has its training shape. The N = 100 training runs are paper_v1's, reused from results/paper_v1."
-    ),
-    "seeds": [0, 1, 2, 3, 4],
-    "env": {"max_cycles": 1000, "task": "v1"},
-    "algorithms": [entry for entry in _paper_v1_algorithms(search_episodes=600) if entry["label"] != "random"],
-    "train": [{"name": "n25", "env": {"n_robots": 25}}, {"name": "n100", "env": {"n_robots": 100}}],
-    "scenarios": [
-        {"name": "n25", "env": {"n_robots": 25}},
-        {"name": "n100", "env": {"n_robots": 100}},
-        {"name": "n400", "env": {"n_robots": 400}},
-        {"name": "sensing_noise", "env": {"sensing_noise": 0.05}},
-        {"name": "heading_noise", "env": {"heading_noise": 0.02}},
-    ],
-    "eval_episodes": 10,
-    "snapshot_steps": [0, 500, 1000],
-    "reuse_training_from": ["paper_v1"],
-}
+"""Built-in suites by name, as the plain mappings their files hold (read with :func:`read_suite_file`)."""
 
 
 def builtin_suite(name: str) -> Suite:
     """A built-in suite, validated."""
-    if name not in BUILTIN_SUITES:
-        raise ValueError(f"unknown built-in suite {name!r}: expected one of {sorted(BUILTIN_SUITES)}")
-    return suite_from_mapping(BUILTIN_SUITES[name], f"built-in suite {name!r}")
+    builtin_suite_file(name)  # a name, never a path
+    return load_suite(name)
 
 
 __all__ = [
     "AlgorithmEntry",
     "BUILTIN_SUITES",
+    "BUILTIN_SUITE_DIR",
     "Condition",
     "Frozen",
     "FrozenMap",
     "Suite",
     "apply_overrides",
     "builtin_suite",
+    "builtin_suite_file",
     "check_folder_name",
     "freeze",
     "load_suite",
