@@ -522,9 +522,9 @@ def builtin_suite(name: str) -> Suite:
 
 
 __all__ = [
-    "AlgorithmEntry",
     "BUILTIN_SUITES",
     "BUILTIN_SUITE_DIR",
+    "AlgorithmEntry",
     "Condition",
     "Frozen",
     "FrozenMap",
