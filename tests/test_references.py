@@ -225,13 +225,15 @@ def test_search_starts_episodes_only_from_training_seeds(monkeypatch: pytest.Mon
 
     monkeypatch.setattr(references, "static_action_episodes", spy)
     resets: list[int | None] = []
-    original_np_random = references.seeding.np_random
+    from gymnasium.utils import seeding  # the engine seeds each episode's start through it
+
+    original_np_random = seeding.np_random
 
     def recording_np_random(seed=None):
         resets.append(seed)
         return original_np_random(seed)
 
-    monkeypatch.setattr(references.seeding, "np_random", recording_np_random)
+    monkeypatch.setattr(seeding, "np_random", recording_np_random)
     policy = get_algorithm("static_search", n_seeds=3, grid_points=2).train(factory("centralised", SEARCH), 60 * 40 * 3, seed=9)
     search = policy.info["search"]
     assert set(seen) == set(search["training_seeds"]) == set(training_seeds(9, 3))

@@ -25,7 +25,7 @@ CONFIGS = {
     "noisy": {"n_robots": 25, "sensing_noise": 0.05, "heading_noise": 0.05, "max_cycles": 6},
     "hex_explicit_substeps": {"n_robots": 30, "lattice": "hex", "integrator": "explicit", "substeps": 2, "heading_noise": 0.02,
                                   "preset": "trpo", "image_channels": 4, "max_cycles": 5},
-    "diverging": {"n_robots": 16, "v0": 2.0, "divergence_factor": 1.5, "max_cycles": 9},
+    "diverging": {"n_robots": 16, "v0": 2.0, "divergence_factor": 1.1, "max_cycles": 9},
     "default_n100": {"max_cycles": 4},
     "task_v1": {"task": "v1", "n_robots": 16, "heading_noise": 0.02, "max_cycles": 5},
 }
@@ -51,13 +51,13 @@ def assert_infos_equal(ours: dict, theirs: dict, path: str = "info") -> None:
         if isinstance(value, dict):
             assert_infos_equal(ours[key], value, f"{path}.{key}")
             continue
-        if key != "final_obs":
-            # SyncVectorEnv makes each key's array from the single env's values (an object array for
-            # np.bool_, which it does not count as a number): equal dtypes mean the single env's
-            # infos hold numpy scalars of the vector env's dtypes.
-            theirs_dtype = value.dtype if value.dtype != object else np.asarray(list(value)).dtype
-            assert ours[key].dtype == theirs_dtype, (path, key, ours[key].dtype, theirs_dtype)
         mask = theirs[f"_{key}"]
+        if key != "final_obs" and mask.any():
+            # SyncVectorEnv makes each key's array from the single env's values (an object array for
+            # np.bool_, which it does not count as a number, with None where the mask is unset):
+            # equal dtypes mean the single env's infos hold numpy scalars of the vector env's dtypes.
+            theirs_dtype = value.dtype if value.dtype != object else np.asarray(list(value[mask])).dtype
+            assert ours[key].dtype == theirs_dtype, (path, key, ours[key].dtype, theirs_dtype)
         for b in np.flatnonzero(mask):
             if key == "final_obs":
                 assert close(ours[key][b], value[b]), f"{path}.{key}[{b}]"
@@ -79,7 +79,7 @@ def test_vector_env_equals_sync_vector_env_of_single_envs(name: str, mode: Autor
     assert close(obs_a, obs_b)
     assert_infos_equal(info_a, info_b)
     rng = np.random.default_rng(0)
-    ended = 0
+    terminated = truncated = 0
     for _ in range(22):
         actions = random_actions(rng, (batch, 3))
         out_a, out_b = ours.step(actions), theirs.step(actions)
@@ -88,10 +88,10 @@ def test_vector_env_equals_sync_vector_env_of_single_envs(name: str, mode: Autor
         assert out_a[2].dtype == np.bool_ and out_a[3].dtype == np.bool_
         assert_infos_equal(out_a[4], out_b[4])
         assert ours.observation_space.contains(out_a[0])
-        ended += int(np.sum(out_a[2] | out_a[3]))
-    assert ended >= batch * 2  # autoresets happened inside the horizon
-    if name == "diverging":
-        assert theirs.envs[0].unwrapped is not None
+        terminated, truncated = terminated + int(np.sum(out_a[2])), truncated + int(np.sum(out_a[3]))
+    assert terminated + truncated >= batch * 2  # autoresets happened inside the horizon
+    if name == "diverging":  # both kinds of episode end, compared with the single envs
+        assert terminated > 0 and truncated > 0, (terminated, truncated)
 
 
 def test_vector_env_partial_reset_and_exact_state() -> None:

@@ -34,7 +34,6 @@ from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
-from gymnasium.utils import seeding  # noqa: F401 - the engine seeds each episode's start through it
 
 from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (

@@ -31,7 +31,7 @@ and stacked float32 observations).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
@@ -143,8 +143,3 @@ def make_shared_vec_env(parallel_env: ParallelEnv, n_copies: int = 1) -> SB3Supe
     venv = ss.pettingzoo_env_to_vec_env_v1(ResetInfoUnder(parallel_env))
     venv = ss.concat_vec_envs_v1(venv, int(n_copies), num_cpus=0, base_class="stable_baselines3")
     return SB3SuperSuitVecEnv(venv, agents_per_swarm)
-
-
-def make_shared_vec_env_from(env_factory: Callable[[], ParallelEnv], n_copies: int = 1) -> SB3SuperSuitVecEnv:
-    """:func:`make_shared_vec_env` of a fresh env from ``env_factory``."""
-    return make_shared_vec_env(env_factory(), n_copies)

@@ -24,7 +24,6 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import IO, Any
 
-import numpy as np
 import pandas as pd
 
 # The atomic writers live in swarm_marl._atomic (saved policies use them too); re-exported here.
@@ -49,11 +48,6 @@ def atomic_write_csv(path: str | Path, frame: pd.DataFrame) -> None:
     """CSV without the index; floats written with full precision (repr round-trips)."""
     with atomic_writer(path, "w") as handle:
         frame.to_csv(handle, index=False, lineterminator="\n")
-
-
-def atomic_write_npz(path: str | Path, arrays: dict[str, np.ndarray]) -> None:
-    with atomic_writer(path, "wb") as handle:
-        np.savez_compressed(handle, **arrays)  # type: ignore[arg-type]  # numpy stub: allow_pickle
 
 
 def replace_dir(source: str | Path, destination: str | Path) -> None:
