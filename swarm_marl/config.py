@@ -17,6 +17,7 @@ import numpy as np
 Lattice = Literal["square", "hex"]
 Integrator = Literal["semi_implicit", "explicit"]
 RewardMode = Literal["team", "local"]
+StateFormat = Literal["image", "flat", "hwc"]
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,10 @@ class AESFlockConfig:
     """Per-robot env only: "team" (everyone gets the centralised reward) or "local"."""
     image_channels: int = 3
     """Centralised observation: 3 (x, y, theta; the paper) or 4 (x, y, cos theta, sin theta)."""
+    state_format: StateFormat = "image"
+    """Per-robot env only: layout of ``state()`` and ``state_space``. "image" (C, side, side), the
+    paper's; "hwc" (side, side, C), for CNNs that read channels last; "flat" (C * side * side,), for
+    MLP critics. The values are the same image's in every layout."""
     divergence_factor: float = 1000.0
     """The episode ends as diverged when the radius of gyration exceeds this times the lattice's."""
 
@@ -128,6 +133,7 @@ class AESFlockConfig:
             "preset": tuple(PRESETS),
             "reward_mode": ("team", "local"),
             "image_channels": (3, 4),
+            "state_format": ("image", "flat", "hwc"),
         }
         for name, accepted in choices.items():
             if getattr(self, name) not in accepted:
@@ -152,6 +158,14 @@ class AESFlockConfig:
     def replace(self, **changes: Any) -> AESFlockConfig:
         """A copy with some fields changed (validated like a new config)."""
         return type(self).from_kwargs(**{**dataclasses.asdict(self), **changes})
+
+    def check_centralised(self) -> None:
+        """Raise ``ValueError`` for the per-robot-only options that a centralised env cannot honour."""
+        if self.reward_mode != "team":
+            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        if self.state_format != "image":
+            raise ValueError(f"state_format={self.state_format!r} is invalid for the centralised env (its observation "
+                             "is the image itself): expected 'image'")
 
     @property
     def reward_preset(self) -> RewardPreset:

@@ -43,6 +43,26 @@ def test_parallel_env_header_matches_live_spaces():
     assert "(38,)" in aes_flock.__doc__ and hex_env.observation_space("robot_0").shape == (38,)
 
 
+def test_state_format_table_matches_the_live_state_and_space():
+    rows = re.findall(r'^\| "(\w+)"\s*\| (\([^)]*\))\s*\|', aes_flock.__doc__, re.MULTILINE)
+    assert sorted(name for name, _ in rows) == ["flat", "hwc", "image"]
+    for options in ({"n_robots": 12}, {"n_robots": 20, "image_channels": 4, "lattice": "hex"}):
+        image = aes_flock_v0.parallel_env(**options)
+        image.reset(seed=3)
+        side, channels = image.config.side, image.config.image_channels
+        for name, shape_expression in rows:
+            env = aes_flock_v0.parallel_env(state_format=name, **options)
+            env.reset(seed=3)
+            shape = eval(shape_expression.replace("C", str(channels)).replace("side", str(side)))
+            assert env.state_space.shape == env.state().shape == shape, name
+            assert env.state().dtype == env.state_space.dtype == np.float32
+            assert env.state_space.contains(env.state())
+            np.testing.assert_array_equal(env.state_space.high.max(), image.state_space.high.max())
+            state = env.state()
+            as_image = {"image": state, "hwc": state.transpose(2, 0, 1), "flat": state.reshape(channels, side, side)}
+            np.testing.assert_array_equal(as_image[name], image.state())
+
+
 def test_parallel_env_observation_table_matches_the_bounds():
     env = aes_flock_v0.parallel_env()
     space = env.observation_space("robot_0")

@@ -43,6 +43,12 @@ def test_pettingzoo_state_test(options):
     state_test(aes_flock_v0.env(**options), aes_flock_v0.parallel_env(**options))
 
 
+@pytest.mark.parametrize("state_format", ["flat", "hwc"])
+def test_pettingzoo_state_test_in_every_state_format(state_format):
+    options = {"n_robots": 20, "lattice": "hex", "image_channels": 4, "state_format": state_format}
+    state_test(aes_flock_v0.env(**options), aes_flock_v0.parallel_env(**options))
+
+
 def test_pettingzoo_max_cycles_test():
     max_cycles_test(aes_flock_v0)
 

@@ -10,6 +10,7 @@ from gymnasium.error import ResetNeeded
 import swarm_marl
 from swarm_marl import aes_flock_v0
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+from swarm_marl.vector import AESFlockSB3VecEnv, AESFlockVectorEnv
 
 
 def snapshot(env):
@@ -166,6 +167,7 @@ def test_step_before_reset_and_after_the_end_raise_reset_needed():
         ({"max_cycles": 0}, "max_cycles"),
         ({"image_channels": 2}, "image_channels"),
         ({"reward_mode": "selfish"}, "reward_mode"),
+        ({"state_format": "chw"}, "state_format"),
         ({"max_speed": 0.0}, "max_speed"),
     ],
 )
@@ -173,6 +175,16 @@ def test_invalid_configuration_names_the_field_and_range(options, field):
     for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv):
         with pytest.raises(ValueError, match=rf"{field}=.*expected"):
             factory(**options)
+
+
+@pytest.mark.parametrize(("options", "field"), [({"reward_mode": "local"}, "reward_mode"),
+                                             ({"state_format": "flat"}, "state_format"),
+                                             ({"state_format": "hwc"}, "state_format")])
+def test_centralised_envs_reject_the_per_robot_only_options(options, field):
+    for factory in (AESFlockCentralisedEnv, lambda **o: AESFlockVectorEnv(2, **o), lambda **o: AESFlockSB3VecEnv(2, **o)):
+        with pytest.raises(ValueError, match=rf"{field}=.*invalid for the centralised env"):
+            factory(n_robots=4, **options)
+    aes_flock_v0.parallel_env(n_robots=4, **options)
 
 
 def test_unknown_option_lists_the_accepted_ones():

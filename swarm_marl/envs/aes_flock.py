@@ -46,8 +46,17 @@ Padding slots are all zero. The force is computed at unit stiffness (so that an 
 not depend on the previous action) plus sensing noise D_r c / sqrt(h) when ``sensing_noise`` > 0.
 Values are clipped into the bounds, which are generous enough for a swarm that has come apart.
 
-`state()` is the paper's centralised image (see `swarm_marl/AESFlock-v0`), shape
-(C, side, side) with side = ceil(sqrt N) and C = ``image_channels``, for centralised critics.
+`state()` is the paper's centralised image (see `swarm_marl/AESFlock-v0`), for centralised
+critics, with side = ceil(sqrt N) and C = ``image_channels``, in the layout ``state_format`` names:
+
+| state_format | `state()` and `state_space` shape | for                                          |
+|--------------|-----------------------------------|----------------------------------------------|
+| "image"      | (C, side, side)                   | the paper's layout; CNNs that read (C, H, W) |
+| "hwc"        | (side, side, C)                   | CNNs that read (H, W, C) (BenchMARL's)       |
+| "flat"       | (C * side * side,)                | MLP critics (MAPPO's global state)           |
+
+The values are the same in every layout (only the axes move); observations, actions and rewards
+do not depend on ``state_format``.
 
 ### Action
 
@@ -114,6 +123,7 @@ state is kept) or the radius of gyration exceeds ``divergence_factor`` times the
 | action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
+| state_format      | "image"          | layout of ``state()``: "image", "hwc" or "flat"           |
 | divergence_factor | 1000.0           | divergence threshold on the radius of gyration            |
 
 ### Version History
@@ -164,7 +174,9 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}
         side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.state_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        image_shape = (self.config.image_channels, side, side)
+        state_shape = {"image": image_shape, "hwc": (side, side, image_shape[0]), "flat": (int(np.prod(image_shape)),)}
+        self.state_space = spaces.Box(-bound, bound, shape=state_shape[self.config.state_format], dtype=np.float32)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self._renderer = None
 
@@ -241,5 +253,10 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         return dict(zip(self.possible_agents, self._episode.observations(self._np_random)))
 
     def state(self) -> np.ndarray:
-        """The global state: the paper's centralised image, (C, side, side) float32."""
-        return self._episode.image()
+        """The global state: the paper's centralised image, float32, in the ``state_format`` layout."""
+        image = self._episode.image()
+        if self.config.state_format == "hwc":
+            return np.ascontiguousarray(image.transpose(1, 2, 0))
+        if self.config.state_format == "flat":
+            return image.reshape(-1)
+        return image

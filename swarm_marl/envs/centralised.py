@@ -60,7 +60,7 @@ gyration.
 ### Arguments
 
 The same keyword options as ``aes_flock_v0`` (every field of
-:class:`swarm_marl.config.AESFlockConfig`; ``reward_mode`` must stay "team" here), plus
+:class:`swarm_marl.config.AESFlockConfig`; ``reward_mode`` must stay "team" and ``state_format`` "image" here), plus
 ``render_mode`` ("rgb_array" or "human").
 
 ### Version History
@@ -90,8 +90,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
         self.config = AESFlockConfig.from_kwargs(**options)
-        if self.config.reward_mode != "team":
-            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.config.check_centralised()
         self.render_mode = render_mode
         self._episode = SwarmEpisode(self.config, per_robot_gains=False, action_names=["the swarm"])
         side, bound = self.config.side, image_bound(self.config.n_robots)

@@ -60,8 +60,7 @@ class AESFlockVectorEnv(VectorEnv):
         if autoreset_mode not in (AutoresetMode.NEXT_STEP, AutoresetMode.SAME_STEP):
             raise ValueError(f"autoreset_mode={autoreset_mode!r} is invalid: expected NEXT_STEP or SAME_STEP")
         self.config = AESFlockConfig.from_kwargs(**options)
-        if self.config.reward_mode != "team":
-            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.config.check_centralised()
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
         self.num_envs = self.swarms.num_swarms
         self.autoreset_mode = autoreset_mode

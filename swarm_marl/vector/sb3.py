@@ -74,8 +74,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
     def __init__(self, num_envs: int, *, rng_mode: str = "per_swarm", parallel_threshold: int | None = None,
                  **options: Any) -> None:
         self.config = AESFlockConfig.from_kwargs(**options)
-        if self.config.reward_mode != "team":
-            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.config.check_centralised()
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
         side, bound = self.config.side, image_bound(self.config.n_robots)
         observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
