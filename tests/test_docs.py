@@ -59,8 +59,11 @@ def test_state_format_table_matches_the_live_state_and_space():
             assert env.state_space.contains(env.state())
             np.testing.assert_array_equal(env.state_space.high.max(), image.state_space.high.max())
             state = env.state()
-            as_image = {"image": state, "hwc": state.transpose(2, 0, 1), "flat": state.reshape(channels, side, side)}
-            np.testing.assert_array_equal(as_image[name], image.state())
+            if name == "hwc":
+                state = state.transpose(2, 0, 1)
+            elif name == "flat":
+                state = state.reshape(channels, side, side)
+            np.testing.assert_array_equal(state, image.state())
 
 
 def test_parallel_env_observation_table_matches_the_bounds():
