@@ -1,0 +1,93 @@
+"""TorchRL reads every env through its own wrappers: specs check, rollouts replay the env exactly."""
+
+from __future__ import annotations
+
+import gymnasium as gym
+import numpy as np
+import pytest
+import torch
+from torchrl.envs import GymEnv, GymWrapper, PettingZooWrapper
+from torchrl.envs.libs.gym import default_info_dict_reader
+from torchrl.envs.utils import check_env_specs
+
+import swarm_marl
+from swarm_marl import aes_flock_v0
+
+MAX_CYCLES = 6
+OPTIONS = {"n_robots": 9, "max_cycles": MAX_CYCLES}
+
+NEEDS_FLAT_INFOS = pytest.mark.xfail(
+    strict=True, raises=(RuntimeError, AttributeError), reason="needs issue 13's flat numeric infos with the same keys at reset and step (seam helper): "
+    "TorchRL builds its info spec from the reset infos and cannot take the nested reward_terms dict")
+NEEDS_TYPE_ERROR = pytest.mark.xfail(
+    strict=True, raises=ValueError, reason="needs issue 13's unknown-option exception that is also a TypeError with 'unexpected "
+    "keyword argument' (rel-env helper): GymEnv retries without frameskip only on that")
+
+
+@pytest.fixture(autouse=True)
+def one_thread():
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+@NEEDS_FLAT_INFOS
+@pytest.mark.parametrize("use_mask", [False, True], ids=["no-mask", "mask"])
+@pytest.mark.parametrize("state_format", ["image", "flat"])
+def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, state_format):
+    env = PettingZooWrapper(aes_flock_v0.parallel_env(state_format=state_format, **OPTIONS), use_mask=use_mask,
+                            return_state=True)
+    check_env_specs(env, seed=1)
+    rollout = env.rollout(50, auto_reset=False, tensordict=env.reset(seed=5), break_when_any_done=True)
+    # One group of the N robots; the episode ends by truncation after max_cycles, not earlier.
+    assert rollout.batch_size == (MAX_CYCLES,)
+    assert rollout["next", "done"].squeeze(-1).tolist() == [False] * (MAX_CYCLES - 1) + [True]
+    assert rollout["next", "robot", "truncated"][-1].all() and not rollout["next", "robot", "terminated"].any()
+    if use_mask:
+        assert rollout["robot", "mask"].all()
+
+    direct = aes_flock_v0.parallel_env(state_format=state_format, **OPTIONS)
+    observations, infos = direct.reset(seed=5)
+    np.testing.assert_array_equal(rollout["state"][0].numpy(), direct.state())
+    for t in range(MAX_CYCLES):
+        actions = dict(zip(direct.agents, rollout["robot", "action"][t].numpy()))
+        observations, rewards, _, _, infos = direct.step(actions)
+        nxt = rollout["next"][t]
+        assert nxt["state"].shape == direct.state_space.shape
+        np.testing.assert_array_equal(nxt["state"].numpy(), direct.state())
+        np.testing.assert_array_equal(nxt["robot", "observation"].numpy(), np.stack(list(observations.values())))
+        np.testing.assert_allclose(nxt["robot", "reward"].squeeze(-1).numpy(), list(rewards.values()), rtol=1e-6)
+        np.testing.assert_allclose(nxt["robot", "info", "polarisation"].numpy(),
+                                   [info["polarisation"] for info in infos.values()])
+
+
+@NEEDS_TYPE_ERROR
+def test_gym_env_by_id_specs_and_rollout():
+    # GymEnv probes the constructor with frameskip and retries without it on "unexpected keyword argument".
+    env = GymEnv(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS)
+    check_env_specs(env, seed=1)
+    rollout = env.rollout(50, break_when_any_done=True)
+    assert rollout.batch_size == (MAX_CYCLES,)
+    assert rollout["next", "truncated"][-1].item() and not rollout["next", "terminated"].any()
+    assert rollout["next", "observation"].shape == (MAX_CYCLES, *env.observation_spec["observation"].shape)
+
+
+@NEEDS_FLAT_INFOS
+def test_gym_wrapper_with_the_default_info_reader_carries_every_info_key():
+    env = GymWrapper(gym.make(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS))
+    env = env.set_info_dict_reader(default_info_dict_reader())
+    check_env_specs(env, seed=1)
+    rollout = env.rollout(50, auto_reset=False, tensordict=env.reset(seed=2), break_when_any_done=True)
+    assert rollout.batch_size == (MAX_CYCLES,)
+
+    direct = gym.make(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS)
+    _, reset_info = direct.reset(seed=2)
+    for key, value in reset_info.items():
+        np.testing.assert_allclose(rollout[key][0].numpy(), value, err_msg=key)
+    for t in range(MAX_CYCLES):
+        _, reward, _, _, info = direct.step(rollout["action"][t].numpy())
+        assert set(info) == set(reset_info)
+        for key, value in info.items():
+            np.testing.assert_allclose(rollout["next", key][t].numpy(), value, err_msg=key)
+        np.testing.assert_allclose(rollout["next", "reward"][t].item(), reward, rtol=1e-6)
