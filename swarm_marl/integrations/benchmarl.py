@@ -1,0 +1,91 @@
+"""The per-robot AES flocking task as a BenchMARL task (extra ``swarm_marl[benchmarl]``).
+
+    from benchmarl.algorithms import MappoConfig
+    from benchmarl.experiment import Experiment, ExperimentConfig
+    from benchmarl.models.mlp import MlpConfig
+    from swarm_marl.integrations.benchmarl import AESFlockTask
+
+    task = AESFlockTask.AES_FLOCK_V0.get_task(config={"n_robots": 25, "max_cycles": 200})
+    Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
+               critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
+
+One member of :class:`AESFlockTask` per task version (``AES_FLOCK_V0`` builds ``aes_flock_v0``).
+``config`` holds the env's options (fields of :class:`swarm_marl.config.AESFlockConfig`; unknown
+names fail when the env is built), with one default changed: ``state_format`` is "flat" here, so
+that the global state that MAPPO's and MADDPG's centralised critics read fits BenchMARL's MLP
+(pass ``state_format="hwc"`` for its CNN, which reads (H, W, C)). Actions are continuous only
+(the task's gains); the robots form one group, ``"robot"``, so ``share_policy_params`` gives one
+policy for all of them. BenchMARL's ``num_envs`` copies are one env each, stepped by its
+``SerialEnv``; the env has no render hook here (``has_render`` is False). BenchMARL logs every
+info key of the env (``collection/robot/info/polarisation``, ...) by itself.
+"""
+
+from __future__ import annotations
+
+import importlib
+from collections.abc import Callable
+from typing import Any
+
+from benchmarl.environments.common import Task
+from benchmarl.environments.pettingzoo.common import PettingZooClass
+from benchmarl.utils import DEVICE_TYPING
+from torchrl.envs import EnvBase, PettingZooWrapper
+
+#: Option defaults of the BenchMARL task that differ from the env's own.
+TASK_DEFAULTS: dict[str, Any] = {"state_format": "flat"}
+
+
+class AESFlockTaskClass(PettingZooClass):
+    """The specs come from BenchMARL's PettingZoo task (one group, infos under ``info``, ``state``)."""
+
+    def env_options(self) -> dict[str, Any]:
+        return {**TASK_DEFAULTS, **self.config}
+
+    def _module(self):
+        return importlib.import_module(f"swarm_marl.{self.name.lower()}")
+
+    def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None,
+                    device: DEVICE_TYPING) -> Callable[[], EnvBase]:
+        if not continuous_actions:
+            raise ValueError("the AES flocking task has continuous actions only (the gains): use "
+                             "ExperimentConfig.prefer_continuous_actions=True")
+        module, options = self._module(), self.env_options()
+        module.parallel_env(**options)  # fail here, not in a collector worker, on a bad option
+        return lambda: PettingZooWrapper(module.parallel_env(**options), return_state=True, use_mask=False,
+                                         categorical_actions=True, seed=seed, device=device)
+
+    def supports_continuous_actions(self) -> bool:
+        return True
+
+    def supports_discrete_actions(self) -> bool:
+        return False
+
+    def has_state(self) -> bool:
+        return True
+
+    def has_render(self, env: EnvBase) -> bool:
+        return False
+
+    def max_steps(self, env: EnvBase) -> int:
+        return self._module().parallel_env(**self.env_options()).config.max_cycles
+
+    @staticmethod
+    def env_name() -> str:
+        return "swarm_marl"
+
+
+class AESFlockTask(Task):
+    """The AES flocking task versions; ``get_task(config)`` with the env's options (None: defaults)."""
+
+    AES_FLOCK_V0 = None
+
+    @staticmethod
+    def associated_class():
+        return AESFlockTaskClass
+
+    def get_task(self, config: dict[str, Any] | None = None) -> AESFlockTaskClass:
+        # BenchMARL would read a YAML from its own package for config=None; the defaults live in the env.
+        return self.associated_class()(name=self.name, config=dict(config or {}))
+
+
+__all__ = ["TASK_DEFAULTS", "AESFlockTask", "AESFlockTaskClass"]
