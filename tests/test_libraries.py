@@ -1,0 +1,83 @@
+"""The README's "Use it from your library" snippets run as written and do what the README says."""
+
+from __future__ import annotations
+
+import re
+
+import numpy as np
+import pytest
+import supersuit as ss
+import torch
+from gymnasium.error import ResetNeeded
+from readme_snippets import README, readme_snippet, run_snippet
+from test_torchrl import NEEDS_FLAT_INFOS
+
+from swarm_marl import aes_flock_v0
+
+
+@pytest.fixture(autouse=True)
+def one_thread(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # BenchMARL writes its experiment folders into the working directory
+    threads = torch.get_num_threads()
+    torch.set_num_threads(1)
+    yield
+    torch.set_num_threads(threads)
+
+
+def test_every_library_named_in_the_section_has_a_snippet_or_a_test_of_its_own():
+    section = README.read_text().split("## Use it from your library")[1].split("\n## ")[0]
+    names = re.findall(r"<!-- snippet: (\w+) -->", section)
+    assert names == ["sb3", "supersuit", "torchrl", "benchmarl", "cleanrl", "rllib", "agilerl"]
+
+
+def test_sb3_snippet_trains_both_tasks():
+    namespace = run_snippet("sb3")
+    assert namespace["robots"].num_envs == 50
+
+
+def test_supersuit_snippet_trains_a_shared_policy_over_both_copies():
+    namespace = run_snippet("supersuit")
+    assert namespace["venv"].num_envs == 50
+
+
+def test_supersuit_black_death_never_ends_an_episode_as_the_readme_says():
+    # SuperSuit 3.11 requires terminated AND truncated for every agent; the env sets one of them.
+    env = ss.black_death_v3(aes_flock_v0.parallel_env(n_robots=4, max_cycles=3))
+    env.reset(seed=0)
+    for _ in range(3):
+        _, _, terminations, truncations, _ = env.step({agent: np.full(3, 0.5) for agent in env.agents})
+        assert not any(terminations.values()) and not any(truncations.values())
+    assert env.agents  # the wrapper still lists every robot after the episode's last step
+    with pytest.raises(ResetNeeded):
+        env.step({agent: np.full(3, 0.5) for agent in env.agents})
+
+
+@NEEDS_FLAT_INFOS
+def test_torchrl_snippet_rolls_out_both_envs_with_the_shapes_it_states():
+    namespace = run_snippet("torchrl")
+    assert "(100, 25, 50)" in readme_snippet("torchrl") and "(100, 75)" in readme_snippet("torchrl")
+    env = namespace["env"]
+    rollout = env.rollout(100)
+    assert rollout["robot", "observation"].shape == (100, 25, 50) and rollout["state"].shape == (100, 75)
+    assert "polarisation" in rollout["next", "robot", "info"].keys()
+    assert namespace["rollout"]["next", "truncated"][-1].item()
+
+
+@NEEDS_FLAT_INFOS
+def test_benchmarl_snippet_runs_the_four_algorithms(tmp_path):
+    run_snippet("benchmarl")
+    folders = sorted(path.name.split("_aes_flock_v0")[0] for path in tmp_path.iterdir() if path.is_dir())
+    assert folders == ["ippo", "maddpg", "mappo", "masac"]
+    for algorithm in folders:
+        (returns,) = tmp_path.glob(f"{algorithm}_*/*/scalars/eval_reward_episode_reward_mean.csv")
+        assert np.isfinite(np.loadtxt(returns, delimiter=",", ndmin=2)[:, 1]).all()
+
+
+def test_cleanrl_snippet_masks_the_reset_steps_and_takes_a_gradient_step():
+    torch.manual_seed(0)
+    namespace = run_snippet("cleanrl")
+    mask = namespace["mask"]
+    # 120 steps of 50-step episodes: steps 50 and 101 (0-based) only reset the swarms.
+    assert mask.shape == (120, 8)
+    assert (~mask).nonzero()[:, 0].unique().tolist() == [50, 101]
+    assert np.isfinite(namespace["loss"].item()) and namespace["log_std"].grad is not None
