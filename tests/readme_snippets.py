@@ -10,7 +10,7 @@ README = Path(__file__).resolve().parent.parent / "README.md"
 
 def readme_snippet(name: str) -> str:
     """The ```python block that follows ``<!-- snippet: name -->`` in README.md."""
-    blocks = re.findall(rf"<!-- snippet: {re.escape(name)} -->\n```python\n(.*?)```", README.read_text(), re.S)
+    blocks = re.findall(rf"<!-- snippet: {re.escape(name)} -->\n```python\n(.*?)```", README.read_text(), re.DOTALL)
     assert len(blocks) == 1, f"README.md must hold exactly one snippet {name!r}, found {len(blocks)}"
     return blocks[0]
 
