@@ -19,9 +19,6 @@ OPTIONS = {"n_robots": 9, "max_cycles": MAX_CYCLES}
 NEEDS_FLAT_INFOS = pytest.mark.xfail(
     strict=True, raises=(RuntimeError, AttributeError), reason="needs issue 13's flat numeric infos with the same keys at reset and step (seam helper): "
     "TorchRL builds its info spec from the reset infos and cannot take the nested reward_terms dict")
-NEEDS_TYPE_ERROR = pytest.mark.xfail(
-    strict=True, raises=ValueError, reason="needs issue 13's unknown-option exception that is also a TypeError with 'unexpected "
-    "keyword argument' (rel-env helper): GymEnv retries without frameskip only on that")
 
 
 @pytest.fixture(autouse=True)
@@ -62,7 +59,6 @@ def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, s
                                    [info["polarisation"] for info in infos.values()])
 
 
-@NEEDS_TYPE_ERROR
 def test_gym_env_by_id_specs_and_rollout():
     # GymEnv probes the constructor with frameskip and retries without it on "unexpected keyword argument".
     env = GymEnv(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS)
