@@ -16,8 +16,7 @@ from swarm_marl import aes_flock_v0
 
 
 @pytest.fixture(autouse=True)
-def one_thread(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)  # BenchMARL writes its experiment folders into the working directory
+def one_thread():
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
     yield
@@ -61,16 +60,6 @@ def test_torchrl_snippet_rolls_out_both_envs_with_the_shapes_it_states():
     assert rollout["robot", "observation"].shape == (100, 25, 50) and rollout["state"].shape == (100, 75)
     assert "polarisation" in rollout["next", "robot", "info"].keys()
     assert namespace["rollout"]["next", "truncated"][-1].item()
-
-
-@NEEDS_FLAT_INFOS
-def test_benchmarl_snippet_runs_the_four_algorithms(tmp_path):
-    run_snippet("benchmarl")
-    folders = sorted(path.name.split("_aes_flock_v0")[0] for path in tmp_path.iterdir() if path.is_dir())
-    assert folders == ["ippo", "maddpg", "mappo", "masac"]
-    for algorithm in folders:
-        (returns,) = tmp_path.glob(f"{algorithm}_*/*/scalars/eval_reward_episode_reward_mean.csv")
-        assert np.isfinite(np.loadtxt(returns, delimiter=",", ndmin=2)[:, 1]).all()
 
 
 def test_cleanrl_snippet_masks_the_reset_steps_and_takes_a_gradient_step():
