@@ -58,7 +58,7 @@ def test_torchrl_snippet_rolls_out_both_envs_with_the_shapes_it_states():
     env = namespace["env"]
     rollout = env.rollout(100)
     assert rollout["robot", "observation"].shape == (100, 25, 50) and rollout["state"].shape == (100, 75)
-    assert "polarisation" in rollout["next", "robot", "info"].keys()
+    assert "polarisation" in rollout["next", "robot", "info"]
     assert namespace["rollout"]["next", "truncated"][-1].item()
 
 
