@@ -162,6 +162,15 @@ _BOOL = np.dtype(bool)
 AgentID = str
 
 
+def in_state_format(image: np.ndarray, state_format: str) -> np.ndarray:
+    """A (C, H, W) array in the ``state_format`` layout: the same values, with the axes moved."""
+    if state_format == "hwc":
+        return np.ascontiguousarray(image.transpose(1, 2, 0))
+    if state_format == "flat":
+        return image.reshape(-1)
+    return image
+
+
 class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     """The per-robot AES flocking task as a PettingZoo ParallelEnv (see the module docstring)."""
 
@@ -189,9 +198,10 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}
         side, bound = self.config.side, image_bound(self.config.n_robots)
-        image_shape = (self.config.image_channels, side, side)
-        state_shape = {"image": image_shape, "hwc": (side, side, image_shape[0]), "flat": (int(np.prod(image_shape)),)}
-        self.state_space = spaces.Box(-bound, bound, shape=state_shape[self.config.state_format], dtype=np.float32)
+        image = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        layout = self.config.state_format
+        self.state_space = spaces.Box(in_state_format(image.low, layout), in_state_format(image.high, layout),
+                                      dtype=np.float32)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self._renderer = None
 
@@ -275,12 +285,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
 
     def state(self) -> np.ndarray:
         """The global state: the paper's centralised image, float32, in the ``state_format`` layout."""
-        image = self._episode.image()
-        if self.config.state_format == "hwc":
-            return np.ascontiguousarray(image.transpose(1, 2, 0))
-        if self.config.state_format == "flat":
-            return image.reshape(-1)
-        return image
+        return in_state_format(self._episode.image(), self.config.state_format)
 
 
 class AESFlockAECEnv(parallel_to_aec_wrapper):
