@@ -12,7 +12,6 @@ from benchmarl.algorithms import MaddpgConfig, MappoConfig
 from benchmarl.experiment import Experiment, ExperimentConfig
 from benchmarl.models.mlp import MlpConfig
 from readme_snippets import run_snippet
-from test_torchrl import NEEDS_FLAT_INFOS
 
 from swarm_marl.integrations.benchmarl import AESFlockTask
 
@@ -24,8 +23,7 @@ def logged(folder: Path, name: str) -> np.ndarray:
     return np.loadtxt(path, delimiter=",", ndmin=2)[:, 1]
 
 
-@NEEDS_FLAT_INFOS
-def test_readme_snippet_trains_and_evaluates_ippo_mappo_masac_maddpg(tmp_path, monkeypatch):
+def test_readme_snippet_trains_and_evaluates_ippo_mappo_masac_maddpg_on_v1(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)  # BenchMARL writes its experiment folders into the working directory
     threads = torch.get_num_threads()
     torch.set_num_threads(1)
@@ -33,6 +31,7 @@ def test_readme_snippet_trains_and_evaluates_ippo_mappo_masac_maddpg(tmp_path, m
         experiments = run_snippet("benchmarl")["experiments"]
     finally:
         torch.set_num_threads(threads)
+    assert {e.task.name for e in experiments} == {"AES_FLOCK_V1"}
     assert [type(e.algorithm_config).__name__ for e in experiments] == [
         "IppoConfig", "MappoConfig", "MasacConfig", "MaddpgConfig"]
     for experiment in experiments:
@@ -52,19 +51,22 @@ def test_readme_snippet_trains_and_evaluates_ippo_mappo_masac_maddpg(tmp_path, m
     assert "torchvision" not in sys.modules  # BenchMARL's torchvision (unimportable beside the CPU torch) is unused
 
 
-def test_the_task_builds_the_versioned_env_with_a_flat_state():
-    task = AESFlockTask.AES_FLOCK_V0.get_task(config=OPTIONS)
+@pytest.mark.parametrize("version", ["v0", "v1"])
+def test_the_task_builds_the_versioned_env_with_a_flat_state(version):
+    member = AESFlockTask[f"AES_FLOCK_{version.upper()}"]
+    task = member.get_task(config=OPTIONS)
     assert task.env_options() == {**OPTIONS, "state_format": "flat"}
     assert task.supports_continuous_actions() and not task.supports_discrete_actions()
     assert task.max_steps(None) == 25
-    assert AESFlockTask.AES_FLOCK_V0.get_task().env_options() == {"state_format": "flat"}
+    assert member.get_task().env_options() == {"state_format": "flat"}
     env = task.get_env_fun(num_envs=1, continuous_actions=True, seed=0, device="cpu")()
+    assert env._env.metadata["name"] == f"aes_flock_{version}"  # the wrapped PettingZoo env
     assert env.observation_spec["state"].shape == (3 * 3 * 3,)
     assert env.group_map == {"robot": [f"robot_{i}" for i in range(9)]}
     with pytest.raises(ValueError, match="continuous actions only"):
         task.get_env_fun(num_envs=1, continuous_actions=False, seed=0, device="cpu")
     with pytest.raises(ValueError, match="n_robot"):
-        AESFlockTask.AES_FLOCK_V0.get_task(config={"n_robot": 9}).get_env_fun(1, True, 0, "cpu")
+        member.get_task(config={"n_robot": 9}).get_env_fun(1, True, 0, "cpu")
 
 
 def test_mappo_on_the_image_state_fails_as_the_docs_say(tmp_path):

@@ -8,8 +8,9 @@ import pytest
 from gymnasium.error import ResetNeeded
 
 import swarm_marl
-from swarm_marl import aes_flock_v0
+from swarm_marl import aes_flock_v0, aes_flock_v1
 from swarm_marl.envs import _validation
+from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 from swarm_marl.vector import AESFlockSB3VecEnv, AESFlockVectorEnv
 
@@ -23,9 +24,10 @@ def assert_unchanged(env, before):
         np.testing.assert_array_equal(a, b)
 
 
-@pytest.fixture
-def parallel():
-    env = aes_flock_v0.parallel_env(n_robots=9)
+@pytest.fixture(params=["v0", "v1"])
+def parallel(request):
+    """A reset per-robot env of each task (every bad-input test below runs on both)."""
+    env = aes_flock_v0.parallel_env(n_robots=9) if request.param == "v0" else aes_flock_v1.parallel_env(n_robots=9)
     env.reset(seed=0)
     return env
 
@@ -128,7 +130,7 @@ def test_centralised_bad_actions():
     assert_unchanged(env, before)
     _, _, _, _, info = env.step(np.array([1.5, 0.5, -1.0]))
     assert info["n_clipped_actions"] == 2
-    assert info["mean_gains"] == pytest.approx([1.0, 2.0, 0.0])
+    assert [info["mean_gain_k"], info["mean_gain_beta"], info["mean_gain_alpha"]] == pytest.approx([1.0, 2.0, 0.0])
 
 
 def test_step_before_reset_and_after_the_end_raise_reset_needed():
@@ -170,10 +172,13 @@ def test_step_before_reset_and_after_the_end_raise_reset_needed():
         ({"reward_mode": "selfish"}, "reward_mode"),
         ({"state_format": "chw"}, "state_format"),
         ({"max_speed": 0.0}, "max_speed"),
+        ({"task": "v2"}, "task"),
+        ({"task": "v1", "preset": "ddpg"}, "preset"),
+        ({"task": "v1", "preset": "trpo"}, "preset"),
     ],
 )
 def test_invalid_configuration_names_the_field_and_range(options, field):
-    for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv):
+    for factory in (AESFlockEnv, AESFlockCentralisedEnv):  # the classes: the v0 module would refuse task="v1" first
         with pytest.raises(ValueError, match=rf"{field}=.*expected"):
             factory(**options)
 

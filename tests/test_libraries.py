@@ -10,7 +10,6 @@ import supersuit as ss
 import torch
 from gymnasium.error import ResetNeeded
 from readme_snippets import README, readme_snippet, run_snippet
-from test_torchrl import NEEDS_FLAT_INFOS
 
 from swarm_marl import aes_flock_v0
 
@@ -51,7 +50,6 @@ def test_supersuit_black_death_never_ends_an_episode_as_the_readme_says():
         env.step({agent: np.full(3, 0.5) for agent in env.agents})
 
 
-@NEEDS_FLAT_INFOS
 def test_torchrl_snippet_rolls_out_both_envs_with_the_shapes_it_states():
     namespace = run_snippet("torchrl")
     assert "(100, 25, 50)" in readme_snippet("torchrl") and "(100, 75)" in readme_snippet("torchrl")

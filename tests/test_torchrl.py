@@ -11,14 +11,12 @@ from torchrl.envs.libs.gym import default_info_dict_reader
 from torchrl.envs.utils import check_env_specs
 
 import swarm_marl
-from swarm_marl import aes_flock_v0
+from swarm_marl import aes_flock_v0, aes_flock_v1
+
+MODULES = {"v0": aes_flock_v0, "v1": aes_flock_v1}
 
 MAX_CYCLES = 6
 OPTIONS = {"n_robots": 9, "max_cycles": MAX_CYCLES}
-
-NEEDS_FLAT_INFOS = pytest.mark.xfail(
-    strict=True, raises=(RuntimeError, AttributeError), reason="needs issue 13's flat numeric infos with the same keys at reset and step (seam helper): "
-    "TorchRL builds its info spec from the reset infos and cannot take the nested reward_terms dict")
 
 
 @pytest.fixture(autouse=True)
@@ -29,11 +27,11 @@ def one_thread():
     torch.set_num_threads(threads)
 
 
-@NEEDS_FLAT_INFOS
+@pytest.mark.parametrize("task", list(MODULES))
 @pytest.mark.parametrize("use_mask", [False, True], ids=["no-mask", "mask"])
 @pytest.mark.parametrize("state_format", ["image", "flat"])
-def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, state_format):
-    env = PettingZooWrapper(aes_flock_v0.parallel_env(state_format=state_format, **OPTIONS), use_mask=use_mask,
+def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, state_format, task):
+    env = PettingZooWrapper(MODULES[task].parallel_env(state_format=state_format, **OPTIONS), use_mask=use_mask,
                             return_state=True)
     check_env_specs(env, seed=1)
     rollout = env.rollout(50, auto_reset=False, tensordict=env.reset(seed=5), break_when_any_done=True)
@@ -44,7 +42,7 @@ def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, s
     if use_mask:
         assert rollout["robot", "mask"].all()
 
-    direct = aes_flock_v0.parallel_env(state_format=state_format, **OPTIONS)
+    direct = MODULES[task].parallel_env(state_format=state_format, **OPTIONS)
     observations, infos = direct.reset(seed=5)
     np.testing.assert_array_equal(rollout["state"][0].numpy(), direct.state())
     for t in range(MAX_CYCLES):
@@ -59,9 +57,10 @@ def test_pettingzoo_wrapper_specs_and_a_rollout_that_replays_the_env(use_mask, s
                                    [info["polarisation"] for info in infos.values()])
 
 
-def test_gym_env_by_id_specs_and_rollout():
+@pytest.mark.parametrize("env_id", list(swarm_marl.CENTRALISED_ENV_IDS.values()))
+def test_gym_env_by_id_specs_and_rollout(env_id):
     # GymEnv probes the constructor with frameskip and retries without it on "unexpected keyword argument".
-    env = GymEnv(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS)
+    env = GymEnv(env_id, **OPTIONS)
     check_env_specs(env, seed=1)
     rollout = env.rollout(50, break_when_any_done=True)
     assert rollout.batch_size == (MAX_CYCLES,)
@@ -69,15 +68,15 @@ def test_gym_env_by_id_specs_and_rollout():
     assert rollout["next", "observation"].shape == (MAX_CYCLES, *env.observation_spec["observation"].shape)
 
 
-@NEEDS_FLAT_INFOS
-def test_gym_wrapper_with_the_default_info_reader_carries_every_info_key():
-    env = GymWrapper(gym.make(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS))
+@pytest.mark.parametrize("env_id", list(swarm_marl.CENTRALISED_ENV_IDS.values()))
+def test_gym_wrapper_with_the_default_info_reader_carries_every_info_key(env_id):
+    env = GymWrapper(gym.make(env_id, **OPTIONS))
     env = env.set_info_dict_reader(default_info_dict_reader())
     check_env_specs(env, seed=1)
     rollout = env.rollout(50, auto_reset=False, tensordict=env.reset(seed=2), break_when_any_done=True)
     assert rollout.batch_size == (MAX_CYCLES,)
 
-    direct = gym.make(swarm_marl.CENTRALISED_ENV_ID, **OPTIONS)
+    direct = gym.make(env_id, **OPTIONS)
     _, reset_info = direct.reset(seed=2)
     for key, value in reset_info.items():
         np.testing.assert_allclose(rollout[key][0].numpy(), value, err_msg=key)

@@ -12,7 +12,7 @@ import pytest
 from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 
-from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
+from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import build_lattice, dynamics
 from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv, BatchedSwarms
@@ -27,6 +27,7 @@ CONFIGS = {
                                   "preset": "trpo", "image_channels": 4, "max_cycles": 5},
     "diverging": {"n_robots": 16, "v0": 2.0, "divergence_factor": 1.5, "max_cycles": 9},
     "default_n100": {"max_cycles": 4},
+    "task_v1": {"task": "v1", "n_robots": 16, "heading_noise": 0.02, "max_cycles": 5},
 }
 
 
@@ -50,12 +51,16 @@ def assert_infos_equal(ours: dict, theirs: dict, path: str = "info") -> None:
         if isinstance(value, dict):
             assert_infos_equal(ours[key], value, f"{path}.{key}")
             continue
+        if key != "final_obs":
+            # SyncVectorEnv makes each key's array from the single env's values (an object array for
+            # np.bool_, which it does not count as a number): equal dtypes mean the single env's
+            # infos hold numpy scalars of the vector env's dtypes.
+            theirs_dtype = value.dtype if value.dtype != object else np.asarray(list(value)).dtype
+            assert ours[key].dtype == theirs_dtype, (path, key, ours[key].dtype, theirs_dtype)
         mask = theirs[f"_{key}"]
         for b in np.flatnonzero(mask):
             if key == "final_obs":
                 assert close(ours[key][b], value[b]), f"{path}.{key}[{b}]"
-            elif key == "mean_gains":  # a (B, 3) array here, the single env's list in an object array there
-                assert close(ours[key][b], np.asarray(value[b])), f"{path}.{key}[{b}]"
             else:
                 assert close(ours[key][b], value[b]), f"{path}.{key}[{b}]: {ours[key][b]} != {value[b]}"
 
@@ -157,22 +162,23 @@ def test_sb3_vec_env_equals_dummy_vec_env_of_single_envs() -> None:
             if "terminal_observation" in b:
                 assert close(a["terminal_observation"], b["terminal_observation"])
                 kinds.add("truncated" if b["TimeLimit.truncated"] else "terminated")
-            for key in ("polarisation", "mean_force", "mean_abs_strain", "step", "n_clipped_actions"):
-                assert close(a[key], b[key])
-            for key, value in b["reward_terms"].items():
-                assert close(a["reward_terms"][key], value)
+            for key, value in b.items():
+                if key not in ("terminal_observation", "TimeLimit.truncated"):
+                    assert close(a[key], value) and type(a[key]) is type(value), key
         for a, b in zip(ours.reset_infos, theirs.reset_infos):
             assert a.keys() == b.keys() and all(close(a[k], b[k]) for k in b)
     assert kinds == {"truncated", "terminated"}
 
 
+@pytest.mark.parametrize("task", ["v0", "v1"])
 @pytest.mark.parametrize("reward_mode", ["team", "local"])
-def test_robot_vec_env_equals_parallel_envs(reward_mode: str) -> None:
-    options = {"n_robots": 20, "sensing_noise": 0.1, "heading_noise": 0.05, "max_cycles": 4, "reward_mode": reward_mode}
+def test_robot_vec_env_equals_parallel_envs(reward_mode: str, task: str) -> None:
+    options = {"n_robots": 20, "sensing_noise": 0.1, "heading_noise": 0.05, "max_cycles": 4, "reward_mode": reward_mode,
+               "task": task}
     swarms, n = 3, 20
     ours = AESFlockRobotVecEnv(swarms, **options)
     assert ours.num_envs == swarms * n
-    envs = [aes_flock_v0.parallel_env(**options) for _ in range(swarms)]
+    envs = [AESFlockEnv(**options) for _ in range(swarms)]
     ours.seed(9)
     obs_a = ours.reset()
     obs_b = np.concatenate([np.stack(list(env.reset(seed=9 + b)[0].values())) for b, env in enumerate(envs)])

@@ -5,11 +5,12 @@
     from benchmarl.models.mlp import MlpConfig
     from swarm_marl.integrations.benchmarl import AESFlockTask
 
-    task = AESFlockTask.AES_FLOCK_V0.get_task(config={"n_robots": 25, "max_cycles": 200})
+    task = AESFlockTask.AES_FLOCK_V1.get_task(config={"n_robots": 25, "max_cycles": 200})
     Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
                critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
 
-One member of :class:`AESFlockTask` per task version (``AES_FLOCK_V0`` builds ``aes_flock_v0``).
+One member of :class:`AESFlockTask` per task version (``AES_FLOCK_V1`` builds ``aes_flock_v1``,
+``AES_FLOCK_V0`` the paper's ``aes_flock_v0``).
 ``config`` holds the env's options (fields of :class:`swarm_marl.config.AESFlockConfig`; unknown
 names fail when the env is built), with one default changed: ``state_format`` is "flat" here, so
 that the global state that MAPPO's and MADDPG's centralised critics read fits BenchMARL's MLP
@@ -78,6 +79,7 @@ class AESFlockTask(Task):
     """The AES flocking task versions; ``get_task(config)`` with the env's options (None: defaults)."""
 
     AES_FLOCK_V0 = None
+    AES_FLOCK_V1 = None
 
     @staticmethod
     def associated_class():

@@ -26,7 +26,6 @@ from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound, local_observation_bounds
 from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.envs._validation import numeric_array, reset_options
 
@@ -77,32 +76,22 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         self.config = AESFlockConfig.from_kwargs(**options)
         self.config.check_centralised()
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
         super().__init__(num_envs, observation_space, spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
 
     def reset(self) -> np.ndarray:
         self._reset_all()
-        summary = self.swarms.summary()
-        self.reset_infos = _info_rows(self.swarms.metrics_columns(summary), self.num_envs)
+        self.reset_infos = _info_rows(self.swarms.reset_info_columns(), self.num_envs)
         return self.swarms.centralised_images()
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms = self.swarms
-        outcome = swarms.step(numeric_array(self._actions, "actions").reshape(self.num_envs, 3))
+        results = swarms.step(numeric_array(self._actions, "actions").reshape(self.num_envs, 3)).results
         observations = swarms.centralised_images()
-        terminated, truncated = outcome["terminated"], outcome["truncated"]
-        columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
-        infos = _info_rows(columns, self.num_envs)
-        terms = outcome["reward_terms"]
-        gains = outcome["mean_gains"].tolist()
-        clipped = outcome["n_clipped_actions"].tolist()
-        term_rows = _info_rows(terms, self.num_envs)
+        terminated, truncated = results["terminated"], results["truncated"]
+        infos = _info_rows(swarms.info_columns(results), self.num_envs)
         for b, info in enumerate(infos):
-            info["reward_terms"] = term_rows[b]
-            info["diverged"] = bool(terminated[b])
-            info["n_clipped_actions"] = clipped[b]
-            info["mean_gains"] = gains[b]
             info["TimeLimit.truncated"] = bool(truncated[b] and not terminated[b])
         done = terminated | truncated
         if done.any():
@@ -111,10 +100,10 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
                 infos[b]["terminal_observation"] = observations[b].copy()
             swarms.reset(done)
             observations = swarms.centralised_images()
-            reset_rows = _info_rows(swarms.metrics_columns(swarms.summary()), self.num_envs)
+            reset_rows = _info_rows(swarms.reset_info_columns(), self.num_envs)
             for b in index:
                 self.reset_infos[b] = reset_rows[b]
-        rewards = terms["total"].astype(np.float32)
+        rewards = results["reward_total"].astype(np.float32)
         return observations, rewards, done.copy(), infos
 
 
@@ -133,14 +122,13 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
                                     parallel_threshold=parallel_threshold)
         self.num_swarms = self.swarms.num_swarms
         self.n_robots = self.config.n_robots
-        low, high = local_observation_bounds(self.swarms.lattice.max_degree)
-        super().__init__(self.num_swarms * self.n_robots, spaces.Box(low, high, dtype=np.float32),
+        super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
                          spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
         self.swarm_infos: dict[str, np.ndarray] = {}
 
     def reset(self) -> np.ndarray:
         self._reset_all()
-        self.swarm_infos = self.swarms.metrics_columns(self.swarms.summary())
+        self.swarm_infos = self.swarms.reset_info_columns()
         self.reset_infos = [{} for _ in range(self.num_envs)]
         return self._flat(self.swarms.local_observations())
 
@@ -149,15 +137,14 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
         outcome = swarms.step(actions, want_local_reward=local)
+        results = outcome.results
         observations = swarms.local_observations()
-        terminated, truncated = outcome["terminated"], outcome["truncated"]
+        terminated, truncated = results["terminated"], results["truncated"]
         if local:
-            rewards = outcome["local_reward"].astype(np.float32).reshape(-1)
+            rewards = outcome.local_reward.astype(np.float32).reshape(-1)
         else:
-            rewards = np.repeat(outcome["reward_terms"]["total"].astype(np.float32), n)
-        self.swarm_infos = swarms.metrics_columns(outcome["summary"])
-        self.swarm_infos.update({f"reward_{k}": v for k, v in outcome["reward_terms"].items()},
-                                diverged=terminated.copy(), n_clipped_actions=outcome["n_clipped_actions"])
+            rewards = np.repeat(results["reward_total"].astype(np.float32), n)
+        self.swarm_infos = swarms.info_columns(results)
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = terminated | truncated
         if done.any():
@@ -178,10 +165,9 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
 
 
 def _info_rows(columns: dict[str, np.ndarray], count: int) -> list[dict[str, Any]]:
-    """One dict of Python scalars per env from (B,) columns."""
+    """One dict of numpy scalars per env from (B,) columns (the single env's info of that swarm)."""
     keys = list(columns)
-    values = [np.asarray(columns[k]).tolist() for k in keys]
-    return [dict(zip(keys, row)) for row in zip(*values)] if keys else [{} for _ in range(count)]
+    return [dict(zip(keys, row)) for row in zip(*columns.values())] if keys else [{} for _ in range(count)]
 
 
 __all__ = ["AESFlockRobotVecEnv", "AESFlockSB3VecEnv"]
