@@ -25,6 +25,7 @@ from swarm_marl.tasks.v0 import RewardPreset  # noqa: F401 - re-exported: the v0
 Lattice = Literal["square", "hex"]
 Integrator = Literal["semi_implicit", "explicit"]
 RewardMode = Literal["team", "local"]
+StateFormat = Literal["image", "flat", "hwc"]
 
 
 #: Task v0's presets ("ddpg", "trpo"); every task's are in ``swarm_marl.tasks.TASKS[name].presets``.
@@ -102,6 +103,10 @@ class AESFlockConfig:
     """Per-robot env only: "team" (everyone gets the centralised reward) or "local"."""
     image_channels: int = 3
     """Centralised observation: 3 (x, y, theta; the paper) or 4 (x, y, cos theta, sin theta)."""
+    state_format: StateFormat = "image"
+    """Per-robot env only: layout of ``state()`` and ``state_space``. "image" (C, side, side), the
+    paper's; "hwc" (side, side, C), for CNNs that read channels last; "flat" (C * side * side,), for
+    MLP critics. The values are the same image's in every layout."""
     divergence_factor: float = 1000.0
     """The episode ends as diverged when the radius of gyration exceeds this times the lattice's."""
 
@@ -147,6 +152,7 @@ class AESFlockConfig:
             "integrator": ("semi_implicit", "explicit"),
             "reward_mode": ("team", "local"),
             "image_channels": (3, 4),
+            "state_format": ("image", "flat", "hwc"),
         }
         for name, accepted in choices.items():
             if getattr(self, name) not in accepted:
@@ -189,6 +195,14 @@ class AESFlockConfig:
         if "task" in changes and changes["task"] != self.task and "preset" not in changes:
             fields["preset"] = None
         return type(self).from_kwargs(**{**fields, **changes})
+
+    def check_centralised(self) -> None:
+        """Raise ``ValueError`` for the per-robot-only options that a centralised env cannot honour."""
+        if self.reward_mode != "team":
+            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        if self.state_format != "image":
+            raise ValueError(f"state_format={self.state_format!r} is invalid for the centralised env (its observation "
+                             "is the image itself): expected 'image'")
 
     @property
     def task_spec(self) -> Task:

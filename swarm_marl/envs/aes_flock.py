@@ -47,8 +47,17 @@ Padding slots are all zero. The force is computed at unit stiffness (so that an 
 not depend on the previous action) plus sensing noise D_r c / sqrt(h) when ``sensing_noise`` > 0.
 Values are clipped into the bounds, which are generous enough for a swarm that has come apart.
 
-`state()` is the paper's centralised image (see `swarm_marl/AESFlock-v0`), shape
-(C, side, side) with side = ceil(sqrt N) and C = ``image_channels``, for centralised critics.
+`state()` is the paper's centralised image (see `swarm_marl/AESFlock-v0`), for centralised
+critics, with side = ceil(sqrt N) and C = ``image_channels``, in the layout ``state_format`` names:
+
+| state_format | `state()` and `state_space` shape | for                                          |
+|--------------|-----------------------------------|----------------------------------------------|
+| "image"      | (C, side, side)                   | the paper's layout; CNNs that read (C, H, W) |
+| "hwc"        | (side, side, C)                   | CNNs that read (H, W, C) (BenchMARL's)       |
+| "flat"       | (C * side * side,)                | MLP critics (MAPPO's global state)           |
+
+The values are the same in every layout (only the axes move); observations, actions and rewards
+do not depend on ``state_format``.
 
 ### Action
 
@@ -157,6 +166,7 @@ Keys marked v0 exist on task v0 only.
 | action_bounds_override | None        | model-level runs: gains at action 1, replacing the preset's |
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
+| state_format      | "image"          | layout of ``state()``: "image", "hwc" or "flat"           |
 | divergence_factor | 1000.0           | divergence threshold on the radius of gyration            |
 
 ### Version History
@@ -193,6 +203,15 @@ _BOOL = np.dtype(bool)
 AgentID = str
 
 
+def in_state_format(image: np.ndarray, state_format: str) -> np.ndarray:
+    """A (C, H, W) array in the ``state_format`` layout: the same values, with the axes moved."""
+    if state_format == "hwc":
+        return np.ascontiguousarray(image.transpose(1, 2, 0))
+    if state_format == "flat":
+        return image.reshape(-1)
+    return image
+
+
 class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     """The per-robot AES flocking task as a PettingZoo ParallelEnv (see the module docstring)."""
 
@@ -220,7 +239,10 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         # One space object per agent, returned every call (spaces are cached, as PettingZoo expects).
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}
-        self.state_space = task.image_space(self.config.n_robots, self.config.image_channels, self.config.side)
+        image = task.image_space(self.config.n_robots, self.config.image_channels, self.config.side)
+        layout = self.config.state_format
+        self.state_space = spaces.Box(in_state_format(image.low, layout), in_state_format(image.high, layout),
+                                      dtype=np.float32)
         self._np_random, self._np_random_seed = seeding.np_random(None)
         self._renderer = None
 
@@ -303,8 +325,8 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         return dict(zip(self.possible_agents, self._episode.observations(self._np_random)))
 
     def state(self) -> np.ndarray:
-        """The global state: the paper's centralised image, (C, side, side) float32."""
-        return self._episode.image()
+        """The global state: the paper's centralised image, float32, in the ``state_format`` layout."""
+        return in_state_format(self._episode.image(), self.config.state_format)
 
 
 class AESFlockAECEnv(parallel_to_aec_wrapper):
