@@ -104,7 +104,7 @@ def main(argv: list[str] | None = None) -> None:
     name = torch.cuda.get_device_name(device) if device.type == "cuda" else (platform.processor() or "cpu")
     meta = {
         "command": " ".join(["python", "benchmarks/gpu_speed.py"] + argv),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "device": f"{device.type}: {name}", "cpu_count": str(os.cpu_count()), "torch": torch.__version__,
         "cuda": str(torch.version.cuda), "dtype": args.dtype, "n_robots": str(args.n_robots),
         "swarm_marl": swarm_marl.__version__,

@@ -149,15 +149,15 @@ def main() -> None:
     lines = [
         f"# The paper's claims on `{args.results.name}` (`python benchmarks/paper_claims.py`)",
         "",
-        "Definitions: see the docstring of `benchmarks/paper_claims.py`. Evaluation: 10 held-out episodes per "
-        "policy; mean across seeds with a 95% t-interval where there are 2 or more seeds.",
+        ("Definitions: see the docstring of `benchmarks/paper_claims.py`. Evaluation: 10 held-out episodes per "
+        "policy; mean across seeds with a 95% t-interval where there are 2 or more seeds."),
         "",
         *headline_table(summary),
         "",
         "## Per seed (learning curves and evaluation)",
         "",
-        "| algorithm | seed | convergence episode | force: first, final | overshoot | roughness | std last 50 | "
-        "eval return | eval polarisation |",
+        ("| algorithm | seed | convergence episode | force: first, final | overshoot | roughness | std last 50 | "
+        "eval return | eval polarisation |"),
         "|---|---:|---:|---|---:|---:|---:|---:|---:|",
     ]
     for r in seeds.itertuples():
@@ -178,8 +178,8 @@ def main() -> None:
         "",
         "## Per algorithm (over seeds)",
         "",
-        "| algorithm | seeds | median convergence episode | mean force overshoot | mean force roughness | "
-        "sd of eval return across seeds | sd of eval polarisation across seeds |",
+        ("| algorithm | seeds | median convergence episode | mean force overshoot | mean force roughness | "
+        "sd of eval return across seeds | sd of eval polarisation across seeds |"),
         "|---|---:|---:|---:|---:|---:|---:|",
         *[
             f"| {label} | {int(g.seeds)} | {g.convergence_median:.0f} | {g.overshoot_mean:.3f} | {g.roughness_mean:.3f} | "

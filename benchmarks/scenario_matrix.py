@@ -56,8 +56,8 @@ def main() -> None:
         raise SystemExit(f"{args.metric!r} is not a metric of {args.results}/summary.csv: {sorted(set(summary['metric']))}")
     suite = json.loads((args.results / "manifest.json").read_text())["suite"]
     lines = [
-        f"# `{args.metric}` by evaluation scenario (`python benchmarks/scenario_matrix.py {args.results} "
-        f"--metric {args.metric}`)",
+        (f"# `{args.metric}` by evaluation scenario (`python benchmarks/scenario_matrix.py {args.results} "
+        f"--metric {args.metric}`)"),
         "",
         "Mean across seeds [95% t-interval] (seeds); n/a: not evaluated there (see summary.md).",
         "",

@@ -171,7 +171,7 @@ def machine_meta(argv: list[str]) -> dict[str, str]:
         pass
     return {
         "command": " ".join(["python"] + argv),
-        "date": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
+        "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
         "cpu": model, "cpu_count": str(os.cpu_count()),
         "numba_threads": str(numba.config.NUMBA_NUM_THREADS), "numba_threading_layer": numba.config.THREADING_LAYER,
         "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,

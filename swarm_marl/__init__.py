@@ -8,7 +8,7 @@ import gymnasium
 import pettingzoo
 
 from swarm_marl import aes_flock_v0, aes_flock_v1
-from swarm_marl.config import AESFlockConfig, PRESETS
+from swarm_marl.config import PRESETS, AESFlockConfig
 from swarm_marl.envs import AESFlockCentralisedEnv, AESFlockEnv
 
 __version__ = "0.1.0"
@@ -41,14 +41,14 @@ if hasattr(pettingzoo, "register") and hasattr(pettingzoo, "parallel_registry"):
                 pettingzoo.register(_kind, _id, entry_point=f"swarm_marl.{_module}:{_factory}")
 
 __all__ = [
-    "AESFlockCentralisedEnv",
-    "AESFlockConfig",
-    "AESFlockEnv",
     "CENTRALISED_ENV_ID",
     "CENTRALISED_ENV_IDS",
     "PETTINGZOO_ENV_ID",
     "PRESETS",
     "ROBOTS_ENV_IDS",
+    "AESFlockCentralisedEnv",
+    "AESFlockConfig",
+    "AESFlockEnv",
     "__version__",
     "aes_flock_v0",
     "aes_flock_v1",

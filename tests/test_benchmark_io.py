@@ -33,10 +33,9 @@ def test_atomic_write_replaces_the_whole_file_with_ordinary_permissions(tmp_path
 def test_a_writer_failing_mid_write_leaves_the_old_file_and_no_temporary(tmp_path: Path) -> None:
     target = tmp_path / "summary.md"
     io.atomic_write_text(target, "old complete content\n")
-    with pytest.raises(RuntimeError, match="disk on fire"):
-        with io.atomic_writer(target) as handle:
-            handle.write("new half")
-            raise RuntimeError("disk on fire")
+    with pytest.raises(RuntimeError, match="disk on fire"), io.atomic_writer(target) as handle:
+        handle.write("new half")
+        raise RuntimeError("disk on fire")
     assert target.read_text() == "old complete content\n"
     assert _entries(tmp_path) == ["summary.md"]
 
@@ -97,10 +96,8 @@ def test_replace_dir_swaps_a_whole_folder(tmp_path: Path) -> None:
 
 
 def test_the_sweep_lock_is_exclusive_and_released(tmp_path: Path) -> None:
-    with io.SweepLock(tmp_path):
-        with pytest.raises(RuntimeError, match="another swarm-marl process"):
-            with io.SweepLock(tmp_path):
-                pass
+    with io.SweepLock(tmp_path), pytest.raises(RuntimeError, match="another swarm-marl process"), io.SweepLock(tmp_path):
+        pass
     with io.SweepLock(tmp_path):
         pass
 

@@ -498,6 +498,7 @@ def test_a_sweep_killed_with_sigkill_resumes_without_losing_or_duplicating_runs(
         assert_complete_files(root)
     completed = subprocess.run(
         [sys.executable, "-m", "swarm_marl", "bench", str(suite_file), "--results", str(results), "--quiet"],
+        check=False,
         capture_output=True,
         text=True,
         timeout=300,

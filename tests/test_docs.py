@@ -74,7 +74,7 @@ def test_parallel_env_observation_table_matches_the_bounds():
     env = aes_flock_v0.parallel_env()
     space = env.observation_space("robot_0")
     degree = env.lattice.max_degree
-    rows = re.findall(r"^\| (6s(?: \+ \d)?|6D(?: \+ 1)?)\s*\|.*?\|\s*(\S+)\s*\|\s*(\S+)\s*\|$", aes_flock.__doc__, re.M)
+    rows = re.findall(r"^\| (6s(?: \+ \d)?|6D(?: \+ 1)?)\s*\|.*?\|\s*(\S+)\s*\|\s*(\S+)\s*\|$", aes_flock.__doc__, re.MULTILINE)
     assert len(rows) == 8
     for index_expression, low, high in rows:
         indices = (
@@ -89,7 +89,7 @@ def test_parallel_env_observation_table_matches_the_bounds():
 
 def documented_arguments(doc: str) -> dict[str, str]:
     section = doc.split("### Arguments")[1].split("###")[0]
-    return dict(re.findall(r"^\| (\w+)\s*\| ([^|]+?)\s*\|", section, re.M)[1:])
+    return dict(re.findall(r"^\| (\w+)\s*\| ([^|]+?)\s*\|", section, re.MULTILINE)[1:])
 
 
 def test_arguments_table_lists_every_config_field_with_its_default():

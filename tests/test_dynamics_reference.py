@@ -9,8 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-
 from reference import bonds_by_distance, reference_mean_force, reference_polarisation, reference_step, spring_forces
+
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import build_lattice, initial_state, metrics, step
 

@@ -18,7 +18,7 @@ def two_robot_lattice():
 
 
 def test_one_stretched_bond_pulls_its_robots_together_along_the_bond():
-    config, lattice = two_robot_lattice()
+    _config, lattice = two_robot_lattice()
     # Rest length 5, stretched to 7 along x: |f| = (k / l)(d - l) = (1/5) * 2 = 0.4 towards the other.
     state = make_state(np.array([[[0.0, 0.0], [7.0, 0.0]]]), np.zeros((1, 2)), lattice)
     np.testing.assert_allclose(state.unit_forces[0], [[0.4, 0.0], [-0.4, 0.0]], atol=1e-15)

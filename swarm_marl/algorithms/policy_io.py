@@ -133,7 +133,7 @@ def read_policy_metadata(path: str | Path) -> PolicyMetadata:
     except json.JSONDecodeError as error:
         raise ValueError(f"{file} is not valid JSON: {error}") from error
     if not isinstance(data, dict):
-        raise ValueError(f"{file} must hold a JSON object, got {type(data).__name__}")  # noqa: TRY004 (bad file contents)
+        raise ValueError(f"{file} must hold a JSON object, got {type(data).__name__}")
     missing = [key for key in _METADATA_KEYS if key not in data]
     if missing:
         raise ValueError(f"{file} lacks the key(s) {missing}; expected {list(_METADATA_KEYS)}")
@@ -149,7 +149,7 @@ def read_policy_metadata(path: str | Path) -> PolicyMetadata:
         raise ValueError(f"{file}: setting={data['setting']!r} is invalid: expected one of {SETTINGS}")
     for key in ("env_options", "hyperparameters"):
         if not isinstance(data[key], dict):
-            raise ValueError(f"{file}: {key} must be a JSON object, got {type(data[key]).__name__}")  # noqa: TRY004
+            raise ValueError(f"{file}: {key} must be a JSON object, got {type(data[key]).__name__}")
     if not isinstance(data["algorithm"], str) or not data["algorithm"]:
         raise ValueError(f"{file}: algorithm={data['algorithm']!r} is invalid: expected a non-empty spec string")
     return PolicyMetadata(**{key: data[key] for key in _METADATA_KEYS})
@@ -231,5 +231,5 @@ def load_torch_state(file: str | Path, map_location: str = "cpu") -> dict[str, A
             f"{file} is not a whole tensor file written by save_torch_state ({type(error).__name__}: {first})"
         ) from None
     if not isinstance(state, dict):
-        raise ValueError(f"{file} holds a {type(state).__name__}, expected a dict written by save_torch_state")  # noqa: TRY004
+        raise ValueError(f"{file} holds a {type(state).__name__}, expected a dict written by save_torch_state")
     return state

@@ -90,7 +90,7 @@ def checked_budget(total_steps: int, seed: int) -> None:
     if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
         raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 1")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed={seed!r} is invalid: expected an integer")  # noqa: TRY004 (as references.py)
+        raise ValueError(f"seed={seed!r} is invalid: expected an integer")
 
 
 def training_env_options(env_factory: EnvFactory, setting: Setting) -> dict[str, Any]:

@@ -40,12 +40,12 @@ from swarm_marl.benchmark.suites import (
 from swarm_marl.benchmark.sweep import SweepResult, run_sweep
 
 __all__ = [
-    "AlgorithmEntry",
     "BUILTIN_SUITES",
     "CURVE_COLUMNS",
-    "Condition",
     "DERIVED_SEED_SPAN",
     "RAW_COLUMNS",
+    "AlgorithmEntry",
+    "Condition",
     "RunSpec",
     "Suite",
     "SweepResult",

@@ -26,7 +26,7 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any, Literal
+from typing import Any, Literal, Self
 
 from swarm_marl.benchmark.progress import QueueSink, SweepProgress
 from swarm_marl.benchmark.runs import RunOutcome, RunSpec, execute_run
@@ -82,7 +82,7 @@ class _Drain:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="swarm-marl-progress", daemon=True)
 
-    def __enter__(self) -> _Drain:
+    def __enter__(self) -> Self:
         self._thread.start()
         return self
 
@@ -110,18 +110,17 @@ def run_sequential(specs: Sequence[RunSpec], on_outcome: OnOutcome, progress: Sw
 def run_process_pool(specs: Sequence[RunSpec], jobs: int, on_outcome: OnOutcome, progress: SweepProgress) -> None:
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue(maxsize=10_000)
-    with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress):
-        with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue, os.getpid())
-        ) as pool:
-            futures = {pool.submit(_execute_in_worker, spec): spec for spec in specs}
-            for future in as_completed(futures):
-                spec = futures[future]
-                try:
-                    outcome = future.result()
-                except Exception as error:  # noqa: BLE001 - a worker that died (BrokenProcessPool)
-                    outcome = _failed(spec, error)
-                on_outcome(spec, outcome)
+    with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress), ProcessPoolExecutor(
+        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue, os.getpid())
+    ) as pool:
+        futures = {pool.submit(_execute_in_worker, spec): spec for spec in specs}
+        for future in as_completed(futures):
+            spec = futures[future]
+            try:
+                outcome = future.result()
+            except Exception as error:  # noqa: BLE001 - a worker that died (BrokenProcessPool)
+                outcome = _failed(spec, error)
+            on_outcome(spec, outcome)
     progress_queue.close()
 
 

@@ -22,7 +22,7 @@ import subprocess
 import tarfile
 from collections.abc import Iterable
 from pathlib import Path
-from typing import IO, Any
+from typing import IO, Any, Self
 
 import pandas as pd
 
@@ -121,7 +121,7 @@ class SweepLock:
         self.path = Path(root) / ".lock"
         self._handle: IO[str] | None = None
 
-    def __enter__(self) -> SweepLock:
+    def __enter__(self) -> Self:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         handle = open(self.path, "a+", encoding="utf-8")
         try:

@@ -7,6 +7,7 @@ driver process the sink is :meth:`SweepProgress.training`; worker processes and 
 
 from __future__ import annotations
 
+import contextlib
 import sys
 import threading
 import time
@@ -25,10 +26,8 @@ class QueueSink:
         self.queue = queue
 
     def __call__(self, run_id: str, env_steps: int, total_steps: int) -> None:
-        try:
+        with contextlib.suppress(Exception):  # progress must never fail a run
             self.queue.put_nowait((run_id, int(env_steps), int(total_steps)))
-        except Exception:  # noqa: BLE001 - progress must never fail a run
-            pass
 
 
 class ThrottledSink:

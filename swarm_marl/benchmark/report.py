@@ -339,7 +339,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         ),
         f"swarm_marl {', '.join(versions) or '–'}; git commit(s) {', '.join(f'`{c}`' for c in commits) or '–'}.",
         "",
-        f"Protocol: each trained policy is evaluated for {suite.eval_episodes} episodes per scenario, from "
+        (f"Protocol: each trained policy is evaluated for {suite.eval_episodes} episodes per scenario, from "
         f"`reset(seed)` with seeds {suite.eval_seeds[0]}..{suite.eval_seeds[-1]}, disjoint from the training "
         f"seeds {list(suite.seeds)}; every method starts from the same initial states. A seed's score is the "
         f"mean over its episodes; tables give the mean across seeds with a {suite.confidence:.0%} t-interval, "
@@ -347,7 +347,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         f"interval ({suite.bootstrap_reps} resamples), as rliable does. Raw values, not normalised. "
         f"`seeds` is how many seeds a row holds; time to order averages the episodes that reached "
         f"polarisation 0.95 for good (`episodes` says how many of all). "
-        f"Full statistics of every metric: `summary.csv`.",
+        f"Full statistics of every metric: `summary.csv`."),
         "",
         "## Algorithms",
         "",
@@ -471,9 +471,9 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         if not reused.empty:
             folders = sorted({str(source).split("/runs/")[0] for source in reused["training_reused_from"]})
             lines += [
-                f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
+                (f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
                 f"an identically defined run in {', '.join(f'`{f}`' for f in folders)} (`training_reused_from` "
-                "in runtime.csv and run.json); only their evaluation ran here.",
+                "in runtime.csv and run.json); only their evaluation ran here."),
                 "",
             ]
     return "\n".join(lines)
@@ -546,8 +546,8 @@ def _aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:
             rows.append(cells)
         lines += [
             "",
-            f"Trained in `{train}`, over the scenarios every algorithm was evaluated on: {scenarios} "
-            "(`aggregate.csv`).",
+            (f"Trained in `{train}`, over the scenarios every algorithm was evaluated on: {scenarios} "
+            "(`aggregate.csv`)."),
             "",
             _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
         ]
@@ -562,8 +562,8 @@ def _marl_eval_note(collected: Collected, export: Mapping[str, Any]) -> str:
         "",
         "## marl-eval export",
         "",
-        f"`marl_eval.json` holds {len(kept)} task(s) with every algorithm and the seeds every algorithm "
-        "finished, the block marl-eval's `data_process_pipeline` and `create_matrices_for_rliable` accept.",
+        (f"`marl_eval.json` holds {len(kept)} task(s) with every algorithm and the seeds every algorithm "
+        "finished, the block marl-eval's `data_process_pipeline` and `create_matrices_for_rliable` accept."),
     ]
     if left_out:
         by_task: dict[str, dict[str, int]] = {}

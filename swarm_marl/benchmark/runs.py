@@ -35,7 +35,7 @@ import time
 import traceback
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import datetime, timezone
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any, Literal
 
@@ -230,7 +230,7 @@ class RunOutcome:
 
 
 def _now() -> str:
-    return datetime.now(timezone.utc).isoformat(timespec="seconds")
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def plan_runs(suite: Suite) -> list[RunSpec]:
@@ -422,7 +422,7 @@ def set_aside(root: Path, spec: RunSpec) -> Path:
     """Rename ``spec``'s (damaged) folder to ``seed_<s>.damaged-<UTC time>`` beside it, keeping
     everything in it, so that the run can be redone; returns the new name."""
     run_dir = root / spec.path
-    stamp = datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ")
+    stamp = datetime.now(UTC).strftime("%Y%m%dT%H%M%SZ")
     target = run_dir.with_name(f"{run_dir.name}.damaged-{stamp}")
     index = 1
     while target.exists():

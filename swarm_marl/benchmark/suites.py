@@ -54,12 +54,11 @@ from __future__ import annotations
 import copy
 import dataclasses
 import re
+import tomllib
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
-
-import tomllib
 
 from swarm_marl.benchmark.protocol import check_seeds_disjoint, evaluation_seeds
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
@@ -69,7 +68,7 @@ from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
 Frozen = tuple[tuple[str, Any], ...]
 
 
-class FrozenMap(tuple):  # type: ignore[type-arg]
+class FrozenMap(tuple):
     """A nested mapping inside a :data:`Frozen` value (told apart from a list of pairs by its type)."""
 
 

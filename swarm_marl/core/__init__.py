@@ -4,6 +4,7 @@ No RL API and no renderer is imported here; the environments in :mod:`swarm_marl
 adapters over these functions.
 """
 
+from swarm_marl.core import metrics
 from swarm_marl.core.dynamics import (
     SwarmState,
     initial_state,
@@ -14,7 +15,6 @@ from swarm_marl.core.dynamics import (
     wrap_angle,
 )
 from swarm_marl.core.lattice import Lattice, build_lattice
-from swarm_marl.core import metrics
 
 __all__ = [
     "Lattice",

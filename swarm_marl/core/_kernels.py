@@ -13,11 +13,13 @@ small work and with ``prange`` threads for large batches or swarms, so the maths
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+#: The compile options of every kernel (numba.njit keywords).
+_JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: (swarms x robots) above which the threaded drivers are used; below, thread start-up dominates.
 PARALLEL_THRESHOLD = 20_000
 

@@ -76,7 +76,7 @@ def reset_options(options: Any, accepted: tuple[str, ...]) -> Mapping[str, Any]:
     if options is None:
         return {}
     if not isinstance(options, Mapping):
-        raise ValueError(  # noqa: TRY004 - every invalid reset option is a ValueError, as documented
+        raise ValueError(
             f"reset options must be a dict or None, got {type(options).__name__}; accepted keys are {list(accepted)}"
         )
     unknown = [key for key in options if key not in accepted and key != PETTINGZOO_PROBE_KEY]

@@ -46,7 +46,7 @@ class AESFlockVectorEnv(VectorEnv):
     :class:`swarm_marl.config.AESFlockConfig` option.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012 - Gymnasium's form
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(
         self,

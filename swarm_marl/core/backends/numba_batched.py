@@ -34,7 +34,7 @@ from numba import njit, prange
 from swarm_marl.core import _kernels
 from swarm_marl.core.lattice import Lattice
 
-_JIT = {"cache": True, "nogil": True, "error_model": "numpy"}
+_JIT = _kernels._JIT
 
 #: Most offset classes for which the bond-wise force driver is used (else the slot loop).
 MAX_OFFSET_CLASSES = 16
