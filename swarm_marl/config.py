@@ -13,7 +13,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from dataclasses import dataclass
-from typing import Any, Literal
+from typing import Any, Literal, NoReturn
 
 import numpy as np
 
@@ -111,7 +111,7 @@ class AESFlockConfig:
     """The episode ends as diverged when the radius of gyration exceeds this times the lattice's."""
 
     def __post_init__(self) -> None:
-        def fail(name: str, accepted: str) -> None:
+        def fail(name: str, accepted: str) -> NoReturn:
             raise ValueError(f"{name}={getattr(self, name)!r} is invalid: expected {accepted}")
 
         def finite_positive(name: str) -> None:
@@ -212,6 +212,7 @@ class AESFlockConfig:
     @property
     def reward_preset(self) -> Preset:
         """The preset in use (its action bounds and reward weights)."""
+        assert self.preset is not None  # resolved by __post_init__
         return get_task(self.task).preset(self.preset)
 
     @property

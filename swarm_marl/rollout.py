@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Mapping
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 
@@ -73,10 +73,18 @@ def run_episode(
     the end). ``diverged`` is 1.0 or 0.0.
     """
     env = make_env(policy.setting, env_options)
-    centralised = policy.setting == "centralised"
-    observation, info = env.reset(seed=seed, options=reset_options)
-    if not centralised:
-        info = info[env.possible_agents[0]]
+    options = None if reset_options is None else dict(reset_options)
+    # One of the two is None. isinstance cannot narrow the union for mypy: AESFlockEnv's base
+    # (pettingzoo's ParallelEnv) is untyped, so it might also subclass the centralised env.
+    central = cast(AESFlockCentralisedEnv, env) if isinstance(env, AESFlockCentralisedEnv) else None
+    parallel = None if central is not None else cast(AESFlockEnv, env)
+    info: dict[str, Any]
+    if central is not None:
+        image, info = central.reset(seed=seed, options=options)
+    else:
+        assert parallel is not None
+        observations, agent_infos = parallel.reset(seed=seed, options=options)
+        info = agent_infos[parallel.possible_agents[0]]
     # Infos hold numpy float64 scalars; the metrics are Python floats of the same values.
     polarisation = [float(info["polarisation"])]
     force = [float(info["mean_force"])]
@@ -86,14 +94,15 @@ def run_episode(
         snapshots[0] = (np.array(env.positions), np.array(env.headings))
     total_return, steps, done, diverged = 0.0, 0, False, False
     while not done:
-        if centralised:
-            action = policy.act(observation[None])[0]
-            observation, reward, terminated, truncated, info = env.step(action)
+        if central is not None:
+            action = policy.act(image[None])[0]
+            image, reward, terminated, truncated, info = central.step(action)
         else:
-            agents = env.agents
-            actions = policy.act(np.stack([observation[agent] for agent in agents]))
-            observation, rewards, terminations, truncations, infos = env.step(dict(zip(agents, actions)))
-            info = infos[agents[0]]
+            assert parallel is not None
+            agents = parallel.agents
+            actions = policy.act(np.stack([observations[agent] for agent in agents]))
+            observations, rewards, terminations, truncations, agent_infos = parallel.step(dict(zip(agents, actions)))
+            info = agent_infos[agents[0]]
             reward = float(np.mean([rewards[agent] for agent in agents]))
             terminated, truncated = terminations[agents[0]], truncations[agents[0]]
         steps += 1

@@ -64,7 +64,6 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
     VectorizedActionNoise,
 )
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
@@ -97,7 +96,7 @@ def _centralised_vec_env(env_factory: EnvFactory, n_envs: int) -> EpisodeRecorde
 
 # ------------------------------------------------------------------------------------- DDPG
 @dataclass(frozen=True)
-class PaperDDPG(SB3Learner):
+class PaperDDPG(SB3Learner[PaperTD3Policy]):
     """The paper's centralised DDPG: SB3 DDPG with the paper's networks and SGD with momentum."""
 
     name: ClassVar[str] = "ddpg"
@@ -189,7 +188,7 @@ class PaperDDPG(SB3Learner):
         return _centralised_vec_env(env_factory, self.n_envs)
 
     def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+        self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
     ) -> LeanDDPG:
         return LeanDDPG(
             policy_class,
@@ -211,7 +210,7 @@ class PaperDDPG(SB3Learner):
 
 # ------------------------------------------------------------------------------------- TRPO
 @dataclass(frozen=True)
-class PaperTRPO(SB3Learner):
+class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
     """The paper's centralised TRPO: sb3-contrib TRPO, sigmoid-bounded Gaussian, the paper's CNN."""
 
     name: ClassVar[str] = "trpo"
@@ -294,7 +293,7 @@ class PaperTRPO(SB3Learner):
         return _centralised_vec_env(env_factory, self.n_envs)
 
     def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+        self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
     ) -> FisherTRPO:
         return FisherTRPO(
             policy_class,

@@ -27,7 +27,6 @@ from dataclasses import dataclass
 from typing import Any, ClassVar
 
 from stable_baselines3 import PPO, TD3
-from stable_baselines3.common.policies import BasePolicy
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
@@ -63,7 +62,7 @@ def _check_activation(activation: str) -> None:
 
 # -------------------------------------------------------------------------------------- PPO
 @dataclass(frozen=True)
-class SharedPPO(SB3Learner):
+class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
     """Parameter-shared PPO (SB3) on per-robot observations, through SuperSuit."""
 
     name: ClassVar[str] = "ppo_shared"
@@ -130,7 +129,7 @@ class SharedPPO(SB3Learner):
         return _shared_vec_env(env_factory, self.n_copies)
 
     def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+        self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
     ) -> PPO:
         return PPO(
             policy_class,
@@ -153,7 +152,7 @@ class SharedPPO(SB3Learner):
 
 # -------------------------------------------------------------------------------------- TD3
 @dataclass(frozen=True)
-class SharedTD3(SB3Learner):
+class SharedTD3(SB3Learner[PaperTD3Policy]):
     """Parameter-shared TD3 (SB3) on per-robot observations: the counterpart of centralised DDPG."""
 
     name: ClassVar[str] = "td3_shared"
@@ -223,7 +222,7 @@ class SharedTD3(SB3Learner):
         return _shared_vec_env(env_factory, self.n_copies)
 
     def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+        self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
     ) -> LeanTD3:
         # Every robot is an SB3 "env": the buffer and warm-up count robot transitions.
         n_envs = recorder.num_envs

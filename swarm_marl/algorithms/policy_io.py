@@ -163,7 +163,7 @@ def env_options_of(env: Any) -> dict[str, Any]:
     """
     base = getattr(env, "unwrapped", env)
     config = getattr(base, "config", None)
-    if config is None or not dataclasses.is_dataclass(config):
+    if config is None or not dataclasses.is_dataclass(config) or isinstance(config, type):
         raise TypeError(f"{type(env).__name__} is not a swarm_marl env (it has no AESFlockConfig .config)")
     return dataclasses.asdict(config)
 

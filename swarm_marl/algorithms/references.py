@@ -31,7 +31,7 @@ import time
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, ClassVar
+from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
@@ -196,13 +196,18 @@ class RandomPolicy(ReferencePolicy):
 _POLICY_KINDS: dict[str, type[ReferencePolicy]] = {"constant": ConstantPolicy, "random": RandomPolicy}
 
 
-def _load_reference_policy(algorithm: Any, path: str | Path, kind: str) -> ReferencePolicy:
-    """Rebuild a reference policy saved by ``algorithm``'s class from ``path``."""
+_P = TypeVar("_P", bound=ReferencePolicy)
+
+
+def _load_reference_policy(algorithm: Any, path: str | Path, cls: type[_P]) -> _P:
+    """Rebuild a reference policy of class ``cls`` saved by ``algorithm``'s class from ``path``."""
+    kind = next(kind for kind, known in _POLICY_KINDS.items() if known is cls)
+    setting, name = algorithm.setting, algorithm.name
     metadata = read_policy_metadata(path)
     if resolve_algorithm_class(metadata.algorithm) is not type(algorithm):
         raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {type(algorithm).__name__}")
-    if metadata.setting != algorithm.setting:
-        raise ValueError(f"policy at {path} is {metadata.setting}, but this {algorithm.name} is {algorithm.setting}")
+    if metadata.setting != setting:
+        raise ValueError(f"policy at {path} is {metadata.setting}, but this {name} is {setting}")
     state = json.loads((Path(path) / STATE_FILE).read_text())
     if state.get("kind") != kind:
         raise ValueError(f"{Path(path) / STATE_FILE} holds a {state.get('kind')!r} policy, expected {kind!r}")
@@ -215,9 +220,13 @@ def _load_reference_policy(algorithm: Any, path: str | Path, kind: str) -> Refer
         "env_options": metadata.env_options,
         "env_overrides": overrides,
     }
+    policy: ReferencePolicy
     if kind == "constant":
-        return ConstantPolicy(state["action"], metadata.setting, info=state.get("info"), **common)
-    return RandomPolicy(state["seed"], metadata.setting, **common)
+        policy = ConstantPolicy(state["action"], metadata.setting, info=state.get("info"), **common)
+    else:
+        policy = RandomPolicy(state["seed"], metadata.setting, **common)
+    assert isinstance(policy, cls)
+    return policy
 
 
 def _run_fixed_policy(
@@ -282,7 +291,7 @@ class ConstantAction:
         return policy
 
     def load_policy(self, path: str | Path) -> ConstantPolicy:
-        return _load_reference_policy(self, path, "constant")
+        return _load_reference_policy(self, path, ConstantPolicy)
 
 
 @dataclass(frozen=True)
@@ -330,7 +339,8 @@ class FixedGains:
         if not inside:
             raise ValueError(f"gains={self.gains!r} lie outside the env's action bounds {tuple(bounds.tolist())}: "
                              "expected model_level=True for them")
-        return tuple(float(g / b) if b > 0.0 else 0.0 for g, b in zip(self.gains, bounds))
+        k, beta, alpha = (float(g / b) if b > 0.0 else 0.0 for g, b in zip(self.gains, bounds, strict=True))
+        return (k, beta, alpha)
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
@@ -348,7 +358,7 @@ class FixedGains:
         return policy
 
     def load_policy(self, path: str | Path) -> ConstantPolicy:
-        return _load_reference_policy(self, path, "constant")
+        return _load_reference_policy(self, path, ConstantPolicy)
 
 
 @dataclass(frozen=True)
@@ -375,7 +385,7 @@ class RandomActions:
         return RandomPolicy(int(seed), self.setting, **common)
 
     def load_policy(self, path: str | Path) -> RandomPolicy:
-        return _load_reference_policy(self, path, "random")
+        return _load_reference_policy(self, path, RandomPolicy)
 
 
 # --------------------------------------------------------------- batched static-action episodes
@@ -476,7 +486,11 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
         outcome = swarms.step(actions, active, want_local_reward=local)
         results = outcome.results
         # run_episode's return: the team reward, or the mean of the robots' local rewards
-        reward = outcome.local_reward.mean(axis=1) if local else results["reward_total"]
+        if local:
+            assert outcome.local_reward is not None  # asked for
+            reward = outcome.local_reward.mean(axis=1)
+        else:
+            reward = results["reward_total"]
         returns[active] += reward[active]
         force_sum[active] += results["mean_force"][active]
         lengths[active] += 1
@@ -494,9 +508,9 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
 class SearchRecord:
     """What a :class:`StaticGainSearch` run did, saved with its policy."""
 
-    action: tuple[float, float, float]
-    """Best normalised action found."""
-    gains: tuple[float, float, float]
+    action: tuple[float, ...]
+    """Best normalised action found (three values, as the search's points)."""
+    gains: tuple[float, ...]
     """The physical (k, beta, alpha) it maps to under the training env's bounds."""
     score: float
     """Its mean episode return over the training seeds."""
@@ -514,7 +528,7 @@ class SearchRecord:
     """The budget it was given."""
     wall_seconds: float
     """Wall-clock time of the search (machine-dependent, not part of the result)."""
-    evaluations: tuple[tuple[tuple[float, float, float], float], ...] = field(repr=False)
+    evaluations: tuple[tuple[tuple[float, ...], float], ...] = field(repr=False)
     """Every evaluated action and its mean training return, in evaluation order."""
 
 
@@ -681,4 +695,4 @@ class StaticGainSearch:
         )
 
     def load_policy(self, path: str | Path) -> ConstantPolicy:
-        return _load_reference_policy(self, path, "constant")
+        return _load_reference_policy(self, path, ConstantPolicy)

@@ -30,7 +30,7 @@ import dataclasses
 import time
 from collections.abc import Callable, Iterator, Mapping
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, ClassVar, Generic, TypeVar
 
 import numpy as np
 import torch as th
@@ -592,7 +592,11 @@ def constant_schedule(value: float) -> Callable[[float], float]:
     return ConstantSchedule(value)
 
 
-class SB3Learner:
+#: A learner's SB3 policy class (what its ``policy_spec`` names and its ``make_model`` receives).
+PolicyT = TypeVar("PolicyT", bound=BasePolicy)
+
+
+class SB3Learner(Generic[PolicyT]):
     """What the four SB3 learners share: the training loop around their model, and their policies.
 
     A learner (a frozen dataclass) provides ``setting``, ``torch_threads``, ``policy_spec()``,
@@ -601,21 +605,21 @@ class SB3Learner:
     its hyperparameters); ``policy_learning_rate`` is the rate of the policy object's optimiser.
     """
 
-    setting: Setting
+    setting: ClassVar[Setting]
     torch_threads: int
 
     @property
     def policy_learning_rate(self) -> float:
         return self.learning_rate  # type: ignore[attr-defined]
 
-    def policy_spec(self) -> tuple[type[BasePolicy], dict[str, Any]]:  # pragma: no cover - provided by the learner
+    def policy_spec(self) -> tuple[type[PolicyT], dict[str, Any]]:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
     def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
     def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[BasePolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
+        self, recorder: EpisodeRecorder, policy_class: type[PolicyT], policy_kwargs: dict[str, Any], total_steps: int, seed: int
     ) -> BaseAlgorithm:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 

@@ -223,7 +223,7 @@ def snapshot_plots(root: Path, suite: Suite, finished: Sequence[tuple[RunSpec, d
             figure, axes = _figure(len(chosen), len(steps), 2.6, 2.6)
             for r, (label, arrays, spec) in enumerate(chosen):
                 options = thaw(next(s.options for s in spec.scenarios if s.name == scenario.name))
-                bonds = build_lattice(AESFlockConfig.from_kwargs(**options)).bonds
+                bonds = build_lattice(AESFlockConfig.from_kwargs(**options).physics).bonds
                 own = list(arrays[f"{scenario.name}/snapshot_steps"])
                 for c, step in enumerate(steps):
                     axis = axes[r, c]

@@ -41,7 +41,7 @@ def episode_frames(
     config = AESFlockConfig.from_kwargs(**options)
     steps = tuple(range(0, config.max_cycles + 1, every))
     result = run_episode(policy, options, int(seed), snapshot_steps=steps)
-    lattice = build_lattice(config)
+    lattice = build_lattice(config.physics)
     os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
     renderer = SwarmRenderer("rgb_array", fps=30)
     frames = []

@@ -24,6 +24,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -85,7 +86,7 @@ class TorchCore:
         self.rest_lengths = tensor(lattice.rest_lengths)
         self.nominal_positions = tensor(lattice.nominal_positions)
         (self.h, self.v0, self.sensing_scale, self.heading_scale, self.max_speed, self.max_turn_rate,
-         semi_implicit) = dynamics.step_params(config)
+         semi_implicit) = dynamics.step_params(config.physics)
         self.semi_implicit = semi_implicit > 0.0
         self.divergence_radius = config.divergence_factor * lattice.nominal_radius_of_gyration
 
@@ -123,7 +124,7 @@ class TorchCore:
                    ) -> tuple[torch.Tensor | None, torch.Tensor | None]:
         """Noise of one step drawn on the device: angles U[-pi, pi) and eps N(0, 1), (substeps, B, N)."""
         shape = (self.config.substeps, batch, self.lattice.n_robots)
-        kwargs = {"generator": generator, "device": self.device, "dtype": self.dtype}
+        kwargs: dict[str, Any] = {"generator": generator, "device": self.device, "dtype": self.dtype}
         angles = (torch.rand(shape, **kwargs) * (2.0 * math.pi) - math.pi) if self.config.sensing_noise > 0 else None
         eps = torch.randn(shape, **kwargs) if self.config.heading_noise > 0 else None
         return angles, eps
@@ -148,6 +149,7 @@ class TorchCore:
         for sub in range(config.substeps):
             gx, gy = k * forces[..., 0], k * forces[..., 1]
             if config.sensing_noise > 0:
+                assert sensing_angles is not None  # given or drawn above
                 angle = sensing_angles[sub].to(self.device, self.dtype)
                 gx = gx + self.sensing_scale * torch.cos(angle)
                 gy = gy + self.sensing_scale * torch.sin(angle)
@@ -157,6 +159,7 @@ class TorchCore:
                 turn_rate = turn_rate.clamp(-self.max_turn_rate, self.max_turn_rate)
             theta = headings + self.h * turn_rate
             if config.heading_noise > 0:
+                assert heading_eps is not None  # given or drawn above
                 theta = theta + self.heading_scale * heading_eps[sub].to(self.device, self.dtype)
             if self.semi_implicit:
                 cos, sin = torch.cos(theta), torch.sin(theta)

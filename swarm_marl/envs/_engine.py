@@ -71,7 +71,9 @@ def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
     """Per-swarm seeds: None -> fresh entropy each; int s -> s, s + 1, ...; a sequence as given."""
     if seed is None:
         return [None] * num_swarms
-    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+    if isinstance(seed, bool):  # an int to Python, never a seed here
+        raise TypeError(f"seed must be None, an int or a sequence of seeds, got {seed!r}")
+    if isinstance(seed, (int, np.integer)):
         return [int(seed) + b for b in range(num_swarms)]
     seeds = list(seed)
     if len(seeds) != num_swarms:
@@ -328,7 +330,7 @@ class BatchedSwarms:
                 if seeds[0] is not None:
                     self.shared_rng = seeding.np_random(seeds[0])[0]
             else:
-                for b in index:
+                for b in index.tolist():
                     if seeds[b] is not None:
                         self.rngs[b] = seeding.np_random(seeds[b])[0]
         if self.rng_mode == "shared":
@@ -337,7 +339,7 @@ class BatchedSwarms:
         else:
             new_positions = np.empty((len(index), n, 2))
             new_headings = np.empty((len(index), n))
-            for row, b in enumerate(index):
+            for row, b in enumerate(index.tolist()):
                 drawn = dynamics.initial_state(lattice, physics, self.rngs[b], 1)
                 new_positions[row], new_headings[row] = drawn.positions[0], drawn.headings[0]
         if exact_positions is not None:
@@ -454,9 +456,9 @@ class BatchedSwarms:
         eps = np.zeros(shape) if config.heading_noise > 0.0 else None
         for b in np.flatnonzero(active):
             a, e = dynamics.draw_step_noise(config, self.rngs[b], 1, n)
-            if angles is not None:
+            if angles is not None and a is not None:  # both present exactly when sensing noise is on
                 angles[:, b] = a[:, 0]
-            if eps is not None:
+            if eps is not None and e is not None:
                 eps[:, b] = e[:, 0]
         return angles, eps
 
@@ -507,7 +509,7 @@ class BatchedSwarms:
         state's summary at the gains applied last (unit after a reset), the step count, and neutral
         values for what only a step has (rewards, actions, gains and clipped count 0, not diverged)."""
         batch = self.num_swarms
-        columns = {name: np.zeros(batch) for name in self.task.float_fields()}
+        columns: dict[str, np.ndarray] = {name: np.zeros(batch) for name in self.task.float_fields()}
         summary = self.summary()
         for c, name in enumerate(_kernels.SUMMARY_COLUMNS):
             columns[name] = summary[:, c]

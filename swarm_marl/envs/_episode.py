@@ -10,7 +10,7 @@ reset and at every step.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from typing import Any, NamedTuple
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -20,6 +20,9 @@ from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.envs._validation import checked_option, reset_options
+
+if TYPE_CHECKING:  # pygame is imported only when rendering
+    from swarm_marl.envs.rendering import SwarmRenderer
 
 _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 
@@ -191,6 +194,7 @@ class SwarmViewsMixin:
     _episode: SwarmEpisode
     render_mode: str | None
     metadata: dict[str, Any]
+    _renderer: SwarmRenderer | None
 
     @property
     def positions(self) -> np.ndarray:

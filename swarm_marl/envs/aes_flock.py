@@ -283,6 +283,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         agents = self.agents
         observations = self._observations()
         if local:
+            assert outcome.local_reward is not None  # asked for
             rewards = dict(zip(agents, outcome.local_reward.tolist()))
         else:
             rewards = dict.fromkeys(agents, float(outcome.reward))
@@ -318,7 +319,8 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         ):
             for agent, row in zip(self.agents, rows):
                 action_row(row, agent)  # raises for the first malformed action, naming its agent
-            raise ValueError(f"each action must have shape (3,); the actions stack to {np.shape(stacked)}")
+            shape = () if stacked is None else stacked.shape  # np.shape(None) is ()
+            raise ValueError(f"each action must have shape (3,); the actions stack to {shape}")
         return stacked.astype(np.float64, copy=False)
 
     def _observations(self) -> dict[AgentID, np.ndarray]:

@@ -131,6 +131,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         if array.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {array.shape}")
         outcome = self._episode.step(array[None], self.np_random, want_image=True)
+        assert outcome.image is not None  # asked for
         if self.render_mode == "human":
             self.render()
         return outcome.image, float(outcome.reward), outcome.terminated, outcome.truncated, outcome.info

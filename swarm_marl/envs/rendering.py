@@ -32,13 +32,12 @@ class SwarmRenderer:
         self.pygame = pygame
         self.mode = mode
         self.fps = fps
+        self.window: Any = None  # a pygame Surface in "human" mode
         if mode == "human":
             pygame.display.init()
             self.window = pygame.display.set_mode((WINDOW_SIZE, WINDOW_SIZE))
             pygame.display.set_caption("swarm_marl aes_flock_v0")
             self.clock = pygame.time.Clock()
-        else:
-            self.window = None
         self.surface = pygame.Surface((WINDOW_SIZE, WINDOW_SIZE))
 
     def draw(self, positions: np.ndarray, headings: np.ndarray, bonds: np.ndarray, strains: np.ndarray) -> np.ndarray | None:

@@ -137,9 +137,11 @@ class TaskV0(Task):
                        engine.reward_weights)
 
     def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
+        preset = engine.config.reward_preset
+        assert isinstance(preset, RewardPreset)  # every v0 preset is
         robot_force = robot_force_magnitude(engine.unit_forces, engine.stiffness)
         terms = reward_terms(robot_force, engine.previous_robot_force, local_alignment(engine.headings, engine.lattice),
-                             engine.robot_mean_action, engine.config.reward_preset)
+                             engine.robot_mean_action, preset)
         engine.previous_robot_force[active] = robot_force[active]
         return bounded_reward(terms["total"])
 

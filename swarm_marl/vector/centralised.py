@@ -80,15 +80,15 @@ class AESFlockVectorEnv(VectorEnv):
     def reset(
         self, *, seed: SeedLike = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        options = reset_options(options, ("reset_mask", "positions", "headings"))
-        mask = options.get("reset_mask")
+        given = reset_options(options, ("reset_mask", "positions", "headings"))
+        mask = given.get("reset_mask")
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
         elif not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_
                   and mask.any()):
             raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) with a True")
-        index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), options.get("positions"),
-                                  options.get("headings"))
+        index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), given.get("positions"),
+                                  given.get("headings"))
         self._started = True
         self._autoreset[index] = False
         infos = _merge({}, _reset_columns(self.swarms), mask)

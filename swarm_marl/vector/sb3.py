@@ -96,12 +96,12 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         done = terminated | truncated
         if done.any():
             index = np.flatnonzero(done)
-            for b in index:
+            for b in index.tolist():
                 infos[b]["terminal_observation"] = observations[b].copy()
             swarms.reset(done)
             observations = swarms.centralised_images()
             reset_rows = _info_rows(swarms.reset_info_columns(), self.num_envs)
-            for b in index:
+            for b in index.tolist():
                 self.reset_infos[b] = reset_rows[b]
         rewards = results["reward_total"].astype(np.float32)
         return observations, rewards, done.copy(), infos
@@ -141,6 +141,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         observations = swarms.local_observations()
         terminated, truncated = results["terminated"], results["truncated"]
         if local:
+            assert outcome.local_reward is not None  # asked for
             rewards = outcome.local_reward.astype(np.float32).reshape(-1)
         else:
             rewards = np.repeat(results["reward_total"].astype(np.float32), n)
