@@ -1,0 +1,335 @@
+"""Seed-batched centralised DDPG (``ddpg_batched``): S seeds of the paper's DDPG trained together.
+
+The paper's DDPG as :class:`swarm_marl.algorithms.centralised.PaperDDPG` has it (same networks,
+SGD with momentum 0.5, batch 32, gamma 0.99, tau 0.001, OU noise in SB3's [-1, 1] scale, 1000
+uniform warm-up steps, one gradient step per environment step, tanh output rescaled to the box),
+written out in one loop over S seeds at once (see :mod:`swarm_marl.algorithms.seed_batched` for
+how, and why each seed is exactly an independent run):
+
+* the S swarms are one :class:`~swarm_marl.vector.AESFlockVectorEnv` (swarm s seeded as seed s's
+  SB3 run seeds its env), stepped as one array operation;
+* the S actors and critics (and their targets) are stacked parameters, ``(S, ...)``;
+* the S replay buffers are one array; each seed samples its own batch with its own generator.
+
+Where this differs from the SB3 learner (none of it changes the algorithm): the random numbers
+come from per-seed ``numpy``/``torch`` generators rather than the global ones, so a seed's run is
+not SB3's run with the same seed but one with the same distribution; ``tests/test_batched_learners.py``
+holds one update to SB3's on the same batch and parameters. ``batch_norm`` and the cadence options
+(``train_freq``, ``gradient_steps``, ``n_envs``) of ``PaperDDPG`` are not offered.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, ClassVar, Literal
+
+import numpy as np
+import torch as th
+import torch.nn.functional as F
+from gymnasium.vector import AutoresetMode
+
+from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
+from swarm_marl.algorithms.references import training_seeds
+from swarm_marl.algorithms.registry import algorithm_spec
+from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads, training_env_options
+from swarm_marl.algorithms.seed_batched import (
+    Params,
+    SeedEpisodes,
+    SeedReplayBuffer,
+    StackedActorPolicy,
+    StackedSGD,
+    checked_seeds,
+    conv_layer,
+    detached_copy,
+    feature_major,
+    linear_init,
+    load_stacked_policy,
+    mlp,
+    patch_index,
+    seed_slice,
+    soft_update,
+    stack,
+)
+from swarm_marl.vector import AESFlockVectorEnv
+
+NoiseKind = Literal["ou", "normal", "none"]
+
+
+# ------------------------------------------------------------------------------ networks
+@dataclass(frozen=True)
+class PaperNets:
+    """The paper's actor and critic on a (C, side, side) image, for stacked parameters.
+
+    conv 3x3 -> ReLU -> conv 2x2 -> ReLU -> flatten -> FC -> ReLU -> FC -> ReLU -> output; the
+    critic's action joins after the convolutions. Parameter names: ``conv1``, ``conv2``, ``fc0``,
+    ``fc1``, ``fc2`` (the output layer), each ``.weight`` and ``.bias``.
+    """
+
+    channels: tuple[int, int]
+    hidden: tuple[int, int]
+    image: tuple[int, int, int]
+
+    @property
+    def features(self) -> int:
+        _, side_h, side_w = self.image
+        return self.channels[1] * (side_h - 3) * (side_w - 3)
+
+    def init(self, generator: th.Generator, extra_inputs: int, outputs: int, final_scale: float) -> Params:
+        """One seed's parameters, drawn as torch's modules draw them (final layer: +-final_scale)."""
+        c_in, _, _ = self.image
+        c1, c2 = self.channels
+        params: Params = {}
+        for name, (out, fan_in, shape) in {
+            "conv1": (c1, c_in * 9, (c1, c_in, 3, 3)),
+            "conv2": (c2, c1 * 4, (c2, c1, 2, 2)),
+        }.items():
+            weight, bias = linear_init(out, fan_in, generator)
+            params[f"{name}.weight"], params[f"{name}.bias"] = weight.view(shape), bias
+        widths = [self.features + extra_inputs, *self.hidden, outputs]
+        for k in range(3):
+            scale = final_scale if k == 2 else None
+            params[f"fc{k}.weight"], params[f"fc{k}.bias"] = linear_init(widths[k + 1], widths[k], generator, scale)
+        return params
+
+    def index(self) -> tuple[th.Tensor, th.Tensor]:
+        c_in, side_h, side_w = self.image
+        return patch_index(c_in, side_h, side_w, 3), patch_index(self.channels[0], side_h - 2, side_w - 2, 2)
+
+    def conv_features(self, params: Params, x: th.Tensor, index: tuple[th.Tensor, th.Tensor]) -> th.Tensor:
+        """(S, C*side*side, n) -> (S, features, n)."""
+        h = F.relu(conv_layer(x, params["conv1.weight"], params["conv1.bias"], index[0]))
+        return F.relu(conv_layer(h, params["conv2.weight"], params["conv2.bias"], index[1]))
+
+
+class _Actor:
+    """The actor as a picklable callable ``(params, x) -> tanh output`` (what the policy keeps)."""
+
+    def __init__(self, nets: PaperNets) -> None:
+        self.nets, self.index = nets, nets.index()
+
+    def __call__(self, params: Params, x: th.Tensor) -> th.Tensor:
+        return th.tanh(mlp(params, self.nets.conv_features(params, x, self.index), "fc", 3))
+
+
+# -------------------------------------------------------------------------------- learner
+@dataclass(frozen=True)
+class BatchedDDPG:
+    """The paper's centralised DDPG, S seeds trained together in one process (see the module doc)."""
+
+    name: ClassVar[str] = "ddpg_batched"
+    setting: ClassVar[Setting] = "centralised"
+    #: The paper's budget: 100 episodes of 1000 steps.
+    default_total_steps: ClassVar[int] = 100_000
+
+    channels: tuple[int, int] = (8, 8)
+    """Output channels of the 3x3 and the 2x2 convolution (the paper gives none)."""
+    hidden: tuple[int, int] = (200, 200)
+    """Widths of the two fully connected layers of the actor and of the critic."""
+    learning_rate: float = 1e-3
+    """SGD learning rate of actor and critic."""
+    momentum: float = 0.5
+    """SGD momentum of actor and critic (the paper says 0.5 for DDPG, 0.3 elsewhere)."""
+    batch_size: int = 32
+    """Minibatch size of each gradient step."""
+    gamma: float = 0.99
+    """Discount factor."""
+    tau: float = 0.001
+    """Soft target-update coefficient."""
+    buffer_size: int = 100_000
+    """Replay buffer capacity per seed, in transitions (capped at the run's budget)."""
+    learning_starts: int = 1000
+    """Steps of uniform random actions before the first update."""
+    noise: NoiseKind = "ou"
+    """Exploration noise: "ou" (Ornstein-Uhlenbeck), "normal" (i.i.d. Gaussian) or "none"."""
+    noise_sigma: float = 0.2
+    """Noise scale in SB3's [-1, 1] action units (half of it in the env's [0, 1] units)."""
+    noise_theta: float = 0.15
+    """Mean-reversion rate of the OU noise per step (time step 1)."""
+    torch_threads: int = 1
+    """torch intra-op threads during training."""
+
+    def __post_init__(self) -> None:
+        as_int_tuple(self, "channels", "hidden")
+        check_positive(self, "learning_rate", "batch_size", "gamma", "tau", "buffer_size", "torch_threads")
+        if len(self.channels) != 2 or len(self.hidden) != 2:
+            raise ValueError(f"channels={self.channels} and hidden={self.hidden} must each hold two widths")
+        if not 0 <= self.momentum < 1:
+            raise ValueError(f"momentum={self.momentum!r} is invalid: expected a number in [0, 1)")
+        if self.noise not in ("ou", "normal", "none"):
+            raise ValueError(f"noise={self.noise!r} is invalid: expected 'ou', 'normal' or 'none'")
+        if isinstance(self.learning_starts, bool) or not isinstance(self.learning_starts, int) or self.learning_starts < 0:
+            raise ValueError(f"learning_starts={self.learning_starts!r} is invalid: expected an integer >= 0")
+
+    def nets(self, image: tuple[int, ...]) -> PaperNets:
+        c, h, w = (int(v) for v in image)
+        return PaperNets(self.channels, self.hidden, (c, h, w))
+
+    # ---------------------------------------------------------------- the protocol
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int,
+              callback: TrainingCallback | None = None) -> StackedActorPolicy:
+        """Train one seed (a group of one)."""
+        return self.train_seeds(env_factory, total_steps, [seed], [callback])[0]
+
+    def load_policy(self, path: str | Path) -> StackedActorPolicy:
+        """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
+        from swarm_marl.algorithms.policy_io import read_policy_metadata
+        from swarm_marl.algorithms.sb3_common import spaces_of
+
+        observation_space, _ = spaces_of(self.setting, read_policy_metadata(path).env_options)
+        nets = self.nets(observation_space.shape)
+        fresh = stack([nets.init(th.Generator().manual_seed(0), 0, 3, ACTOR_FINAL_INIT)])
+        return load_stacked_policy(self, path, _Actor(nets), fresh)
+
+    def train_seeds(self, env_factory: EnvFactory, total_steps: int, seeds: Sequence[int],
+                    callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
+        """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
+        seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
+        env_options = training_env_options(env_factory, self.setting)
+        with torch_threads(self.torch_threads):
+            actor_params = self._train(env_options, int(total_steps), seeds, callbacks)
+        observation_shape = (env_options["image_channels"], *([_side(env_options)] * 2))
+        forward = _Actor(self.nets(observation_shape))
+        return [
+            StackedActorPolicy(seed_slice(actor_params, s), forward, observation_shape, self.setting,
+                               algorithm=algorithm_spec(self), hyperparameters=_hyperparameters(self),
+                               env_options=env_options)
+            for s in range(len(seeds))
+        ]
+
+    # -------------------------------------------------------------------- the loop
+    def init_state(self, nets: PaperNets, seeds: Sequence[int]) -> DDPGState:
+        """The S runs' networks (each seed's drawn from its own torch generator), targets and optimisers."""
+        generators = [th.Generator().manual_seed(int(seed)) for seed in seeds]
+        actor = stack([nets.init(g, 0, 3, ACTOR_FINAL_INIT) for g in generators])
+        critic = stack([nets.init(g, 3, 1, CRITIC_FINAL_INIT) for g in generators])
+        return DDPGState(nets, actor, critic, detached_copy(actor), detached_copy(critic),
+                         StackedSGD(actor.values(), self.learning_rate, self.momentum),
+                         StackedSGD(critic.values(), self.learning_rate, self.momentum))
+
+    def update(self, state: DDPGState, batch: dict[str, th.Tensor]) -> None:
+        """One gradient step of every seed on its own batch (``(S, batch, ...)`` tensors, actions in [-1, 1]).
+
+        SB3's DDPG step: critic on r + gamma * (1 - terminated) * Q'(s', mu'(s')), then the actor on
+        -Q(s, mu(s)) with the *updated* critic, then both soft target updates.
+        """
+        obs, next_obs = batch["obs"].transpose(1, 2), batch["next_obs"].transpose(1, 2)  # (S, features, batch)
+        action = batch["action"].transpose(1, 2)
+        with th.no_grad():
+            next_q = state.critic_q(state.critic_target, next_obs, state.actor_forward(state.actor_target, next_obs))
+            reward, terminated = batch["reward"].transpose(1, 2), batch["terminated"].transpose(1, 2)
+            target_q = reward + (1.0 - terminated) * self.gamma * next_q
+        q = state.critic_q(state.critic, obs, action)
+        critic_loss = ((q - target_q) ** 2).mean(dim=(1, 2)).sum()  # sum over seeds of each seed's MSE
+        state.critic_optimizer.step(th.autograd.grad(critic_loss, list(state.critic.values())))
+
+        # dQ/da only: the critic is frozen, and its convolutions see no action (no gradient there)
+        frozen = {name: t.detach() for name, t in state.critic.items()}
+        with th.no_grad():
+            features = state.nets.conv_features(frozen, obs, state.index)
+        actor_q = state.critic_q(frozen, obs, state.actor_forward(state.actor, obs), features)
+        actor_loss = -actor_q.mean(dim=(1, 2)).sum()
+        state.actor_optimizer.step(th.autograd.grad(actor_loss, list(state.actor.values())))
+
+        soft_update(state.critic_target, state.critic, self.tau)
+        soft_update(state.actor_target, state.actor, self.tau)
+
+    def _train(self, env_options: dict[str, Any], total_steps: int, seeds: list[int],
+               callbacks: list[TrainingCallback]) -> Params:
+        S = len(seeds)
+        env = AESFlockVectorEnv(S, autoreset_mode=AutoresetMode.SAME_STEP, **_vector_options(env_options))
+        image = tuple(env.single_observation_space.shape)
+        state = self.init_state(self.nets(image), seeds)
+        # Per-seed generators: parameters from torch's (above), everything else (warm-up actions,
+        # noise, minibatch rows) from numpy's, each seed drawing only from its own, in a fixed order.
+        rngs = [np.random.default_rng(seed) for seed in seeds]
+        obs_dim = int(np.prod(image))
+        buffer = SeedReplayBuffer(S, max(self.batch_size, min(self.buffer_size, total_steps)), 1, {
+            "obs": ((obs_dim,), np.float32), "next_obs": ((obs_dim,), np.float32),
+            "action": ((3,), np.float32), "reward": ((1,), np.float32), "terminated": ((1,), np.float32),
+        })
+        episodes = SeedEpisodes(callbacks, total_steps)
+        noise = np.zeros((S, 3))
+        observations, _ = env.reset(seed=[training_seeds(seed, 1)[0] for seed in seeds])
+        episodes.start()
+
+        for step in range(total_steps):
+            # --- act: uniform warm-up, then the actor's tanh output plus noise, in [-1, 1]
+            if step < self.learning_starts:
+                scaled = np.stack([2.0 * rng.uniform(0.0, 1.0, 3).astype(np.float32) - 1.0 for rng in rngs])
+            else:
+                with th.no_grad():
+                    scaled = state.actor_forward(state.actor, feature_major(observations[:, None]))[:, :, 0].numpy()
+                if self.noise != "none":
+                    draws = np.stack([rng.standard_normal(3) for rng in rngs])
+                    # OU with dt = 1: x <- x - theta * x + sigma * N(0, 1) (SB3's process); normal: sigma * N(0, 1)
+                    noise = noise - self.noise_theta * noise + self.noise_sigma * draws if self.noise == "ou" \
+                        else self.noise_sigma * draws
+                    scaled = np.clip(scaled + noise, -1.0, 1.0)
+            scaled = scaled.astype(np.float32)
+
+            # --- step the S swarms; an ended swarm is reset in the same step (final obs in info)
+            next_observations, rewards, terminated, truncated, infos = env.step(0.5 * (scaled + 1.0))
+            done = terminated | truncated
+            real_next, polarisation, force = next_observations.copy(), infos["polarisation"], infos["mean_force"]
+            if done.any():
+                final = infos["final_info"]
+                for s in np.flatnonzero(done):
+                    real_next[s] = infos["final_obs"][s]
+                polarisation = np.where(done, final["polarisation"], polarisation)
+                force = np.where(done, final["mean_force"], force)
+            buffer.add(obs=observations.reshape(S, -1), next_obs=real_next.reshape(S, -1), action=scaled,
+                       reward=rewards.astype(np.float32), terminated=terminated.astype(np.float32))
+            episodes.step(rewards, force, done, polarisation, terminated)
+            noise[done] = 0.0  # SB3 resets the noise process at each episode's end
+            observations = next_observations
+
+            # --- SB3 trains once more than learning_starts transitions are stored
+            if step + 1 > self.learning_starts:
+                self.update(state, buffer.sample(rngs, self.batch_size))
+
+        episodes.end()
+        env.close()
+        return {name: t.detach() for name, t in state.actor.items()}
+
+
+@dataclass
+class DDPGState:
+    """The S runs' learnable state: networks, targets and optimisers, all stacked over seeds."""
+
+    nets: PaperNets
+    actor: Params
+    critic: Params
+    actor_target: Params
+    critic_target: Params
+    actor_optimizer: StackedSGD
+    critic_optimizer: StackedSGD
+
+    def __post_init__(self) -> None:
+        self.index = self.nets.index()
+        self.actor_forward = _Actor(self.nets)
+
+    def critic_q(self, params: Params, x: th.Tensor, action: th.Tensor, features: th.Tensor | None = None) -> th.Tensor:
+        """Q(s, a), (S, 1, n); ``features``: the convolution features of ``x`` when already computed."""
+        if features is None:
+            features = self.nets.conv_features(params, x, self.index)
+        return mlp(params, th.cat([features, action], dim=1), "fc", 3)
+
+
+def _side(env_options: dict[str, Any]) -> int:
+    from swarm_marl.config import AESFlockConfig
+
+    return AESFlockConfig.from_kwargs(**_vector_options(env_options)).side
+
+
+def _vector_options(env_options: dict[str, Any]) -> dict[str, Any]:
+    """Config options as the vector env takes them (JSON lists back to tuples)."""
+    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
+
+
+def _hyperparameters(learner: BatchedDDPG) -> dict[str, Any]:
+    import dataclasses
+
+    return dataclasses.asdict(learner)

@@ -1,0 +1,207 @@
+"""The seed-batched learners: one update equals SB3's, seeds of a group are independent runs.
+
+* Same parameters, same batch: one (three) gradient steps of ``ddpg_batched`` / ``td3_shared_batched``
+  with S = 1 give SB3's DDPG / TD3 parameters (actor, critic and targets) to 1e-6.
+* S = 5: each seed's parameters after 200 updates equal that seed trained in a group of one to
+  1e-5, and equal it in any other group composition.
+* A seed is reproducible; policies save, reload in a fresh process and act like the trained one.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import textwrap
+
+import numpy as np
+import pytest
+import torch as th
+from stable_baselines3.common.type_aliases import ReplayBufferSamples
+from stable_baselines3.common.vec_env import DummyVecEnv
+
+import swarm_marl
+from swarm_marl import aes_flock_v0
+from swarm_marl.algorithms import TrainingCallback, load_policy, read_policy_metadata
+from swarm_marl.algorithms.centralised import LeanDDPG, PaperDDPG
+from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
+from swarm_marl.algorithms.sb3_common import torch_threads
+
+SMALL = {"n_robots": 16, "max_cycles": 30}
+
+#: SB3 DDPG state-dict prefixes -> the batched learner's parameter names.
+DDPG_NAMES = {
+    "features_extractor.cnn.0": "conv1", "features_extractor.cnn.2": "conv2",
+    "mu.0": "fc0", "mu.2": "fc1", "mu.4": "fc2", "qf0.0": "fc0", "qf0.2": "fc1", "qf0.4": "fc2",
+}
+
+
+def _sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.Tensor]:
+    """One network of an SB3 policy's state dict under the batched names, with a seed axis of 1."""
+    out = {}
+    for key, tensor in state.items():
+        if key.startswith(network + "."):
+            module, _, kind = key[len(network) + 1:].rpartition(".")
+            out[f"{DDPG_NAMES[module]}.{kind}"] = tensor.detach().clone()[None]
+    return out
+
+
+def _random_batch(rng: np.random.Generator, obs_shape: tuple[int, ...], size: int = 32) -> ReplayBufferSamples:
+    """A replay batch like SB3's: actions in [-1, 1], some terminal transitions."""
+    def t(array):
+        return th.as_tensor(np.asarray(array, dtype=np.float32))
+    return ReplayBufferSamples(
+        observations=t(rng.normal(size=(size, *obs_shape))),
+        actions=t(rng.uniform(-1, 1, size=(size, 3))),
+        next_observations=t(rng.normal(size=(size, *obs_shape))),
+        dones=t(rng.uniform(size=(size, 1)) < 0.2),
+        rewards=t(rng.normal(size=(size, 1))),
+        discounts=None,
+    )
+
+
+def _as_batched(batch: ReplayBufferSamples) -> dict[str, th.Tensor]:
+    flat = lambda x: x.reshape(1, x.shape[0], -1)
+    return {"obs": flat(batch.observations), "next_obs": flat(batch.next_observations),
+            "action": flat(batch.actions), "reward": flat(batch.rewards), "terminated": flat(batch.dones)}
+
+
+def test_ddpg_batched_updates_equal_sb3s_on_the_same_batch() -> None:
+    from stable_baselines3 import TD3
+
+    env = swarm_marl.AESFlockCentralisedEnv(**SMALL)
+    policy_class, policy_kwargs = PaperDDPG().policy_spec()
+    model = LeanDDPG(policy_class, DummyVecEnv([lambda: env]), learning_starts=10_000, buffer_size=100,
+                     batch_size=32, tau=0.001, learning_rate=1e-3, policy_kwargs=policy_kwargs, seed=3, device="cpu")
+    model.learn(40)  # fills a few transitions; no update (learning_starts)
+    with th.no_grad():  # a critic whose dQ/da is not tiny (the paper's +-3e-4 output layer barely moves the actor)
+        for critic in (model.policy.critic, model.policy.critic_target):
+            critic.qf0[4].weight.copy_(th.linspace(-0.2, 0.2, 200)[None])
+    learner = BatchedDDPG()
+    state = learner.init_state(learner.nets(env.observation_space.shape), [0])
+    sb3 = model.policy.state_dict()
+    for name, params in (("actor", state.actor), ("critic", state.critic), ("actor_target", state.actor_target),
+                         ("critic_target", state.critic_target)):
+        with th.no_grad():
+            for key, tensor in _sb3_params(sb3, name).items():
+                params[key].copy_(tensor)
+    before = _sb3_params(sb3, "actor")
+    rng = np.random.default_rng(0)
+    with torch_threads(1):
+        for _ in range(3):  # three steps, so that the momentum buffers are used too
+            batch = _random_batch(rng, env.observation_space.shape)
+            model.replay_buffer.sample = lambda *args, batch=batch, **kwargs: batch
+            TD3.train(model, gradient_steps=1, batch_size=32)
+            learner.update(state, _as_batched(batch))
+    sb3 = model.policy.state_dict()
+    for name, params in (("actor", state.actor), ("critic", state.critic), ("actor_target", state.actor_target),
+                         ("critic_target", state.critic_target)):
+        expected = _sb3_params(sb3, name)
+        assert expected.keys() == params.keys()
+        for key in expected:
+            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
+                                       err_msg=f"{name}.{key}")
+    moved = max(float((_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before)
+    assert moved > 1e-4  # the three steps did change the actor: the comparison is not trivially true
+
+
+# ---------------------------------------------------------------------------- seed groups
+DDPG_GROUP = {"learning_starts": 20, "hidden": (32, 32), "buffer_size": 300}
+GROUP_STEPS = 220  # 200 updates after the warm-up
+
+
+def _ddpg_group(seeds: list[int], steps: int = GROUP_STEPS, **changes) -> list[dict[str, np.ndarray]]:
+    learner = BatchedDDPG(**{**DDPG_GROUP, **changes})
+    policies = learner.train_seeds(lambda: swarm_marl.AESFlockCentralisedEnv(**SMALL), steps, seeds)
+    return [{k: v.numpy().copy() for k, v in p.params.items()} for p in policies]
+
+
+def _max_difference(a: dict[str, np.ndarray], b: dict[str, np.ndarray]) -> float:
+    assert a.keys() == b.keys()
+    return max(float(np.abs(a[k] - b[k]).max()) for k in a)
+
+
+@pytest.fixture(scope="module")
+def ddpg_alone() -> dict[int, dict[str, np.ndarray]]:
+    return {seed: _ddpg_group([seed])[0] for seed in range(5)}
+
+
+def test_ddpg_group_of_five_equals_five_runs_alone(ddpg_alone) -> None:
+    group = _ddpg_group(list(range(5)))
+    for seed, params in enumerate(group):
+        assert _max_difference(params, ddpg_alone[seed]) <= 1e-5, seed
+    # and the seeds did learn different things (independent runs, not one run copied)
+    assert _max_difference(group[0], group[1]) > 1e-3
+
+
+def test_ddpg_group_composition_and_order_do_not_change_a_seed(ddpg_alone) -> None:
+    group = _ddpg_group([4, 2, 9])
+    assert _max_difference(group[0], ddpg_alone[4]) <= 1e-5
+    assert _max_difference(group[1], ddpg_alone[2]) <= 1e-5
+
+
+def test_ddpg_seed_is_reproducible_and_seeds_differ() -> None:
+    first, second = _ddpg_group([7], steps=60), _ddpg_group([7], steps=60)
+    assert _max_difference(first[0], second[0]) == 0.0
+    assert _max_difference(first[0], _ddpg_group([8], steps=60)[0]) > 1e-3
+
+
+class _Records(TrainingCallback):
+    def __init__(self) -> None:
+        self.records, self.progress, self.calls = [], [], []
+
+    def on_start(self, total_steps: int) -> None:
+        self.calls.append(("start", total_steps))
+
+    def on_progress(self, env_steps: int, total_steps: int) -> None:
+        self.progress.append(env_steps)
+
+    def on_episode(self, record) -> None:
+        self.records.append(record)
+
+    def on_end(self, env_steps: int) -> None:
+        self.calls.append(("end", env_steps))
+
+
+def test_ddpg_group_records_each_seeds_episodes() -> None:
+    callbacks = [_Records(), _Records()]
+    BatchedDDPG(**DDPG_GROUP).train_seeds(lambda: swarm_marl.AESFlockCentralisedEnv(**SMALL), 75, [0, 1], callbacks)
+    for callback in callbacks:
+        assert callback.calls == [("start", 75), ("end", 75)]
+        assert [r.episode for r in callback.records] == [0, 1]  # 30-step episodes: two end within 75 steps
+        assert [r.env_steps for r in callback.records] == [30, 60]
+        assert all(r.length == 30 and not r.diverged for r in callback.records)
+        assert callback.progress[-1] == 75
+    # the two seeds' swarms are different episodes
+    assert callbacks[0].records[0].episode_return != callbacks[1].records[0].episode_return
+
+
+def test_ddpg_batched_rejects_bad_seed_groups() -> None:
+    learner = BatchedDDPG(**DDPG_GROUP)
+    factory = lambda: swarm_marl.AESFlockCentralisedEnv(**SMALL)
+    with pytest.raises(ValueError, match="repeat"):
+        learner.train_seeds(factory, 10, [1, 1])
+    with pytest.raises(ValueError, match="callbacks"):
+        learner.train_seeds(factory, 10, [1, 2], [None])
+    with pytest.raises(TypeError, match="centralised"):
+        learner.train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), 10, [1])
+
+
+def test_ddpg_batched_policy_reloads_in_a_fresh_process(tmp_path) -> None:
+    policy = BatchedDDPG(**DDPG_GROUP).train_seeds(lambda: swarm_marl.AESFlockCentralisedEnv(**SMALL), 40, [3, 4])[1]
+    policy.save(tmp_path / "p")
+    metadata = read_policy_metadata(tmp_path / "p")
+    assert metadata.setting == "centralised" and metadata.hyperparameters["hidden"] == [32, 32]
+    observations = np.random.default_rng(1).normal(size=(6, 3, 4, 4)).astype(np.float32)
+    np.save(tmp_path / "obs.npy", observations)
+    actions = policy.act(observations)
+    assert actions.shape == (6, 3) and actions.dtype == np.float32 and ((actions >= 0) & (actions <= 1)).all()
+    np.testing.assert_array_equal(load_policy(tmp_path / "p").act(observations), actions)
+    script = textwrap.dedent(f"""
+        import numpy as np
+        from swarm_marl.algorithms import load_policy
+        np.save({str(tmp_path / 'fresh.npy')!r}, load_policy({str(tmp_path / 'p')!r}).act(np.load({str(tmp_path / 'obs.npy')!r})))
+    """)
+    subprocess.run([sys.executable, "-c", script], check=True)
+    np.testing.assert_array_equal(np.load(tmp_path / "fresh.npy"), actions)
+    with pytest.raises(ValueError, match="hyperparameters build"):
+        BatchedDDPG(hidden=(16, 16)).load_policy(tmp_path / "p")
