@@ -205,3 +205,111 @@ def test_ddpg_batched_policy_reloads_in_a_fresh_process(tmp_path) -> None:
     np.testing.assert_array_equal(np.load(tmp_path / "fresh.npy"), actions)
     with pytest.raises(ValueError, match="hyperparameters build"):
         BatchedDDPG(hidden=(16, 16)).load_policy(tmp_path / "p")
+
+
+# ------------------------------------------------------------------------------------ TD3
+def _td3_sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.Tensor]:
+    """SB3 TD3 actor (seed axis 1) or twin critics (rows 0, 1) under the batched names."""
+    names = {"mu.0": "fc0", "mu.2": "fc1", "mu.4": "fc2", "0": "fc0", "2": "fc1", "4": "fc2"}
+    if network.startswith("actor"):
+        return {f"{names[k.rpartition('.')[0][len(network) + 1:]]}.{k.rpartition('.')[2]}": v.detach().clone()[None]
+                for k, v in state.items() if k.startswith(network + ".")}
+    out: dict[str, list[th.Tensor]] = {}
+    for critic in ("qf0", "qf1"):
+        prefix = f"{network}.{critic}."
+        for key, tensor in state.items():
+            if key.startswith(prefix):
+                layer, _, kind = key[len(prefix):].rpartition(".")
+                out.setdefault(f"{names[layer]}.{kind}", []).append(tensor.detach().clone())
+    return {name: th.stack(tensors) for name, tensors in out.items()}
+
+
+def test_td3_shared_batched_updates_equal_sb3s_on_the_same_batch() -> None:
+    from stable_baselines3 import TD3
+
+    from swarm_marl.algorithms.decentralised import LeanTD3, SharedTD3
+    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3, TD3State
+    from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
+
+    venv = AESFlockRobotVecEnv(1, **SMALL)
+    policy_class, policy_kwargs = SharedTD3().policy_spec()
+    model = LeanTD3(policy_class, venv, learning_starts=10_000, buffer_size=2000, batch_size=64, tau=0.005,
+                    policy_kwargs=policy_kwargs, seed=3, device="cpu")
+    model.learn(10 * venv.num_envs)
+    with th.no_grad():  # a critic whose dQ/da is not tiny, so that the actor's steps are visible
+        for critic in (model.policy.critic, model.policy.critic_target):
+            for q in critic.q_networks:
+                q[4].weight.copy_(th.linspace(-0.2, 0.2, 200)[None])
+    # Adam divides each gradient element by its running RMS (+ eps), so an element whose float32
+    # gradient is rounding noise (a batch sum that cancels, ~1e-8) moves by up to lr either way, in
+    # each implementation differently. eps = 1e-3 on both sides (the same code path) keeps such
+    # elements still, so the comparison is sharp; the learner's own Adam settings are checked below.
+    for optimizer in (model.actor.optimizer, model.critic.optimizer):
+        optimizer.param_groups[0]["eps"] = 1e-3
+    learner = BatchedSharedTD3(batch_size=64)
+    obs_dim = venv.observation_space.shape[0]
+    sb3 = model.policy.state_dict()
+    copies = {name: {k: v.requires_grad_(name in ("actor", "critic")) for k, v in _td3_sb3_params(sb3, name).items()}
+              for name in ("actor", "critic", "actor_target", "critic_target")}
+    state = TD3State(3, copies["actor"], copies["critic"], copies["actor_target"], copies["critic_target"],
+                     th.optim.Adam(list(copies["actor"].values()), lr=1e-3, eps=1e-3, foreach=True),
+                     th.optim.Adam(list(copies["critic"].values()), lr=1e-3, eps=1e-3, foreach=True))
+    own = learner.init_state(obs_dim, [0])
+    for mine, theirs in ((own.actor_optimizer, model.actor.optimizer), (own.critic_optimizer, model.critic.optimizer)):
+        assert type(mine) is type(theirs)
+        for key in ("lr", "betas", "eps", "weight_decay", "amsgrad", "foreach"):
+            expected = 1e-8 if key == "eps" else theirs.defaults[key]
+            assert mine.defaults[key] == expected, key
+    before = _td3_sb3_params(sb3, "actor")
+    rng = np.random.default_rng(0)
+    with torch_threads(1):
+        for k in range(4):  # policy delay 2: the actor and the targets move at steps 2 and 4
+            batch = _random_batch(rng, (obs_dim,), size=64)
+            model.replay_buffer.sample = lambda *args, batch=batch, **kwargs: batch
+            th.manual_seed(100 + k)
+            TD3.train(model, gradient_steps=1, batch_size=64)
+            learner.update(state, _as_batched(batch), [th.Generator().manual_seed(100 + k)])
+    sb3 = model.policy.state_dict()
+    for name, params in (("actor", state.actor), ("critic", state.critics), ("actor_target", state.actor_target),
+                         ("critic_target", state.critics_target)):
+        expected = _td3_sb3_params(sb3, name)
+        assert expected.keys() == params.keys()
+        for key in expected:
+            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
+                                       err_msg=f"{name}.{key}")
+    assert max(float((_td3_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before) > 1e-4
+
+
+TD3_GROUP = {"learning_starts": 20, "hidden": (32, 32), "batch_size": 64, "buffer_size": 5000}
+
+
+def _td3_group(seeds: list[int], steps: int = GROUP_STEPS) -> list[dict[str, np.ndarray]]:
+    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+
+    policies = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), steps, seeds)
+    return [{k: v.numpy().copy() for k, v in p.params.items()} for p in policies]
+
+
+def test_td3_group_of_five_equals_five_runs_alone_in_any_composition() -> None:
+    alone = {seed: _td3_group([seed])[0] for seed in (0, 1, 2, 3, 4)}
+    group = _td3_group([0, 1, 2, 3, 4])
+    for seed, params in enumerate(group):
+        assert _max_difference(params, alone[seed]) <= 1e-5, seed
+    other = _td3_group([3, 11])
+    assert _max_difference(other[0], alone[3]) <= 1e-5
+    assert _max_difference(group[0], group[1]) > 1e-3
+    assert _max_difference(_td3_group([3], steps=GROUP_STEPS)[0], alone[3]) == 0.0  # reproducible
+
+
+def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
+    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+
+    policy = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), 40, [5])[0]
+    policy.save(tmp_path / "p")
+    assert read_policy_metadata(tmp_path / "p").setting == "decentralised"
+    env = aes_flock_v0.parallel_env(n_robots=25, max_cycles=5)  # a shared policy applies to any N
+    observations, _ = env.reset(seed=0)
+    batch = np.stack([observations[a] for a in env.agents])
+    actions = policy.act(batch)
+    assert actions.shape == (25, 3) and ((actions >= 0) & (actions <= 1)).all()
+    np.testing.assert_array_equal(load_policy(tmp_path / "p").act(batch), actions)
