@@ -184,6 +184,8 @@ def test_ddpg_batched_rejects_bad_seed_groups() -> None:
         learner.train_seeds(factory, 10, [1, 2], [None])
     with pytest.raises(TypeError, match="centralised"):
         learner.train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), 10, [1])
+    with pytest.raises(ValueError, match="4 x 4"):
+        learner.train_seeds(lambda: swarm_marl.AESFlockCentralisedEnv(n_robots=9, max_cycles=5), 10, [1])
 
 
 def test_ddpg_batched_policy_reloads_in_a_fresh_process(tmp_path) -> None:
@@ -313,3 +315,14 @@ def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
     actions = policy.act(batch)
     assert actions.shape == (25, 3) and ((actions >= 0) & (actions <= 1)).all()
     np.testing.assert_array_equal(load_policy(tmp_path / "p").act(batch), actions)
+
+
+def test_the_batched_learners_satisfy_the_seed_group_protocol_and_the_sb3_ones_do_not() -> None:
+    from swarm_marl.algorithms import Algorithm, SeedGroupAlgorithm
+    from swarm_marl.algorithms.decentralised import SharedTD3
+    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+
+    for learner in (BatchedDDPG(), BatchedSharedTD3()):
+        assert isinstance(learner, Algorithm) and isinstance(learner, SeedGroupAlgorithm)
+    for learner in (PaperDDPG(), SharedTD3()):
+        assert isinstance(learner, Algorithm) and not isinstance(learner, SeedGroupAlgorithm)

@@ -18,6 +18,7 @@ from swarm_marl.algorithms.api import (
     EnvFactory,
     EpisodeRecord,
     Policy,
+    SeedGroupAlgorithm,
     Setting,
     TrainingCallback,
 )
@@ -52,6 +53,7 @@ __all__ = [
     "EpisodeRecord",
     "Policy",
     "PolicyMetadata",
+    "SeedGroupAlgorithm",
     "Setting",
     "TrainingCallback",
     "UnknownAlgorithmError",

@@ -17,11 +17,19 @@ Settings:
 
 An *environment step* is one control step of one swarm (all its robots at once) in both settings,
 so budgets are comparable.
+
+Seed groups (optional): an algorithm that can train several seeds at once in one process defines
+``train_seeds(env_factory, total_steps, seeds, callbacks) -> list[Policy]`` (see
+:class:`SeedGroupAlgorithm`). ``swarm-marl bench`` then trains the pending runs that differ only by
+seed in one such call; it calls ``train`` for algorithms without it. Each seed must stay exactly an
+independent run: the policy of seed s must not depend on which other seeds share the call (the
+bundled ``ddpg_batched`` and ``td3_shared_batched`` give bit-identical parameters either way), so
+that a resumed sweep, which regroups the unfinished seeds, trains the same policies.
 """
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Literal, Protocol, runtime_checkable
@@ -105,4 +113,22 @@ class Algorithm(Protocol):
 
     def load_policy(self, path: str | Path) -> Policy:
         """Load a policy written by :meth:`Policy.save` of this algorithm's policies."""
+        ...
+
+
+@runtime_checkable
+class SeedGroupAlgorithm(Algorithm, Protocol):
+    """An :class:`Algorithm` that also trains several independent seeds in one call."""
+
+    def train_seeds(
+        self,
+        env_factory: EnvFactory,
+        total_steps: int,
+        seeds: Sequence[int],
+        callbacks: Sequence[TrainingCallback | None] | None = None,
+    ) -> list[Policy]:
+        """Train one run per seed, ``total_steps`` environment steps each, and return their policies
+        in the order of ``seeds``. ``callbacks[i]`` (one per seed, or None) receives seed i's
+        progress and episodes exactly as ``train``'s callback would. Seed i's policy must equal, up
+        to floating point, what a call with ``seeds=[seeds[i]]`` returns."""
         ...

@@ -165,6 +165,8 @@ class BatchedDDPG:
 
     def nets(self, image: tuple[int, ...]) -> PaperNets:
         c, h, w = (int(v) for v in image)
+        if h < 4 or w < 4:
+            raise ValueError(f"the paper's CNN needs an image of at least 4 x 4 cells (N >= 10 robots), got {h} x {w}")
         return PaperNets(self.channels, self.hidden, (c, h, w))
 
     # ---------------------------------------------------------------- the protocol

@@ -102,6 +102,7 @@ def _bench(args: argparse.Namespace) -> int:
         force=args.force,
         only=only,
         max_runs=args.max_runs,
+        group_seeds=not args.no_seed_groups,
         quiet=args.quiet,
         report=not args.no_report,
         command=["swarm-marl", *sys.argv[1:]] if args.command is None else args.command,
@@ -284,6 +285,11 @@ def build_parser() -> argparse.ArgumentParser:
     bench.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes (default) or Ray tasks")
     bench.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local Ray)")
     bench.add_argument("--force", action="store_true", help="rerun selected runs even if they finished")
+    bench.add_argument(
+        "--no-seed-groups",
+        action="store_true",
+        help="train one seed at a time even where the algorithm trains seed groups (train_seeds)",
+    )
     bench.add_argument("--quiet", "-q", action="store_true", help="no progress bars or messages (for logs and CI)")
     bench.add_argument("--no-report", action="store_true", help="do not rebuild tables and plots after the runs")
     bench.add_argument(

@@ -1,15 +1,17 @@
 """Where runs execute: this process, a pool of local worker processes, or Ray tasks.
 
-Every executor calls the same :func:`swarm_marl.benchmark.runs.execute_run` and hands each outcome,
-as soon as it arrives, to the driver's ``on_outcome`` (which stores it). Workers write no results
+Every executor runs the same units, :func:`swarm_marl.benchmark.groups.seed_groups` of the runs (a
+run alone through :func:`~swarm_marl.benchmark.runs.execute_run`, or the seeds of one training
+condition through one ``train_seeds`` call where the algorithm has it), and hands each outcome,
+as soon as its unit returns it, to the driver's ``on_outcome`` (which stores it). Workers write no results
 file, so a worker that dies or is orphaned can never leave a partial one, and a cluster needs no
 shared file system: outcomes, saved policies included, travel back to the driver.
 
-* ``"local"`` with ``jobs=1``: in this process, one run after another.
-* ``"local"`` with ``jobs > 1``: a ``ProcessPoolExecutor`` of ``jobs`` spawned processes, one run
+* ``"local"`` with ``jobs=1``: in this process, one unit after another.
+* ``"local"`` with ``jobs > 1``: a ``ProcessPoolExecutor`` of ``jobs`` spawned processes, one unit
   each at a time, torch on one thread in each (two 1-thread runs side by side were measured to give
   about twice the throughput of one 2-thread run on 2 cores).
-* ``"ray"``: each run is a Ray task with ``num_cpus=1`` on the cluster at ``ray_address`` (or a
+* ``"ray"``: each unit is a Ray task with ``num_cpus=1`` on the cluster at ``ray_address`` (or a
   Ray instance already initialised in this process, or a local one started with ``jobs`` CPUs).
   Ray is an optional dependency, imported only here.
 """
@@ -25,8 +27,9 @@ from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Literal
 
+from swarm_marl.benchmark.groups import execute_unit, seed_groups
 from swarm_marl.benchmark.progress import QueueSink, SweepProgress
-from swarm_marl.benchmark.runs import RunOutcome, RunSpec, execute_run
+from swarm_marl.benchmark.runs import RunOutcome, RunSpec
 
 Executor = Literal["local", "ray"]
 EXECUTORS: tuple[Executor, ...] = ("local", "ray")
@@ -44,8 +47,8 @@ def _init_worker(progress_queue: Any) -> None:
         os.environ.setdefault(variable, "1")
 
 
-def _execute_in_worker(spec: RunSpec) -> RunOutcome:
-    return execute_run(spec, QueueSink(_WORKER_QUEUE) if _WORKER_QUEUE is not None else None)
+def _execute_in_worker(unit: list[RunSpec], grouped: bool) -> list[RunOutcome]:
+    return execute_unit(unit, QueueSink(_WORKER_QUEUE) if _WORKER_QUEUE is not None else None, grouped)
 
 
 def _failed(spec: RunSpec, error: BaseException | str) -> RunOutcome:
@@ -81,31 +84,36 @@ class _Drain:
                 self._progress.training(*update)
 
 
-def run_sequential(specs: Sequence[RunSpec], on_outcome: OnOutcome, progress: SweepProgress) -> None:
-    for spec in specs:
-        on_outcome(spec, execute_run(spec, progress.training))
+def run_sequential(units: Sequence[list[RunSpec]], on_outcome: OnOutcome, progress: SweepProgress,
+                   grouped: bool = True) -> None:
+    for unit in units:
+        for spec, outcome in zip(unit, execute_unit(unit, progress.training, grouped)):
+            on_outcome(spec, outcome)
 
 
-def run_process_pool(specs: Sequence[RunSpec], jobs: int, on_outcome: OnOutcome, progress: SweepProgress) -> None:
+def run_process_pool(units: Sequence[list[RunSpec]], jobs: int, on_outcome: OnOutcome, progress: SweepProgress,
+                     grouped: bool = True) -> None:
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue(maxsize=10_000)
     with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress):
         with ProcessPoolExecutor(
             max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue,)
         ) as pool:
-            futures = {pool.submit(_execute_in_worker, spec): spec for spec in specs}
+            futures = {pool.submit(_execute_in_worker, unit, grouped): unit for unit in units}
             for future in as_completed(futures):
-                spec = futures[future]
+                unit = futures[future]
                 try:
-                    outcome = future.result()
+                    outcomes = future.result()
                 except Exception as error:  # noqa: BLE001 - a worker that died (BrokenProcessPool)
-                    outcome = _failed(spec, error)
-                on_outcome(spec, outcome)
+                    outcomes = [_failed(spec, error) for spec in unit]
+                for spec, outcome in zip(unit, outcomes):
+                    on_outcome(spec, outcome)
     progress_queue.close()
 
 
 def run_ray(
-    specs: Sequence[RunSpec], jobs: int, on_outcome: OnOutcome, progress: SweepProgress, address: str | None = None
+    units: Sequence[list[RunSpec]], jobs: int, on_outcome: OnOutcome, progress: SweepProgress, address: str | None = None,
+    grouped: bool = True,
 ) -> None:
     try:
         import ray
@@ -129,18 +137,19 @@ def run_ray(
             except RayEmpty:
                 raise queue_module.Empty from None
 
-        remote = ray.remote(num_cpus=1, max_retries=0)(execute_run)
+        remote = ray.remote(num_cpus=1, max_retries=0)(execute_unit)
         with _Drain(get, progress):
-            pending = {remote.remote(spec, QueueSink(progress_queue)): spec for spec in specs}  # type: ignore[call-arg]
+            pending = {remote.remote(unit, QueueSink(progress_queue), grouped): unit for unit in units}  # type: ignore[call-arg]
             while pending:
                 done, _ = ray.wait(list(pending), num_returns=1)
                 for reference in done:
-                    spec = pending.pop(reference)
+                    unit = pending.pop(reference)
                     try:
-                        outcome = ray.get(reference)
+                        outcomes = ray.get(reference)
                     except Exception as error:  # noqa: BLE001 - a lost worker or node
-                        outcome = _failed(spec, error)
-                    on_outcome(spec, outcome)
+                        outcomes = [_failed(spec, error) for spec in unit]
+                    for spec, outcome in zip(unit, outcomes):
+                        on_outcome(spec, outcome)
         progress_queue.shutdown()
     finally:
         if started_here:
@@ -154,17 +163,23 @@ def run_all(
     executor: Executor = "local",
     jobs: int = 1,
     ray_address: str | None = None,
+    group_seeds: bool = True,
 ) -> None:
-    """Execute ``specs`` on ``executor``, calling ``on_outcome`` in this thread as each finishes."""
+    """Execute ``specs`` on ``executor``, calling ``on_outcome`` in this thread as each finishes.
+
+    ``group_seeds``: train the runs that differ only by seed together where the algorithm has
+    ``train_seeds`` (:func:`~swarm_marl.benchmark.groups.seed_groups`); False: one run at a time.
+    """
     if executor not in EXECUTORS:
         raise ValueError(f"executor={executor!r} is invalid: expected one of {EXECUTORS}")
     if isinstance(jobs, bool) or not isinstance(jobs, int) or jobs < 1:
         raise ValueError(f"jobs={jobs!r} is invalid: expected an integer >= 1")
     if not specs:
         return
+    units = seed_groups(specs, enabled=group_seeds)
     if executor == "ray":
-        run_ray(specs, jobs, on_outcome, progress, ray_address)
-    elif jobs == 1 or len(specs) == 1:
-        run_sequential(specs, on_outcome, progress)
+        run_ray(units, jobs, on_outcome, progress, ray_address, group_seeds)
+    elif jobs == 1 or len(units) == 1:
+        run_sequential(units, on_outcome, progress, group_seeds)
     else:
-        run_process_pool(specs, min(jobs, len(specs)), on_outcome, progress)
+        run_process_pool(units, min(jobs, len(units)), on_outcome, progress, group_seeds)

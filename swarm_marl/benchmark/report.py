@@ -8,7 +8,9 @@ Files (under ``results/<suite>/``):
 * ``raw.csv``: one row per (run, scenario, evaluation episode, metric): columns
   :data:`~swarm_marl.benchmark.runs.RAW_COLUMNS`.
 * ``learning_curves.csv``: one row per training episode: :data:`~swarm_marl.benchmark.runs.CURVE_COLUMNS`.
-* ``runtime.csv``: one row per run: wall-clock of training and evaluation, env steps, env steps/s.
+* ``runtime.csv``: one row per run: wall-clock of training and evaluation, env steps, env steps/s,
+  ``group_size`` (seeds trained together in one ``train_seeds`` call; the training time is the
+  group's wall-clock, so divide by it for the cost per seed).
 * ``summary.csv``: per algorithm, training condition, scenario and metric: ``n_seeds`` (seeds with a
   finite score), ``n_episodes`` (finite episode values) of ``episodes_total``, the mean across seeds
   with its t-interval, and the IQM across seeds with its stratified-bootstrap interval. A seed's
@@ -77,6 +79,7 @@ RUNTIME_COLUMNS = [
     "train_seconds",
     "eval_seconds",
     "env_steps_per_second",
+    "group_size",
     "host",
     "started",
     "finished",
@@ -148,6 +151,7 @@ def collect(root: Path, plan: Sequence[RunSpec]) -> Collected:
                 "train": spec.train,
                 "seed": spec.seed,
                 **{key: record.get(key) for key in RUNTIME_COLUMNS[5:-1]},
+                "group_size": record.get("group_size") or 1,  # runs stored before seed groups: 1
                 # the source run's folder, when the policy was trained in another results folder
                 "training_reused_from": (record.get("training_reused_from") or {}).get("run", ""),
             }

@@ -203,6 +203,8 @@ class RunOutcome:
     started: str = ""
     finished: str = ""
     host: str = ""
+    group_size: int = 1
+    """Seeds trained together in the call that trained this run (``train_seeds``); 1 for ``train``."""
 
 
 def _now() -> str:
@@ -393,7 +395,7 @@ def single_thread() -> Iterator[None]:
 def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
     """Train (or take ``spec.reuse``'s trained policy) and evaluate one run; never raises for a
     failing algorithm (the outcome holds the error)."""
-    from swarm_marl.algorithms import get_algorithm, load_policy
+    from swarm_marl.algorithms import get_algorithm
 
     outcome = RunOutcome(run_id=spec.run_id, started=_now(), host=socket.gethostname())
     try:
@@ -418,22 +420,31 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
                 outcome.records = list(spec.reuse.records)
                 outcome.train_seconds = spec.reuse.train_seconds
                 outcome.env_steps = spec.reuse.env_steps
-            # What is evaluated is the saved policy, reloaded for every episode: the tables
-            # describe the artefact in the run folder, and `swarm-marl eval` reproduces them.
-            start = time.perf_counter()
-            for scenario in spec.scenarios:
-                if scenario.skip_reason is None:
-                    outcome.evaluations[scenario.name] = evaluate_policy(
-                        functools.partial(load_policy, saved),
-                        thaw(scenario.options),
-                        spec.eval_seeds,
-                        spec.snapshot_steps,
-                    )
-            outcome.eval_seconds = time.perf_counter() - start
+            evaluate_saved(spec, outcome, saved)
     except Exception:  # noqa: BLE001 - one failing run must not stop the sweep
         outcome.error = traceback.format_exc()
     outcome.finished = _now()
     return outcome
+
+
+def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
+    """Evaluate the policy saved at ``saved`` on the run's scenarios into ``outcome``.
+
+    What is evaluated is the saved policy, reloaded for every episode: the tables describe the
+    artefact in the run folder, and `swarm-marl eval` reproduces them.
+    """
+    from swarm_marl.algorithms import load_policy
+
+    start = time.perf_counter()
+    for scenario in spec.scenarios:
+        if scenario.skip_reason is None:
+            outcome.evaluations[scenario.name] = evaluate_policy(
+                functools.partial(load_policy, saved),
+                thaw(scenario.options),
+                spec.eval_seeds,
+                spec.snapshot_steps,
+            )
+    outcome.eval_seconds = time.perf_counter() - start
 
 
 # ----------------------------------------------------------------------------- storing
@@ -532,6 +543,7 @@ def store_run(root: Path, spec: RunSpec, outcome: RunOutcome, provenance: Mappin
             "train_seconds": outcome.train_seconds,
             "eval_seconds": outcome.eval_seconds,
             "env_steps_per_second": steps_per_second,
+            "group_size": outcome.group_size,
             "training_reused_from": spec.reuse.describe() if spec.reuse is not None else None,
             "started": outcome.started,
             "finished": outcome.finished,

@@ -105,6 +105,7 @@ def run_sweep(
     force: bool = False,
     only: Mapping[str, Sequence[str]] | None = None,
     max_runs: int | None = None,
+    group_seeds: bool = True,
     quiet: bool = False,
     report: bool = True,
     command: Sequence[str] | None = None,
@@ -113,7 +114,9 @@ def run_sweep(
     the report from every finished run of the suite.
 
     ``only`` and ``max_runs`` limit what executes in this invocation (for finishing a long suite in
-    pieces); the report always covers every finished run of the whole suite.
+    pieces); the report always covers every finished run of the whole suite. ``group_seeds``: the
+    selected runs that differ only by seed train in one ``train_seeds`` call where the algorithm has
+    one (:mod:`swarm_marl.benchmark.groups`; ``max_runs`` applies first, counting a group of S as S).
     """
     root = Path(results) / (name or suite.name)
     with SweepLock(root):
@@ -149,6 +152,7 @@ def run_sweep(
             "force": force,
             "only": {key: list(values) for key, values in (only or {}).items()},
             "max_runs": max_runs,
+            "group_seeds": group_seeds,
             "to_run": [spec.run_id for spec in todo],
             "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
             "host": socket.gethostname(),
@@ -186,7 +190,8 @@ def run_sweep(
                 progress.finished(spec.run_id, f"FAILED {spec.run_id}: {last} (traceback in {failure})")
 
         try:
-            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address)
+            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address,
+                    group_seeds=group_seeds)
         finally:
             progress.close()
             invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))
