@@ -90,13 +90,27 @@ class Policy(Protocol):
         ...
 
     def save(self, path: str | Path) -> None:
-        """Write the policy (with whatever config it needs to reload) under ``path`` (a directory)."""
+        """Write the policy's own files (weights, config) under ``path`` (a directory), for its
+        algorithm's ``load_policy(path)`` to read back. ``swarm-marl bench`` then writes
+        ``policy.json`` (algorithm spec, setting, env options, hyperparameters) beside them if the
+        policy did not (:func:`swarm_marl.algorithms.save_policy_metadata` writes one itself), so that
+        :func:`swarm_marl.algorithms.load_policy`, ``swarm-marl eval`` and ``render`` find the algorithm."""
         ...
 
 
 @runtime_checkable
 class Algorithm(Protocol):
-    """A training algorithm. Instances hold their hyperparameters; ``train`` may be called again."""
+    """A training algorithm. Instances hold their hyperparameters; ``train`` may be called again.
+
+    Optional attribute, read with ``getattr`` (so it is not part of the checked protocol):
+
+    * ``allowed_env_overrides``: the env options (:class:`swarm_marl.config.AESFlockConfig` field
+      names) that this algorithm's policies may carry in an ``env_overrides`` mapping, applied on top
+      of the evaluation env's options (:func:`swarm_marl.algorithms.policy_env_options`). Empty when
+      absent: the evaluation env is the scenario's, and ``load_policy`` refuses a saved policy
+      carrying any other option, naming it. Only ``fixed_gains`` declares one
+      (``action_bounds_override``, to act at model level).
+    """
 
     name: str
     setting: Setting

@@ -38,6 +38,7 @@ from swarm_marl.benchmark.runs import (
     evaluate_saved,
     execute_run,
     single_thread,
+    write_missing_metadata,
 )
 from swarm_marl.benchmark.suites import thaw
 from swarm_marl.rollout import make_env
@@ -114,6 +115,7 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
                 outcome.env_steps = callback.env_steps or spec.total_steps
                 path = Path(folder) / f"seed_{spec.seed}" / POLICY_DIR
                 policy.save(path)
+                write_missing_metadata(path, algorithm, spec)
                 outcome.policy_archive = pack_dir(path)
                 saved.append(path)
         except Exception:  # noqa: BLE001 - a failing group must not stop the sweep
