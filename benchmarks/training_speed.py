@@ -4,7 +4,7 @@
     python benchmarks/training_speed.py --learners ddpg trpo --repeats 3
     python benchmarks/training_speed.py --variants         # also the cadence / head variants below
     python benchmarks/training_speed.py --seed-batching    # seed groups S = 1, 2, 5, 10 vs SB3 -> results/performance/
-    python benchmarks/training_speed.py --update-variants  # one DDPG update: gather+bmm vs vmap vs grouped conv
+    python benchmarks/training_speed.py --update-variants  # one DDPG update: gather+bmm vs vmap vs grouped conv -> .md
 
 Each row trains one learner through the public API (``get_algorithm(name).train``) on the paper's
 configuration (N = 100, 1000-step episodes; "ddpg" preset for DDPG and the decentralised learners,
@@ -204,6 +204,13 @@ def seed_batching(repeats: int, steps: int, learners: list[str], out: Path) -> p
                       f"{row['group_ms_per_step_wall']:.2f} ms per group step, "
                       f"{row['seed_steps_per_s_wall']:.0f} seed steps/s, load {row['load_1min']:.2f}", flush=True)
     raw = pd.DataFrame(rows)
+    out.mkdir(parents=True, exist_ok=True)
+    raw.to_csv(out / "training_speed_raw.csv", index=False)
+    return summarise(raw, out)
+
+
+def summarise(raw: pd.DataFrame, out: Path) -> pd.DataFrame:
+    """The kept rows (best repeat per learner and S) with the derived columns; writes training_speed.csv."""
     best = (raw.sort_values("group_ms_per_step_wall").groupby(["learner", "group_size"], sort=False).head(1)
             .sort_values(["learner", "group_size"]).reset_index(drop=True))
     family = {v[0]: k for k, v in BATCHED.items()} | {v[1]: k for k, v in BATCHED.items()}
@@ -212,11 +219,10 @@ def seed_batching(repeats: int, steps: int, learners: list[str], out: Path) -> p
     ref = best[best.implementation == "sb3"].set_index("family")
     best["wall_vs_one_seed"] = best["group_ms_per_step_wall"] / best["family"].map(one["group_ms_per_step_wall"])
     best["per_seed_speedup_vs_sb3"] = best["seed_steps_per_s_wall"] / best["family"].map(ref["seed_steps_per_s_wall"])
-    best["five_seed_paper_sweep_min"] = np.where(
-        best["implementation"] == "sb3", 5 * 100_000 * best["group_ms_per_step_wall"] / 6e4,
-        np.ceil(5 / best["group_size"]) * 100_000 * best["group_ms_per_step_wall"] / 6e4)
-    out.mkdir(parents=True, exist_ok=True)
-    raw.to_csv(out / "training_speed_raw.csv", index=False)
+    # a 5-seed sweep: SB3 as 5 runs in turn, batched as ceil(5 / S) groups (S > 5 would train extra seeds)
+    groups = np.where(best["implementation"] == "sb3", 5, np.ceil(5 / best["group_size"]))
+    best["five_seed_paper_sweep_min"] = np.where(best["group_size"] <= 5,
+                                                 groups * 100_000 * best["group_ms_per_step_wall"] / 6e4, np.nan)
     best.to_csv(out / "training_speed.csv", index=False)
     return best
 
@@ -229,7 +235,7 @@ def write_markdown(best: pd.DataFrame, out: Path, header: list[str]) -> None:
     for r in best.itertuples():
         lines.append(f"| {r.learner} | {r.implementation} | {r.group_size} | {r.group_ms_per_step_wall:.2f} | "
                      f"{r.seed_steps_per_s_wall:.0f} | {r.wall_vs_one_seed:.2f}x | {r.per_seed_speedup_vs_sb3:.2f}x | "
-                     f"{r.five_seed_paper_sweep_min:.0f} |")
+                     f"{'-' if np.isnan(r.five_seed_paper_sweep_min) else f'{r.five_seed_paper_sweep_min:.0f}'} |")
     lines += ["", ("ms per group step: wall-clock of one env step of all S seeds (env, action selection, one "
                    "gradient step per seed), learning phase. 5-seed paper sweep: 100k steps per seed, SB3 as 5 runs "
                    "one after the other, seed-batched as ceil(5 / S) groups, training only, at these rates."), ""]
@@ -366,7 +372,15 @@ def main() -> None:
                         help="time one DDPG update three ways (gather + bmm, vmap, grouped conv); with --seed-batching "
                              "the table goes into training_speed.md")
     parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--summarise", type=Path, metavar="RAW_CSV",
+                        help="rebuild training_speed.csv and .md in --out from a training_speed_raw.csv (header from "
+                             "the existing .md), measuring nothing")
     args = parser.parse_args()
+    if args.summarise:
+        old = (args.out / "training_speed.md").read_text().split("\n| learner |")[0].splitlines()[2:]
+        write_markdown(summarise(pd.read_csv(args.summarise), args.out), args.out, [line for line in old])
+        print((args.out / "training_speed.md").read_text())
+        return
     if args.seed_batching or args.update_variants:
         torch.set_num_threads(1)
         header = [(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs (shared "
@@ -375,6 +389,12 @@ def main() -> None:
                   f"Load at start: `{_uptime()}`."]
         print("\n".join(header), flush=True)
         variants = update_variants() if args.update_variants else []
+        if variants and not args.seed_batching:
+            args.out.mkdir(parents=True, exist_ok=True)
+            (args.out / "training_speed_update_variants.md").write_text("\n".join([
+                "# One DDPG update of S seeds, three ways (`python benchmarks/training_speed.py --update-variants`)",
+                "", *header, "", "Paper networks, batch 32, one torch thread; CPU ms per update, best of 3 blocks.",
+                "", *variants, ""]))
         if args.seed_batching:
             best = seed_batching(args.repeats, args.batched_steps, args.batched_learners, args.out)
             header.append(f"Load at end: `{_uptime()}`. Best of {args.repeats} repeat(s) per row, repeats interleaved; "

@@ -11,10 +11,10 @@ is element-wise, so seed s follows exactly the updates it would follow alone.
 
 Activations are *feature-major*, ``(S, features, batch)``: every layer is ``W @ x`` with the
 weight in torch's ``(out, in)`` layout, and a convolution is an index gather (im2col through a
-fixed index table) followed by one batched product. On one CPU thread this measured about 3x
-faster per DDPG update than ``torch.func.vmap`` over ``functional_call`` or grouped
-convolutions (``benchmarks/training_speed.py --update-variants``; mkldnn's convolution costs about
-100 us per call on these 10 x 10 images, the gather and product about 25 us).
+fixed index table) followed by one batched product. On one CPU thread this measured 1.9-2.4x
+faster per DDPG update than ``torch.func.vmap`` over ``functional_call`` and 1.6-1.7x faster than
+grouped convolutions for S = 1 to 10 (``benchmarks/training_speed.py --update-variants``;
+mkldnn's convolution costs about 100 us per call on these 10 x 10 images).
 
 Parameter layouts are torch's (``Conv2d.weight`` ``(out, in, kh, kw)``, ``Linear.weight``
 ``(out, in)``) with the seed axis in front, so one seed's slice is the state dict of the
