@@ -1,7 +1,7 @@
 """
 # AES Flock, centralised (the paper's single-entity setup)
 
-| Import             | `gym.make("swarm_marl/AESFlock-v0", preset="ddpg")`        |
+| Import             | `gym.make("swarm_marl/AESFlock-v0")` (or `-v1`)            |
 |--------------------|------------------------------------------------------------|
 | Agents             | 1 (the whole swarm)                                        |
 | Action Shape       | (3,)                                                       |
@@ -16,6 +16,8 @@ The swarm of ``aes_flock_v0`` seen as one agent, as in "Learning to Flock with P
 the agent sees every robot's (x, y, theta) as a 10 x 10 x 3 image and chooses one set of gains
 (k, beta, alpha) for all robots each step. Same dynamics, metrics and reward as the per-robot env
 (both are adapters over one episode engine, :mod:`swarm_marl.envs._engine`, over :mod:`swarm_marl.core`).
+``swarm_marl/AESFlock-v0`` is task v0 (the paper's reward), ``swarm_marl/AESFlock-v1`` task v1; the
+model and both tasks are specified in ``docs/tasks.md``.
 
 ### Observation
 
@@ -30,20 +32,20 @@ clip to +-sqrt N never binds for finite states.
 ### Action
 
 Box(0, 1, (3,), float32): one normalised (k, beta, alpha) for every robot, times the preset's
-bounds, (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo". Float and int actions are accepted;
+bounds: on v0 (1, 4, 0.1) for "ddpg" and (2, 5, 0.1) for "trpo", on v1 (1, 100, 2). Float and int actions are accepted;
 finite values outside [0, 1] are clipped (count in ``info["n_clipped_actions"]``); NaN or inf
 raises ``ValueError``, bool, complex, string or object input ``TypeError``. A rejected ``step`` or
 ``reset`` leaves the env, and its generator, as it was.
 
 ### Reward
 
-"ddpg": ``r = -10 F + 3 psi + 0.5 (F_prev - F)``; "trpo": ``r = -3 F + 0.1 psi + 0.2 mean(a)``.
-F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
+Task v0, "ddpg": ``r = -10 F + 3 psi + 0.5 (F_prev - F)``; "trpo": ``r = -3 F + 0.1 psi + 0.2 mean(a)``.
+Task v1: ``r = -10 F_unit + 3 psi``, F_unit the same F at unit stiffness. F is the mean spring-force magnitude (1/N) sum_i |f_i| on the new state at the k just applied
 (the paper's literal |sum_i f_i| is identically zero); psi the polarisation; F_prev the previous
 step's F (the reset state's F at unit stiffness before the first step); mean(a) the mean of the
-normalised action. ``info["reward_terms"]`` holds each weighted term and their total. Because a
-policy can lower F by lowering k, ``info`` also reports ``mean_force_unit`` (F at k = 1) and
-``mean_abs_strain``, which do not depend on the gains.
+normalised action. ``info`` holds each weighted term (``reward_force``, ...) and their bounded
+sum ``reward_total``. Because a policy can lower F by lowering k, ``info`` also reports
+``mean_force_unit`` (F at k = 1) and ``mean_abs_strain``, which do not depend on the gains.
 
 Rewards are clipped into [-1e6, 1e6] (NaN counts as -1e6) so that no inf or NaN reaches a
 learner; only a swarm that has blown apart comes near that bound. No info value is NaN or inf
@@ -61,6 +63,12 @@ Truncation after ``max_cycles`` (1000) steps; termination with ``info["diverged"
 non-finite state or a swarm spread beyond ``divergence_factor`` times the lattice's radius of
 gyration.
 
+### Info
+
+Exactly the keys, types and reset values of the per-robot env's Info table (``aes_flock_v0``): one
+flat dict of numpy scalars, the same keys after ``reset()`` and after every step; equal to any
+agent's info of the per-robot env on the same swarm.
+
 ### Arguments
 
 The same keyword options as ``aes_flock_v0`` (every field of
@@ -69,9 +77,16 @@ The same keyword options as ``aes_flock_v0`` (every field of
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), the model of ``aes-model.md``. Later input checks
+* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``. Later input checks
   (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
   dynamics, space or reward of valid input.
+* v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
+  dicts of numpy scalars with the same keys at reset and at every step; ``reward_terms`` became
+  ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
+  ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
+  ``mean_action_*`` were added.
+* v1 (``swarm_marl/AESFlock-v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi``
+  and the one preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
 """
 
 from __future__ import annotations
@@ -83,7 +98,6 @@ import numpy as np
 from gymnasium import spaces
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
 from swarm_marl.envs._validation import numeric_array
 
@@ -101,8 +115,8 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
             raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
         self.render_mode = render_mode
         self._episode = SwarmEpisode(self.config, per_robot_gains=False, action_names=["the swarm"])
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.observation_space = spaces.Box(-bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        self.observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
         self.action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         self._renderer = None
 
@@ -120,7 +134,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         outcome = self._episode.step(array[None], self.np_random, want_image=True)
         if self.render_mode == "human":
             self.render()
-        return outcome.image, outcome.team_reward["total"], outcome.terminated, outcome.truncated, outcome.info
+        return outcome.image, float(outcome.reward), outcome.terminated, outcome.truncated, outcome.info
 
     def _observation(self) -> np.ndarray:
         return self._episode.image()

@@ -15,8 +15,8 @@ Autoreset follows Gymnasium 1.x and is declared in ``metadata["autoreset_mode"]`
   observation and top-level info are those of the reset.
 
 ``info`` is Gymnasium's vector form: one (B,) array per key with a boolean ``"_key"`` mask; the
-keys are those of the single env. (``mean_gains`` is a (B, 3) float array; ``SyncVectorEnv`` would
-hold the single env's lists in an object array.) ``reset(options={"reset_mask": mask})`` resets
+keys are those of the single env (flat and numeric, the same at reset and at every step; see the
+single env's Info table). ``reset(options={"reset_mask": mask})`` resets
 only some swarms; ``options["positions"]`` (N, 2) or (B, N, 2) and ``options["headings"]`` set
 exact states; other keys, or options that are not a dict, raise ``ValueError`` before anything
 changes.
@@ -33,13 +33,12 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core.observations import image_bound
 from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
 from swarm_marl.envs._validation import numeric_array, reset_options
 
 
 class AESFlockVectorEnv(VectorEnv):
-    """B copies of ``swarm_marl/AESFlock-v0`` stepped together (see the module docstring).
+    """B copies of the centralised env (``swarm_marl/AESFlock-v0`` or ``-v1``, by ``task``) stepped together.
 
     Arguments: ``num_envs`` (B), ``autoreset_mode`` (NEXT_STEP or SAME_STEP), ``rng_mode``
     ("per_swarm": parity with single envs; "shared": one generator), ``parallel_threshold``
@@ -69,9 +68,9 @@ class AESFlockVectorEnv(VectorEnv):
         self.autoreset_mode = autoreset_mode
         self.metadata = {**type(self).metadata, "autoreset_mode": autoreset_mode}
         self.render_mode = None
-        side, bound = self.config.side, image_bound(self.config.n_robots)
-        self.single_observation_space = spaces.Box(
-            -bound, bound, shape=(self.config.image_channels, side, side), dtype=np.float32)
+        config = self.config
+        self.single_observation_space = config.task_spec.image_space(config.n_robots, config.image_channels,
+                                                                     config.side)
         self.single_action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
@@ -115,21 +114,22 @@ class AESFlockVectorEnv(VectorEnv):
             truncated = np.zeros(self.num_envs, dtype=bool)
             infos: dict[str, Any] = {}
             if outcome is not None:
-                rewards[active] = outcome["reward_terms"]["total"][active]
-                terminated[active] = outcome["terminated"][active]
-                truncated[active] = outcome["truncated"][active]
-                _merge(infos, _step_infos(swarms, outcome), active)
+                results = outcome.results
+                rewards[active] = results["reward_total"][active]
+                terminated[active] = results["terminated"][active]
+                truncated[active] = results["truncated"][active]
+                _merge(infos, _step_infos(swarms, results), active)
             if resetting.any():
                 _merge(infos, _reset_columns(swarms), resetting)
             self._autoreset = terminated | truncated
             return observations, rewards, terminated, truncated, infos
 
-        outcome = swarms.step(actions)
-        rewards = outcome["reward_terms"]["total"].copy()
-        terminated, truncated = outcome["terminated"].copy(), outcome["truncated"].copy()
+        results = swarms.step(actions).results
+        rewards = results["reward_total"].copy()
+        terminated, truncated = results["terminated"].copy(), results["truncated"].copy()
         observations = swarms.centralised_images()
         infos = {}
-        step_infos = _step_infos(swarms, outcome)
+        step_infos = _step_infos(swarms, results)
         done = terminated | truncated
         if done.any():
             final_obs = np.full(self.num_envs, None, dtype=object)
@@ -170,27 +170,20 @@ def _readonly(array: np.ndarray) -> np.ndarray:
 
 
 def _reset_columns(swarms: BatchedSwarms) -> dict[str, Any]:
-    """The single env's reset info (metrics and step 0) as (B,) columns (valid for the swarms just reset)."""
-    return swarms.metrics_columns(swarms.summary())
+    """The single env's reset info as (B,) columns (valid for the swarms just reset)."""
+    return swarms.reset_info_columns()
 
 
-def _step_infos(swarms: BatchedSwarms, outcome: dict[str, Any]) -> dict[str, Any]:
+def _step_infos(swarms: BatchedSwarms, results: np.ndarray) -> dict[str, Any]:
     """The single env's step info as full (B,) columns (masks are added by :func:`_merge`)."""
-    columns: dict[str, Any] = swarms.metrics_columns(outcome["summary"])
-    columns["reward_terms"] = dict(outcome["reward_terms"])
-    columns["diverged"] = outcome["terminated"]
-    columns["n_clipped_actions"] = outcome["n_clipped_actions"]
-    columns["mean_gains"] = outcome["mean_gains"]
-    return columns
+    return swarms.info_columns(results)
 
 
 def _merge(infos: dict[str, Any], columns: dict[str, Any], mask: np.ndarray) -> dict[str, Any]:
     """Write ``columns[key][mask]`` into ``infos`` in Gymnasium's vector-info form (value + ``_key`` mask)."""
     everyone = bool(mask.all())
     for key, value in columns.items():
-        if isinstance(value, dict):
-            _merge(infos.setdefault(key, {}), value, mask)
-        elif everyone and key not in infos:  # the common case: a copy, no masked writes
+        if everyone and key not in infos:  # the common case: a copy, no masked writes
             infos[key] = np.array(value)
         else:
             value = np.asarray(value)
