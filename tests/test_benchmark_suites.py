@@ -197,6 +197,14 @@ def test_the_v1_suites_are_the_paper_and_generalisation_suites_on_task_v1() -> N
     assert thaw(entries["fixed_gains"].hyperparameters)["model_level"] is False
     for label in ("ddpg", "trpo", "td3_shared", "ppo_shared"):  # the paper's hyperparameters, unchanged
         assert thaw(entries[label].hyperparameters) == thaw({e.label: e for e in paper.algorithms}[label].hyperparameters)
+    # DDPG and TD3 as their seed-batched implementations (one group per row); the v0 suites keep SB3's
+    assert {label: entries[label].spec for label in ("ddpg", "td3_shared", "ddpg_gamma0995")} == {
+        "ddpg": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG",
+        "td3_shared": "swarm_marl.algorithms.td3_shared_batched:BatchedSharedTD3",
+        "ddpg_gamma0995": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG",
+    }
+    assert {e.label: e.spec for e in paper.algorithms}["ddpg"] == "ddpg"
+    assert {e.label: e.spec for e in builtin_suite("generalisation").algorithms}["td3_shared"] == "td3_shared"
     # generalisation_v1 reuses paper_v1's N = 100 training: the same training keys, without the gamma row
     general = plan_runs(builtin_suite("generalisation_v1"))
     assert len(general) == 5 * 2 * 6 and builtin_suite("generalisation_v1").reuse_training_from == ("paper_v1",)

@@ -640,12 +640,18 @@ BUILTIN_SUITES["generalisation"] = {
 # override; one static search (one box). DDPG's paper gamma = 0.99 looks about 100 steps ahead,
 # while ordering takes about 110-150 steps at the best static gains (results/v1_landscape): the
 # gamma = 0.995 row measures what a longer horizon changes.
+#: The seed-batched implementations of DDPG and shared TD3 (the same algorithms; the harness trains
+#: their 5 seeds in one group). Module paths, so that they resolve before the entry points are reinstalled.
+DDPG_BATCHED = "swarm_marl.algorithms.ddpg_batched:BatchedDDPG"
+TD3_SHARED_BATCHED = "swarm_marl.algorithms.td3_shared_batched:BatchedSharedTD3"
+
+
 def _paper_v1_algorithms(search_episodes: int) -> list[dict[str, Any]]:
     preset = {"preset": "v1"}
     return [
-        {"label": "ddpg", "spec": "ddpg", "episodes": 100, "env": preset},
+        {"label": "ddpg", "spec": DDPG_BATCHED, "episodes": 100, "env": preset},
         {"label": "trpo", "spec": "trpo", "episodes": 270, "env": preset},
-        {"label": "td3_shared", "spec": "td3_shared", "episodes": 100, "env": preset},
+        {"label": "td3_shared", "spec": TD3_SHARED_BATCHED, "episodes": 100, "env": preset},
         {"label": "ppo_shared", "spec": "ppo_shared", "episodes": 270, "env": preset},
         {
             "label": "fixed_gains",
@@ -667,7 +673,7 @@ def _paper_v1_algorithms(search_episodes: int) -> list[dict[str, Any]]:
 
 #: paper_v1 only: DDPG with a longer horizon (gamma 0.995 instead of the paper's 0.99).
 _DDPG_GAMMA_0995 = {
-    "label": "ddpg_gamma0995", "spec": "ddpg", "episodes": 100, "hyperparameters": {"gamma": 0.995},
+    "label": "ddpg_gamma0995", "spec": DDPG_BATCHED, "episodes": 100, "hyperparameters": {"gamma": 0.995},
     "env": {"preset": "v1"},
 }
 
@@ -676,7 +682,8 @@ BUILTIN_SUITES["paper_v1"] = {
     "description": (
         "The paper suite on task v1 (reward -10 F_unit + 3 psi, gains a * (1, 100, 2)): N = 100, 1000-step "
         "episodes; centralised DDPG (100 episodes) and TRPO (270), the decentralised shared-parameter TD3 and "
-        "PPO on those budgets, every one with its paper hyperparameters in the v1 preset; the hand-tuned gains "
+        "PPO on those budgets, every one with its paper hyperparameters in the v1 preset (DDPG and TD3 as the "
+        "seed-batched ddpg_batched and td3_shared_batched, 5 seeds trained together); the hand-tuned gains "
         "(inside v1's box, no override), the best static gains in the box (600 search episodes), random "
         "actions; plus DDPG with gamma 0.995 (ordering takes longer than gamma 0.99's ~100-step horizon); 5 seeds, "
         "10 held-out evaluation episodes per policy."
