@@ -18,6 +18,7 @@ from swarm_marl.algorithms.api import (
     EnvFactory,
     EpisodeRecord,
     Policy,
+    SeedGroupAlgorithm,
     Setting,
     TrainingCallback,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "EpisodeRecord",
     "Policy",
     "PolicyMetadata",
+    "SeedGroupAlgorithm",
     "Setting",
     "TrainingCallback",
     "UnknownAlgorithmError",
