@@ -34,7 +34,7 @@ from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
 from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads, training_env_options
+from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads
 from swarm_marl.algorithms.seed_batched import (
     Params,
     SeedEpisodes,
@@ -53,6 +53,7 @@ from swarm_marl.algorithms.seed_batched import (
     soft_update,
     stack,
 )
+from swarm_marl.algorithms.train_checks import training_env
 from swarm_marl.vector import AESFlockVectorEnv
 
 NoiseKind = Literal["ou", "normal", "none"]
@@ -189,7 +190,7 @@ class BatchedDDPG:
                     callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
         """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
         seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
-        env_options = training_env_options(env_factory, self.setting)
+        env_options = training_env(env_factory, self.setting)[1]
         with torch_threads(self.torch_threads):
             actor_params = self._train(env_options, int(total_steps), seeds, callbacks)
         observation_shape = (env_options["image_channels"], *([_side(env_options)] * 2))

@@ -37,17 +37,15 @@ import numpy as np
 
 from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
-    env_options_of,
     policy_env_options,
     read_policy_metadata,
     save_policy_metadata_of,
     write_text_atomically,
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
+from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs.aes_flock import AESFlockEnv
-from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 from swarm_marl.rollout import ORDER_THRESHOLD, run_episode
 
 #: Training episode seeds are drawn from [TRAINING_SEED_BASE, 2 * TRAINING_SEED_BASE).
@@ -77,26 +75,6 @@ def _checked_action(values: Sequence[float], name: str, low: float = 0.0, high: 
         accepted = f"three finite numbers in [{low}, {high}]" if high is not None else f"three finite numbers >= {low}"
         raise ValueError(f"{name}={values!r} is invalid: expected {accepted}")
     return values
-
-
-def _training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
-    """The config and options of the factory's env, checked against the algorithm's setting."""
-    env = env_factory()
-    try:
-        base = getattr(env, "unwrapped", env)
-        expected = AESFlockCentralisedEnv if setting == "centralised" else AESFlockEnv
-        if not isinstance(base, expected):
-            raise TypeError(f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}")
-        return base.config, env_options_of(env)
-    finally:
-        env.close()
-
-
-def _checked_budget(total_steps: int, seed: int) -> None:
-    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 0:
-        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 0")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed={seed!r} is invalid: expected an integer")
 
 
 # ------------------------------------------------------------------------------------ policies
@@ -282,8 +260,8 @@ class ConstantAction:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the constant policy, after running ``total_steps // max_cycles`` reported episodes."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         policy = ConstantPolicy(
             self.action, self.setting, algorithm=algorithm_spec(self), hyperparameters=dataclasses.asdict(self), env_options=options
         )
@@ -344,8 +322,8 @@ class FixedGains:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         policy = ConstantPolicy(
             self._action(config),
             self.setting,
@@ -376,8 +354,8 @@ class RandomActions:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> RandomPolicy:
         """Return a random policy whose stream starts at ``seed`` (the reported episodes use their own)."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         common = {"algorithm": algorithm_spec(self), "hyperparameters": dataclasses.asdict(self), "env_options": options}
         # The reported episodes draw from a separate stream so the returned policy starts fresh at ``seed``.
         episode_policy = RandomPolicy(training_seeds(seed, 1)[0], self.setting, **common)
@@ -598,10 +576,10 @@ class StaticGainSearch:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Search within ``total_steps`` env steps on seeds from ``training_seeds(seed, n_seeds)``."""
-        _checked_budget(total_steps, seed)
+        checked_budget(total_steps, seed, minimum=0)
         started = time.perf_counter()
         callback = callback or TrainingCallback()
-        config, options = _training_env(env_factory, self.setting)
+        config, options = training_env(env_factory, self.setting)
         candidate_cost = self.n_seeds * config.max_cycles  # steps of one candidate at full length
         if total_steps < candidate_cost:
             raise ValueError(

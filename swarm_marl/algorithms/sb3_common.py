@@ -48,7 +48,6 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from swarm_marl.algorithms.api import EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
-    env_options_of,
     load_torch_state,
     read_policy_metadata,
     save_policy_metadata_of,
@@ -56,6 +55,7 @@ from swarm_marl.algorithms.policy_io import (
 )
 from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
+from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
@@ -83,29 +83,6 @@ def torch_threads(count: int) -> Iterator[None]:
         yield
     finally:
         th.set_num_threads(previous)
-
-
-def checked_budget(total_steps: int, seed: int) -> None:
-    """``ValueError`` unless ``total_steps`` is an integer >= 1 and ``seed`` an integer."""
-    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
-        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 1")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise ValueError(f"seed={seed!r} is invalid: expected an integer")
-
-
-def training_env_options(env_factory: EnvFactory, setting: Setting) -> dict[str, Any]:
-    """The env options of the factory's env, after checking that it is the setting's env class."""
-    env = env_factory()
-    try:
-        base = getattr(env, "unwrapped", env)
-        expected = AESFlockCentralisedEnv if setting == "centralised" else AESFlockEnv
-        if not isinstance(base, expected):
-            raise TypeError(
-                f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}"
-            )
-        return env_options_of(env)
-    finally:
-        env.close()
 
 
 def as_int_tuple(instance: Any, *names: str) -> None:
@@ -628,7 +605,7 @@ class SB3Learner(Generic[PolicyT]):
     ) -> SB3Policy:
         """Train for ``total_steps`` environment steps (swarm control steps) from ``seed``."""
         checked_budget(total_steps, seed)
-        env_options = training_env_options(env_factory, self.setting)
+        env_options = training_env(env_factory, self.setting)[1]
         with torch_threads(self.torch_threads):
             recorder = self.make_recorder(env_factory)
             policy_class, policy_kwargs = self.policy_spec()

@@ -42,6 +42,7 @@ from swarm_marl.algorithms.policy_io import (
     save_torch_state,
 )
 from swarm_marl.algorithms.registry import resolve_algorithm_class
+from swarm_marl.algorithms.train_checks import check_seed, check_total_steps
 
 #: File holding a saved policy's tensors, beside ``policy.json``.
 WEIGHTS_FILE = "weights.pt"
@@ -54,14 +55,12 @@ Params = dict[str, th.Tensor]
 def checked_seeds(total_steps: int, seeds: Sequence[int], callbacks: Sequence[TrainingCallback | None] | None
                   ) -> tuple[list[int], list[TrainingCallback]]:
     """The group's seeds and one callback per seed; ``ValueError`` for a bad budget or seed list."""
-    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
-        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 1")
+    check_total_steps(total_steps)
     seeds = list(seeds)
     if not seeds:
         raise ValueError("seeds is empty: expected at least one seed")
     for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seed={seed!r} is invalid: expected an integer")
+        check_seed(seed)
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds={seeds} repeat a seed: the runs of a group must be distinct")
     if callbacks is None:

@@ -32,7 +32,7 @@ from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
 from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads, training_env_options
+from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads
 from swarm_marl.algorithms.seed_batched import (
     Params,
     SeedEpisodes,
@@ -48,6 +48,7 @@ from swarm_marl.algorithms.seed_batched import (
     soft_update,
     stack,
 )
+from swarm_marl.algorithms.train_checks import training_env
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
 
@@ -164,7 +165,7 @@ class BatchedSharedTD3:
                     callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
         """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
         seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
-        env_options = training_env_options(env_factory, self.setting)
+        env_options = training_env(env_factory, self.setting)[1]
         options = {k: tuple(v) if isinstance(v, list) else v for k, v in env_options.items()}
         with torch_threads(self.torch_threads):
             actor, obs_dim = self._train(options, int(total_steps), seeds, callbacks)

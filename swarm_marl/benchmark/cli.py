@@ -155,8 +155,15 @@ def _eval(args: argparse.Namespace) -> int:
 
     from swarm_marl.algorithms import load_policy, read_policy_metadata
     from swarm_marl.benchmark.io import atomic_write_csv
-    from swarm_marl.benchmark.protocol import applicability, check_seeds_disjoint, evaluate_policy, evaluation_seeds
-    from swarm_marl.benchmark.runs import RUN_FILE, read_run_file
+    from swarm_marl.benchmark.protocol import (
+        EVAL_EPISODES,
+        EVAL_SEED_BASE,
+        applicability,
+        check_seeds_disjoint,
+        evaluate_policy,
+        evaluation_seeds,
+    )
+    from swarm_marl.benchmark.runs import RUN_FILE, episode_rows, read_run_file
     from swarm_marl.benchmark.stats import mean_ci
     from swarm_marl.benchmark.suites import load_suite, thaw
     from swarm_marl.rollout import EPISODE_METRICS
@@ -177,22 +184,20 @@ def _eval(args: argparse.Namespace) -> int:
         scenarios = [("eval", dict(train_options))]
     env = dict(_assignments(args.env))
     scenarios = [(name, {**options, **env}) for name, options in scenarios]
-    episodes = 10 if episodes is None else episodes
-    base = 1_000_000 if base is None else base
+    episodes = EVAL_EPISODES if episodes is None else episodes
+    base = EVAL_SEED_BASE if base is None else base
     seeds = evaluation_seeds(base, episodes)
     record = read_run_file(policy_dir.parent) if (policy_dir.parent / RUN_FILE).is_file() else None
     if record is not None:
         check_seeds_disjoint([record["run"]["seed"]], seeds)
-    rows = []
+    rows: list[tuple[Any, ...]] = []
     for name, options in scenarios:
         reason = applicability(policy.setting, train_options, options)
         if reason is not None:
             print(f"{name}: {reason}", file=sys.stderr)
             continue
         evaluation = evaluate_policy(loader, options, seeds)
-        for episode, (seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
-            for metric in EPISODE_METRICS:
-                rows.append((metadata.algorithm, policy.setting, name, episode, seed, metric, metrics[metric]))
+        rows.extend((metadata.algorithm, policy.setting, name, *row) for row in episode_rows(evaluation))
     raw = pd.DataFrame(rows, columns=["algorithm", "setting", "scenario", "episode", "eval_seed", "metric", "value"])
     if args.out:
         atomic_write_csv(args.out, raw)

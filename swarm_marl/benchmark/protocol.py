@@ -28,11 +28,16 @@ from typing import Any
 import numpy as np
 
 from swarm_marl.algorithms.api import Policy, Setting
+from swarm_marl.config import CONFIG_DEFAULTS
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.rollout import EPISODE_METRICS, EpisodeResult, make_env, run_episode
 
 #: An algorithm may seed its parallel training envs with run_seed + i for i < this.
 DERIVED_SEED_SPAN = 10_000
+#: First evaluation seed of a suite (and of ``swarm-marl eval`` / ``render``) unless one is given.
+EVAL_SEED_BASE = 1_000_000
+#: Evaluation episodes per policy and scenario unless a suite or ``swarm-marl eval`` says otherwise.
+EVAL_EPISODES = 10
 
 #: Per-step series of an evaluation episode kept for the plots (see ``EpisodeResult.trace``).
 TRACE_KEYS = ("polarisation", "mean_force", "mean_force_unit")
@@ -151,7 +156,7 @@ def evaluate_policy(
         policy = make_policy()
         options = policy_env_options(policy, env_options)
         if index == 0:
-            horizon = int(options.get("max_cycles", 1000))
+            horizon = int(options.get("max_cycles", CONFIG_DEFAULTS["max_cycles"]))
             starts = initial_states(options, eval_seeds)
             wanted = tuple(sorted({int(step) for step in snapshot_steps if 0 <= step <= horizon}))
             traces = {key: np.full((len(eval_seeds), horizon + 1), np.nan, dtype=np.float32) for key in TRACE_KEYS}

@@ -613,6 +613,17 @@ def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- storing
+def episode_rows(evaluation: ScenarioEvaluation) -> list[tuple[int, int, str, float]]:
+    """One scenario's evaluation in long form: (episode, eval_seed, metric, value) per episode and
+    :data:`~swarm_marl.rollout.EPISODE_METRICS` name, in that order. The core of :func:`eval_rows`
+    and of ``swarm-marl eval --out``."""
+    return [
+        (episode, eval_seed, metric, metrics[metric])
+        for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True))
+        for metric in EPISODE_METRICS
+    ]
+
+
 def eval_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str]) -> pd.DataFrame:
     """The run's raw per-episode rows (long form, :data:`RAW_COLUMNS`)."""
     rows = []
@@ -620,24 +631,23 @@ def eval_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str])
         evaluation = outcome.evaluations.get(scenario.name)
         if evaluation is None:
             continue
-        for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
-            for metric in EPISODE_METRICS:
-                rows.append(
-                    (
-                        spec.suite,
-                        spec.label,
-                        spec.setting,
-                        spec.train,
-                        scenario.name,
-                        spec.seed,
-                        episode,
-                        eval_seed,
-                        metric,
-                        metrics[metric],
-                        provenance["package_version"],
-                        provenance["git_commit"],
-                    )
+        for episode, eval_seed, metric, value in episode_rows(evaluation):
+            rows.append(
+                (
+                    spec.suite,
+                    spec.label,
+                    spec.setting,
+                    spec.train,
+                    scenario.name,
+                    spec.seed,
+                    episode,
+                    eval_seed,
+                    metric,
+                    value,
+                    provenance["package_version"],
+                    provenance["git_commit"],
                 )
+            )
     return pd.DataFrame(rows, columns=list(RAW_COLUMNS))
 
 

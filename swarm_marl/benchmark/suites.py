@@ -60,7 +60,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.benchmark.protocol import check_seeds_disjoint, evaluation_seeds
+from swarm_marl.benchmark.protocol import EVAL_EPISODES, EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
 
 #: A frozen mapping: sorted (key, value) pairs, values frozen recursively (lists become tuples,
@@ -163,9 +163,9 @@ class Suite:
     """Training conditions: env options on top of ``env``; every algorithm is trained in each."""
     scenarios: tuple[Condition, ...] = (Condition("nominal"),)
     """Evaluation scenarios: env options on top of a run's training env."""
-    eval_episodes: int = 10
+    eval_episodes: int = EVAL_EPISODES
     """Evaluation episodes per trained policy and scenario; the same for every method."""
-    eval_seed_base: int = 1_000_000
+    eval_seed_base: int = EVAL_SEED_BASE
     """Evaluation episode e starts from ``reset(seed=eval_seed_base + e)``, for every method."""
     snapshot_steps: tuple[int, ...] = (0, 500, 1000)
     """Steps of the swarm snapshots (positions and headings) kept from each scenario's first episode."""

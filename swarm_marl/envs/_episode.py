@@ -19,7 +19,7 @@ from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs._validation import checked_option, reset_options
+from swarm_marl.envs._validation import checked_option, readonly, reset_options
 
 if TYPE_CHECKING:  # pygame is imported only when rendering
     from swarm_marl.envs.rendering import SwarmRenderer
@@ -42,12 +42,6 @@ class StepOutcome(NamedTuple):
     info: dict[str, Any]
     image: np.ndarray | None
     """(C, side, side) float32 centralised image of the new state when requested, else None."""
-
-
-def readonly(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.setflags(write=False)
-    return view
 
 
 class SwarmEpisode:

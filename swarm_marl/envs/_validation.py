@@ -2,7 +2,8 @@
 
 Every env adapter (:mod:`swarm_marl.envs.aes_flock`, :mod:`swarm_marl.envs.centralised`, the vector
 envs) and the episode engine validate their input here, before any state or generator changes, so
-a rejected call leaves the env exactly as it was and every env words an error the same way.
+a rejected call leaves the env exactly as it was and every env words an error the same way. The
+other direction too: :func:`readonly` guards the exact state they hand out.
 """
 
 from __future__ import annotations
@@ -27,6 +28,14 @@ PETTINGZOO_PROBE_KEY = "options"
 
 #: Environment variable that sets the memory limit (bytes) of :func:`check_memory`.
 MAX_BYTES_VARIABLE = "SWARM_MARL_MAX_BYTES"
+
+
+def readonly(array: np.ndarray) -> np.ndarray:
+    """A read-only view of ``array``: what the envs hand out of their exact state, so that a user's
+    write raises instead of changing the simulation behind the env's back."""
+    view = array.view()
+    view.setflags(write=False)
+    return view
 
 
 def numeric_array(value: Any, owner: str) -> np.ndarray:

@@ -235,7 +235,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
         task = self.config.task_spec
         observation_space = task.local_observation_space(self._episode.lattice)
-        action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        action_space = task.action_space()
         # One space object per agent, returned every call (spaces are cached, as PettingZoo expects).
         self.observation_spaces = {agent: observation_space for agent in self.possible_agents}
         self.action_spaces = {agent: action_space for agent in self.possible_agents}

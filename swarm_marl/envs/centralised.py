@@ -95,7 +95,6 @@ from typing import Any
 
 import gymnasium as gym
 import numpy as np
-from gymnasium import spaces
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
@@ -116,7 +115,7 @@ class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
         self._episode = SwarmEpisode(self.config, per_robot_gains=False, action_names=["the swarm"])
         config = self.config
         self.observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
-        self.action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        self.action_space = config.task_spec.action_space()
         self._renderer = None
 
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict[str, Any]]:

@@ -142,6 +142,12 @@ class Task(abc.ABC):
         low, high = local_observation_bounds(lattice.max_degree)
         return spaces.Box(low, high, dtype=np.float32)
 
+    def action_space(self) -> spaces.Box:
+        """One swarm's (centralised) or one robot's (decentralised) action space: normalised gains
+        (k, beta, alpha) in [0, 1]^3, times the preset's bounds. A new object per call, so that
+        seeding one env's space never moves another's sampler."""
+        return spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+
     def image_space(self, n_robots: int, channels: int, side: int) -> spaces.Box:
         """The centralised observation / global state space, (C, side, side)."""
         bound = image_bound(n_robots)

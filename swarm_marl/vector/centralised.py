@@ -27,14 +27,13 @@ from __future__ import annotations
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from gymnasium.error import ResetNeeded
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
-from swarm_marl.envs._validation import numeric_array, reset_options
+from swarm_marl.envs._validation import numeric_array, readonly, reset_options
 
 
 class AESFlockVectorEnv(VectorEnv):
@@ -70,7 +69,7 @@ class AESFlockVectorEnv(VectorEnv):
         config = self.config
         self.single_observation_space = config.task_spec.image_space(config.n_robots, config.image_channels,
                                                                      config.side)
-        self.single_action_space = spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32)
+        self.single_action_space = config.task_spec.action_space()
         self.observation_space = batch_space(self.single_observation_space, self.num_envs)
         self.action_space = batch_space(self.single_action_space, self.num_envs)
         self._autoreset = np.zeros(self.num_envs, dtype=bool)
@@ -153,21 +152,15 @@ class AESFlockVectorEnv(VectorEnv):
     @property
     def positions(self) -> np.ndarray:
         """(B, N, 2) read-only robot positions."""
-        return _readonly(self.swarms.positions)
+        return readonly(self.swarms.positions)
 
     @property
     def headings(self) -> np.ndarray:
         """(B, N) read-only headings in (-pi, pi]."""
-        return _readonly(self.swarms.headings)
+        return readonly(self.swarms.headings)
 
 
 # ------------------------------------------------------------------------------ infos
-def _readonly(array: np.ndarray) -> np.ndarray:
-    view = array.view()
-    view.setflags(write=False)
-    return view
-
-
 def _reset_columns(swarms: BatchedSwarms) -> dict[str, Any]:
     """The single env's reset info as (B,) columns (valid for the swarms just reset)."""
     return swarms.reset_info_columns()

@@ -22,7 +22,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
@@ -78,7 +77,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
         config = self.config
         observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
-        super().__init__(num_envs, observation_space, spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+        super().__init__(num_envs, observation_space, config.task_spec.action_space())
 
     def reset(self) -> np.ndarray:
         self._reset_all()
@@ -123,7 +122,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         self.num_swarms = self.swarms.num_swarms
         self.n_robots = self.config.n_robots
         super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
-                         spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+                         self.config.task_spec.action_space())
         self.swarm_infos: dict[str, np.ndarray] = {}
 
     def reset(self) -> np.ndarray:

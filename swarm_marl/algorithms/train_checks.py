@@ -1,0 +1,51 @@
+"""What every bundled algorithm's ``train`` checks before it runs: the budget, the seed, the env.
+
+One copy of each rule, so that the references, the SB3 learners and the seed-batched learners refuse
+the same arguments with the same words.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from swarm_marl.algorithms.api import EnvFactory, Setting
+from swarm_marl.algorithms.policy_io import env_options_of
+from swarm_marl.config import AESFlockConfig
+from swarm_marl.envs.aes_flock import AESFlockEnv
+from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+
+
+def check_total_steps(total_steps: int, minimum: int = 1) -> None:
+    """``ValueError`` unless ``total_steps`` is an integer >= ``minimum`` (a bool is not an integer here)."""
+    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < minimum:
+        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= {minimum}")
+
+
+def check_seed(seed: int) -> None:
+    """``ValueError`` unless ``seed`` is an integer (a bool is not one here)."""
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise ValueError(f"seed={seed!r} is invalid: expected an integer")
+
+
+def checked_budget(total_steps: int, seed: int, minimum: int = 1) -> None:
+    """:func:`check_total_steps` then :func:`check_seed`. The references take ``minimum=0`` (a
+    budget of no steps returns their policy without running an episode); learners need a step."""
+    check_total_steps(total_steps, minimum)
+    check_seed(seed)
+
+
+def training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
+    """The config and env options of the factory's env; ``TypeError`` unless it is the setting's env class."""
+    env = env_factory()
+    try:
+        base = getattr(env, "unwrapped", env)
+        expected = AESFlockCentralisedEnv if setting == "centralised" else AESFlockEnv
+        if not isinstance(base, expected):
+            raise TypeError(
+                f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}"
+            )
+        return base.config, env_options_of(env)
+    finally:
+        env.close()
