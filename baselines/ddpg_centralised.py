@@ -10,7 +10,7 @@ policy with :func:`swarm_marl.rollout.run_episode` on held-out initial states ->
 the learning curve and the evaluation under ``--output-dir``.
 
 Seeds: ``--seed`` seeds torch, numpy and Python's ``random`` (SB3's ``set_random_seed``, inside
-``train``) and, through ``references.training_seeds``, the training envs (all >= 2**31). The
+``train``) and, through ``swarm_marl.seeding.training_seeds``, the training envs (all >= 2**31). The
 evaluation seeds ``--eval-seed + k`` lie below 2**31, so they are never training states.
 """
 

@@ -13,7 +13,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from swarm_marl.algorithms.api import Policy
+from swarm_marl.api import Policy
 from swarm_marl.core import metrics
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv

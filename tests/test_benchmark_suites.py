@@ -8,7 +8,7 @@ from typing import Any
 
 import pytest
 
-from swarm_marl.benchmark import protocol
+from swarm_marl import seeding
 from swarm_marl.benchmark.suites import (
     BUILTIN_SUITES,
     apply_overrides,
@@ -144,11 +144,11 @@ def test_overrides_edit_nested_keys_and_list_entries_by_label() -> None:
 
 
 def test_evaluation_seeds_must_avoid_every_seed_a_training_run_may_derive() -> None:
-    protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN + 1, 5))
+    seeding.check_seeds_disjoint([0, 1], seeding.evaluation_seeds(seeding.DERIVED_SEED_SPAN + 1, 5))
     with pytest.raises(ValueError, match="overlap"):
-        protocol.check_seeds_disjoint([0, 1], protocol.evaluation_seeds(protocol.DERIVED_SEED_SPAN, 5))
+        seeding.check_seeds_disjoint([0, 1], seeding.evaluation_seeds(seeding.DERIVED_SEED_SPAN, 5))
     with pytest.raises(ValueError, match="2\\*\\*31"):
-        protocol.check_seeds_disjoint([0], protocol.evaluation_seeds(2**31 - 1, 2))
+        seeding.check_seeds_disjoint([0], seeding.evaluation_seeds(2**31 - 1, 2))
 
 
 @pytest.mark.parametrize("name", sorted(BUILTIN_SUITES))

@@ -8,10 +8,11 @@ import numpy as np
 import pytest
 
 from swarm_marl.algorithms import EpisodeRecord, TrainingCallback, get_algorithm, policy_env_options, references
-from swarm_marl.algorithms.references import RandomPolicy, static_action_episodes, training_seeds
+from swarm_marl.algorithms.references import RandomPolicy, static_action_episodes
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.core import make_state, step, unit_spring_forces
 from swarm_marl.rollout import make_env, run_episode
+from swarm_marl.seeding import training_seeds
 
 SMALL = {"n_robots": 9, "max_cycles": 15}
 SETTINGS = ("centralised", "decentralised")

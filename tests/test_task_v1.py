@@ -1,6 +1,6 @@
 """Task v1: its reward, its preset, and the regression tests of the springs-off exploit it removes.
 
-Held-out episodes start from the benchmark's evaluation seeds (``protocol.evaluation_seeds(1_000_000,
+Held-out episodes start from the benchmark's evaluation seeds (``seeding.evaluation_seeds(1_000_000,
 10)``, as every built-in suite evaluates), at the paper's N = 100 and 1000 steps.
 """
 
@@ -12,10 +12,10 @@ import pytest
 from swarm_marl import AESFlockCentralisedEnv, aes_flock_v1
 from swarm_marl.algorithms import policy_env_options
 from swarm_marl.algorithms.references import FixedGains, StaticGainSearch, static_action_episodes
-from swarm_marl.benchmark.protocol import evaluation_seeds
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.core.rewards import bounded_reward, local_alignment
 from swarm_marl.rollout import run_episode
+from swarm_marl.seeding import evaluation_seeds
 
 HELD_OUT = list(evaluation_seeds(1_000_000, 10))
 V1 = AESFlockConfig(task="v1", n_robots=100, max_cycles=1000)

@@ -12,21 +12,12 @@ This package stays light: importing it loads neither torch nor stable-baselines3
 themselves (``references``, and the learners) are imported only when a spec names them.
 """
 
-from swarm_marl.algorithms.api import (
-    SETTINGS,
-    Algorithm,
-    EnvFactory,
-    EpisodeRecord,
-    Policy,
-    SeedGroupAlgorithm,
-    Setting,
-    TrainingCallback,
-)
 from swarm_marl.algorithms.policy_io import (
     FORMAT_VERSION,
     METADATA_FILE,
     PolicyMetadata,
     env_options_of,
+    load_policy,
     load_torch_state,
     policy_env_options,
     read_policy_metadata,
@@ -42,8 +33,17 @@ from swarm_marl.algorithms.registry import (
     get_algorithm,
     is_trusted_spec,
     list_algorithms,
-    load_policy,
     resolve_algorithm_class,
+)
+from swarm_marl.api import (
+    SETTINGS,
+    Algorithm,
+    EnvFactory,
+    EpisodeRecord,
+    Policy,
+    SeedGroupAlgorithm,
+    Setting,
+    TrainingCallback,
 )
 
 __all__ = [

@@ -67,7 +67,6 @@ from stable_baselines3.common.noise import (
 from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
-from swarm_marl.algorithms.api import EnvFactory, Setting
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_common import (
     EpisodeRecorder,
@@ -77,6 +76,7 @@ from swarm_marl.algorithms.sb3_common import (
     as_int_tuple,
     check_positive,
 )
+from swarm_marl.api import EnvFactory, Setting
 
 NoiseKind = Literal["ou", "normal", "none"]
 

@@ -30,9 +30,7 @@ import torch as th
 import torch.nn.functional as F
 from gymnasium.vector import AutoresetMode
 
-from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
-from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec
 from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads
 from swarm_marl.algorithms.seed_batched import (
@@ -54,6 +52,8 @@ from swarm_marl.algorithms.seed_batched import (
     stack,
 )
 from swarm_marl.algorithms.train_checks import training_env
+from swarm_marl.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.seeding import training_seeds
 from swarm_marl.vector import AESFlockVectorEnv
 
 NoiseKind = Literal["ou", "normal", "none"]

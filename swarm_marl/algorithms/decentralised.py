@@ -30,7 +30,6 @@ from stable_baselines3 import PPO, TD3
 from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
-from swarm_marl.algorithms.api import EnvFactory, Setting
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_common import (
     BatchedNormalNoise,
@@ -41,6 +40,7 @@ from swarm_marl.algorithms.sb3_common import (
     check_positive,
 )
 from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.api import EnvFactory, Setting
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 

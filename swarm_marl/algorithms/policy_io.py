@@ -41,7 +41,14 @@ from pathlib import Path
 from typing import Any
 
 from swarm_marl._atomic import atomic_write_text
-from swarm_marl.algorithms.api import SETTINGS, Setting
+from swarm_marl.algorithms.registry import (
+    UntrustedCodeError,
+    algorithm_spec,
+    check_env_overrides,
+    get_algorithm,
+    is_trusted_spec,
+)
+from swarm_marl.api import SETTINGS, Policy, Setting
 
 #: Version of the ``policy.json`` layout; readers refuse files from a newer layout.
 FORMAT_VERSION = 1
@@ -85,7 +92,6 @@ def save_policy_metadata(
     that a crash never leaves a half-written ``policy.json`` beside valid weights.
     """
     from swarm_marl import __version__
-    from swarm_marl.algorithms.registry import algorithm_spec
 
     if setting not in SETTINGS:
         raise ValueError(f"setting={setting!r} is invalid: expected one of {SETTINGS}")
@@ -153,6 +159,33 @@ def read_policy_metadata(path: str | Path) -> PolicyMetadata:
     if not isinstance(data["algorithm"], str) or not data["algorithm"]:
         raise ValueError(f"{file}: algorithm={data['algorithm']!r} is invalid: expected a non-empty spec string")
     return PolicyMetadata(**{key: data[key] for key in _METADATA_KEYS})
+
+
+def load_policy(path: str | Path, *, trust_code: bool = False) -> Policy:
+    """Load a saved policy directory in any process: read ``policy.json``, rebuild, dispatch.
+
+    The algorithm named in the file is rebuilt with ``get_algorithm(algorithm, **hyperparameters)``
+    and its ``load_policy(path)`` does the rest. That imports the named module, so a name that is
+    neither a registered entry point nor bundled with swarm_marl (:func:`~swarm_marl.algorithms.registry.is_trusted_spec`) raises
+    :class:`UntrustedCodeError` before anything is imported, unless ``trust_code=True``: pass it
+    only for policy directories from a source you trust (see this module's docstring on pickles). The loaded policy's ``env_overrides`` must be ones its algorithm declares
+    (:func:`~swarm_marl.algorithms.registry.check_env_overrides`).
+    """
+    metadata = read_policy_metadata(path)
+    if not trust_code and not is_trusted_spec(metadata.algorithm):
+        raise UntrustedCodeError(
+            f"{Path(path) / METADATA_FILE} names the algorithm {metadata.algorithm!r}, which is neither a registered "
+            "entry point nor bundled with swarm_marl; loading it would run that code: pass trust_code=True "
+            "(--trust-code) if you trust where this policy came from"
+        )
+    algorithm = get_algorithm(metadata.algorithm, **metadata.hyperparameters)
+    policy = algorithm.load_policy(path)
+    if not isinstance(policy, Policy):
+        raise TypeError(f"{metadata.algorithm}.load_policy returned a {type(policy).__name__}, which is not a Policy")
+    if policy.setting != metadata.setting:
+        raise ValueError(f"policy at {path} declares setting {metadata.setting!r} but loaded as {policy.setting!r}")
+    check_env_overrides(algorithm, policy, path)
+    return policy
 
 
 def env_options_of(env: Any) -> dict[str, Any]:

@@ -14,7 +14,7 @@ All four work in both settings (``setting=`` "centralised" or "decentralised"; i
 setting every robot gets the same action, except that random actions are drawn per robot).
 
 Training seeds. Whatever a reference runs during ``train`` starts from episode seeds derived from
-the run's seed by :func:`training_seeds`; they are all >= 2**31, so evaluation seeds below 2**31
+the run's seed by :func:`swarm_marl.seeding.training_seeds`; they are all >= 2**31, so evaluation seeds below 2**31
 (for example 0 .. 999) are never training seeds.
 
 Policies and ``env_overrides``: see :class:`ReferencePolicy`.
@@ -35,7 +35,6 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
     policy_env_options,
     read_policy_metadata,
@@ -44,24 +43,14 @@ from swarm_marl.algorithms.policy_io import (
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
 from swarm_marl.algorithms.train_checks import checked_budget, training_env
+from swarm_marl.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms
 from swarm_marl.rollout import ORDER_THRESHOLD, run_episode
+from swarm_marl.seeding import training_seeds
 
-#: Training episode seeds are drawn from [TRAINING_SEED_BASE, 2 * TRAINING_SEED_BASE).
-TRAINING_SEED_BASE = 2**31
 #: The file a reference policy writes beside ``policy.json``.
 STATE_FILE = "reference.json"
-
-
-def training_seeds(seed: int, count: int) -> list[int]:
-    """``count`` episode seeds for a run with seed ``seed``: reproducible, >= 2**31, so never an
-    evaluation seed below 2**31. Derived with ``np.random.SeedSequence`` so that nearby run seeds
-    give unrelated episode seeds."""
-    if count < 0:
-        raise ValueError(f"count={count!r} is invalid: expected an integer >= 0")
-    words = np.random.SeedSequence(seed).generate_state(max(count, 1), dtype=np.uint32)[:count]
-    return [TRAINING_SEED_BASE + int(word >> 1) for word in words]
 
 
 def _checked_setting(setting: str) -> None:
@@ -81,7 +70,7 @@ def _checked_action(values: Sequence[float], name: str, low: float = 0.0, high: 
 class ReferencePolicy(abc.ABC):
     """A reference's policy: batched actions, saved as ``policy.json`` plus ``reference.json``.
 
-    Beyond the :class:`~swarm_marl.algorithms.api.Policy` protocol, every policy here has
+    Beyond the :class:`~swarm_marl.api.Policy` protocol, every policy here has
     ``env_overrides``, a mapping of env options that the policy needs on top of the evaluation's own
     (empty for all but :class:`FixedGains`, whose ``{"action_bounds_override": (1.0, 0.816, 0.181)}``
     makes its action of 1 mean exactly the hand-tuned gains). Evaluation code builds the env for a

@@ -11,15 +11,15 @@ An algorithm spec is one of
 * ``"package.module:Name"``: any importable module (``Name`` may be dotted, ``Outer.Inner``);
 * ``"path/to/file.py:Name"``: a Python file, imported under a private module name.
 
-The named object must be a class whose instances satisfy :class:`~swarm_marl.algorithms.api.Algorithm`;
+The named object must be a class whose instances satisfy :class:`~swarm_marl.api.Algorithm`;
 it is checked before it is instantiated (it must define ``train`` and ``load_policy``) and after
 (``name`` a non-empty string, ``setting`` one of ``SETTINGS``).
 
 Trust: resolving a spec imports code (its module's top-level code runs). A spec that the user names
 directly (a Python call, a command-line argument, the suite file given to ``swarm-marl bench``) is
 trusted for that command. A spec found only inside a saved policy's ``policy.json`` is trusted by
-:func:`load_policy` only when it names a registered entry point or an algorithm bundled with
-swarm_marl (:func:`is_trusted_spec`); any other module or file is refused with
+:func:`~swarm_marl.algorithms.policy_io.load_policy` only when it names a registered entry point or
+an algorithm bundled with swarm_marl (:func:`is_trusted_spec`); any other module or file is refused with
 :class:`UntrustedCodeError` unless the caller passes ``trust_code=True`` (the convention of
 ``trust_remote_code`` in the Hugging Face libraries).
 """
@@ -36,7 +36,7 @@ from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.algorithms.api import SETTINGS, Algorithm, Policy
+from swarm_marl.api import SETTINGS, Algorithm
 
 #: The entry-point group that algorithms register in.
 ENTRY_POINT_GROUP = "swarm_marl.algorithms"
@@ -234,33 +234,3 @@ def check_env_overrides(algorithm: Any, policy: Any, where: str | Path) -> None:
             f"policy at {where} carries env_overrides {refused}, which its algorithm {algorithm.name!r} does not "
             f"declare (allowed_env_overrides: {allowed}): the evaluation env is the scenario's"
         )
-
-
-def load_policy(path: str | Path, *, trust_code: bool = False) -> Policy:
-    """Load a saved policy directory in any process: read ``policy.json``, rebuild, dispatch.
-
-    The algorithm named in the file is rebuilt with ``get_algorithm(algorithm, **hyperparameters)``
-    and its ``load_policy(path)`` does the rest. That imports the named module, so a name that is
-    neither a registered entry point nor bundled with swarm_marl (:func:`is_trusted_spec`) raises
-    :class:`UntrustedCodeError` before anything is imported, unless ``trust_code=True``: pass it
-    only for policy directories from a source you trust (see :mod:`swarm_marl.algorithms.policy_io`
-    on pickles). The loaded policy's ``env_overrides`` must be ones its algorithm declares
-    (:func:`check_env_overrides`).
-    """
-    from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
-
-    metadata = read_policy_metadata(path)
-    if not trust_code and not is_trusted_spec(metadata.algorithm):
-        raise UntrustedCodeError(
-            f"{Path(path) / METADATA_FILE} names the algorithm {metadata.algorithm!r}, which is neither a registered "
-            "entry point nor bundled with swarm_marl; loading it would run that code: pass trust_code=True "
-            "(--trust-code) if you trust where this policy came from"
-        )
-    algorithm = get_algorithm(metadata.algorithm, **metadata.hyperparameters)
-    policy = algorithm.load_policy(path)
-    if not isinstance(policy, Policy):
-        raise TypeError(f"{metadata.algorithm}.load_policy returned a {type(policy).__name__}, which is not a Policy")
-    if policy.setting != metadata.setting:
-        raise ValueError(f"policy at {path} declares setting {metadata.setting!r} but loaded as {policy.setting!r}")
-    check_env_overrides(algorithm, policy, path)
-    return policy

@@ -1,11 +1,11 @@
 """What every Stable-Baselines3 learner of swarm_marl shares: episode records, the budget, policies.
 
 * :class:`EpisodeRecorder` wraps an SB3 ``VecEnv`` and turns each finished episode into an
-  :class:`~swarm_marl.algorithms.api.EpisodeRecord`, for one swarm per env (centralised) or for
+  :class:`~swarm_marl.api.EpisodeRecord`, for one swarm per env (centralised) or for
   groups of ``agents_per_swarm`` consecutive envs that are the robots of one swarm (decentralised,
   through SuperSuit). It also writes SB3's ``info["episode"]`` so SB3's own logger sees returns.
 * :class:`BudgetCallback` forwards records and progress to a
-  :class:`~swarm_marl.algorithms.api.TrainingCallback` and holds the budget exact: a run takes
+  :class:`~swarm_marl.api.TrainingCallback` and holds the budget exact: a run takes
   exactly ``total_steps`` environment steps (swarm control steps), rounded up to a multiple of the
   number of swarms stepped in parallel. An on-policy learner collects its last, partial batch but
   does not train on it (SB3 would otherwise overshoot to a whole batch).
@@ -14,7 +14,7 @@
   ``train`` parameter for parameter.
 * :class:`GaussianFisherTRPOMixin` gives sb3-contrib's TRPO its curvature in closed form (the same
   matrix; 1.4x the steps per second of the paper's TRPO here), also held to sb3-contrib's own.
-* :class:`SB3Policy` is the :class:`~swarm_marl.algorithms.api.Policy` of every SB3 learner: batched
+* :class:`SB3Policy` is the :class:`~swarm_marl.api.Policy` of every SB3 learner: batched
   deterministic actions, saved as ``policy.json`` plus ``weights.pt`` (tensors only, loaded with
   ``torch.load(weights_only=True)``, so loading a saved policy unpickles nothing).
 
@@ -46,18 +46,18 @@ from stable_baselines3.common.utils import polyak_update
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
-from swarm_marl.algorithms.api import EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
     load_torch_state,
     read_policy_metadata,
     save_policy_metadata_of,
     save_torch_state,
 )
-from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
 from swarm_marl.algorithms.train_checks import checked_budget, training_env
+from swarm_marl.api import EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+from swarm_marl.seeding import training_seeds
 
 if TYPE_CHECKING:  # the mixins below are only ever mixed into these classes
     from sb3_contrib import TRPO as _TRPOBase
@@ -483,7 +483,7 @@ class _GaussianFisher:
 
 # ------------------------------------------------------------------------------------ policies
 class SB3Policy:
-    """A trained SB3 policy as a swarm_marl :class:`~swarm_marl.algorithms.api.Policy`.
+    """A trained SB3 policy as a swarm_marl :class:`~swarm_marl.api.Policy`.
 
     ``act`` is deterministic: the actor's output for DDPG/TD3, the Gaussian's mean for TRPO/PPO.
     ``model`` is the SB3 model after training, without its replay buffer (None for a loaded

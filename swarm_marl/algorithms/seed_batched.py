@@ -34,7 +34,6 @@ import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
 
-from swarm_marl.algorithms.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
     load_torch_state,
     read_policy_metadata,
@@ -43,6 +42,7 @@ from swarm_marl.algorithms.policy_io import (
 )
 from swarm_marl.algorithms.registry import resolve_algorithm_class
 from swarm_marl.algorithms.train_checks import check_seed, check_total_steps
+from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
 
 #: File holding a saved policy's tensors, beside ``policy.json``.
 WEIGHTS_FILE = "weights.pt"
@@ -268,7 +268,7 @@ class SeedEpisodes:
 
 # --------------------------------------------------------------------------- policies
 class StackedActorPolicy:
-    """One seed's trained actor as a :class:`~swarm_marl.algorithms.api.Policy`.
+    """One seed's trained actor as a :class:`~swarm_marl.api.Policy`.
 
     ``forward(params, x)`` is the learner's actor on feature-major inputs ``(1, features, n)``
     returning tanh outputs ``(1, 3, n)``; the action is SB3's rescaling of tanh onto the [0, 1]

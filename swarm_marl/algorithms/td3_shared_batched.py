@@ -28,9 +28,7 @@ from typing import Any, ClassVar
 import numpy as np
 import torch as th
 
-from swarm_marl.algorithms.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
-from swarm_marl.algorithms.references import training_seeds
 from swarm_marl.algorithms.registry import algorithm_spec
 from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads
 from swarm_marl.algorithms.seed_batched import (
@@ -49,7 +47,9 @@ from swarm_marl.algorithms.seed_batched import (
     stack,
 )
 from swarm_marl.algorithms.train_checks import training_env
+from swarm_marl.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.config import AESFlockConfig
+from swarm_marl.seeding import training_seeds
 from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
 
 

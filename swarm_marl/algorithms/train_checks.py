@@ -10,8 +10,8 @@ from typing import Any
 
 import numpy as np
 
-from swarm_marl.algorithms.api import EnvFactory, Setting
 from swarm_marl.algorithms.policy_io import env_options_of
+from swarm_marl.api import EnvFactory, Setting
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv

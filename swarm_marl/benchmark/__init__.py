@@ -9,7 +9,8 @@ Command line: ``swarm-marl bench quick`` (see :mod:`swarm_marl.benchmark.cli`). 
     print(result.root / "summary.md")
 
 Modules: :mod:`~swarm_marl.benchmark.suites` (suite definitions and files),
-:mod:`~swarm_marl.benchmark.protocol` (evaluation seeds, initial states, applicability),
+:mod:`~swarm_marl.benchmark.protocol` (initial states, applicability, the evaluation episodes; the seed
+rules it follows are :mod:`swarm_marl.seeding`'s),
 :mod:`~swarm_marl.benchmark.runs` (one run: plan, execute, store), :mod:`~swarm_marl.benchmark.executors`
 (local processes, Ray), :mod:`~swarm_marl.benchmark.sweep` (resume, manifest),
 :mod:`~swarm_marl.benchmark.report` and :mod:`~swarm_marl.benchmark.plots` (outputs),
@@ -17,14 +18,7 @@ Modules: :mod:`~swarm_marl.benchmark.suites` (suite definitions and files),
 :mod:`~swarm_marl.benchmark.render` (GIF / MP4), :mod:`~swarm_marl.benchmark.io` (atomic files).
 """
 
-from swarm_marl.benchmark.protocol import (
-    DERIVED_SEED_SPAN,
-    applicability,
-    check_seeds_disjoint,
-    evaluate_policy,
-    evaluation_seeds,
-    initial_states,
-)
+from swarm_marl.benchmark.protocol import applicability, evaluate_policy, initial_states
 from swarm_marl.benchmark.report import build_report, marl_eval_export, suite_of, summarise
 from swarm_marl.benchmark.runs import CURVE_COLUMNS, RAW_COLUMNS, RunSpec, execute_run, plan_runs
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
@@ -38,6 +32,7 @@ from swarm_marl.benchmark.suites import (
     suite_from_mapping,
 )
 from swarm_marl.benchmark.sweep import SweepResult, run_sweep
+from swarm_marl.seeding import DERIVED_SEED_SPAN, check_seeds_disjoint, evaluation_seeds
 
 __all__ = [
     "BUILTIN_SUITES",

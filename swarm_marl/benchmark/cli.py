@@ -155,18 +155,12 @@ def _eval(args: argparse.Namespace) -> int:
 
     from swarm_marl.algorithms import load_policy, read_policy_metadata
     from swarm_marl.benchmark.io import atomic_write_csv
-    from swarm_marl.benchmark.protocol import (
-        EVAL_EPISODES,
-        EVAL_SEED_BASE,
-        applicability,
-        check_seeds_disjoint,
-        evaluate_policy,
-        evaluation_seeds,
-    )
+    from swarm_marl.benchmark.protocol import EVAL_EPISODES, applicability, evaluate_policy
     from swarm_marl.benchmark.runs import RUN_FILE, episode_rows, read_run_file
     from swarm_marl.benchmark.stats import mean_ci
     from swarm_marl.benchmark.suites import load_suite, thaw
     from swarm_marl.rollout import EPISODE_METRICS
+    from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 
     policy_dir = Path(args.policy)
     metadata = read_policy_metadata(policy_dir)
@@ -270,7 +264,9 @@ def _render(args: argparse.Namespace) -> int:
 def build_parser() -> argparse.ArgumentParser:
     from swarm_marl import __version__
     from swarm_marl.benchmark.executors import EXECUTORS
+    from swarm_marl.benchmark.protocol import EVAL_EPISODES
     from swarm_marl.benchmark.runs import FILTER_KEYS
+    from swarm_marl.seeding import EVAL_SEED_BASE
 
     parser = argparse.ArgumentParser(
         prog="swarm-marl",
@@ -372,10 +368,10 @@ def build_parser() -> argparse.ArgumentParser:
         help="correct the recorded training env options (used for the applicability check)",
     )
     evaluate.add_argument(
-        "--episodes", type=_int_at_least(1), help="evaluation episodes per scenario (default 10, or the suite's)"
+        "--episodes", type=_int_at_least(1), help=f"evaluation episodes per scenario (default {EVAL_EPISODES}, or the suite's)"
     )
     evaluate.add_argument(
-        "--eval-seed-base", type=_int_at_least(0), help="first evaluation seed (default 1000000, or the suite's)"
+        "--eval-seed-base", type=_int_at_least(0), help=f"first evaluation seed (default {EVAL_SEED_BASE}, or the suite's)"
     )
     evaluate.add_argument("--out", help="write the per-episode rows (long CSV) here")
     evaluate.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
@@ -420,8 +416,8 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument(
         "--seed",
         type=_int_at_least(0),
-        default=1_000_000,
-        help="reset seed of the episode (default 1000000, the first evaluation seed)",
+        default=EVAL_SEED_BASE,
+        help=f"reset seed of the episode (default {EVAL_SEED_BASE}, the first evaluation seed)",
     )
     render.add_argument("--every", type=_int_at_least(1), default=5, help="draw one frame every this many steps (default 5)")
     render.add_argument("--fps", type=_int_at_least(1), default=20, help="frames per second (default 20)")

@@ -1,7 +1,7 @@
 """Seed groups: the pending runs that differ only by seed, trained in one ``train_seeds`` call.
 
 An algorithm opts in by defining ``train_seeds(env_factory, total_steps, seeds, callbacks)``
-(see :mod:`swarm_marl.algorithms.api`). The executors then hand each *group* of pending runs of
+(see :mod:`swarm_marl.api`). The executors then hand each *group* of pending runs of
 one suite entry, training condition and budget (everything of :meth:`RunSpec.describe` but the
 seed) to :func:`execute_group`, which trains the seeds together and evaluates each seed's saved
 policy as :func:`~swarm_marl.benchmark.runs.execute_run` does. Each seed still becomes its own

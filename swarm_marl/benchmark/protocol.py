@@ -3,8 +3,10 @@
 * Evaluation episode e of a scenario starts from ``reset(seed=eval_seed_base + e)``. The seeds are
   disjoint from every training seed, from the seeds an algorithm may derive from its run seed
   (``seed + i`` for its i-th parallel env, as SB3's ``VecEnv.seed`` does, for i below
-  :data:`DERIVED_SEED_SPAN`) and from the bundled algorithms' training episode seeds (>= 2**31):
-  :func:`check_seeds_disjoint` refuses a suite where they could meet.
+  ``DERIVED_SEED_SPAN``) and from the bundled algorithms' training episode seeds (>= 2**31):
+  ``check_seeds_disjoint`` refuses a suite where they could meet. These seed rules live in
+  :mod:`swarm_marl.seeding`, which the algorithms read too; :mod:`swarm_marl.benchmark` re-exports
+  ``DERIVED_SEED_SPAN``, ``evaluation_seeds`` and ``check_seeds_disjoint``.
 * Every method gets the same initial states: they are drawn once per scenario from a reference env
   (:func:`initial_states`) and passed to each episode as ``reset(options={"positions", "headings"})``,
   so two methods' episodes start from identical robots whatever their env's setting or options.
@@ -27,50 +29,16 @@ from typing import Any
 
 import numpy as np
 
-from swarm_marl.algorithms.api import Policy, Setting
+from swarm_marl.api import Policy, Setting
 from swarm_marl.config import CONFIG_DEFAULTS
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.rollout import EPISODE_METRICS, EpisodeResult, make_env, run_episode
 
-#: An algorithm may seed its parallel training envs with run_seed + i for i < this.
-DERIVED_SEED_SPAN = 10_000
-#: First evaluation seed of a suite (and of ``swarm-marl eval`` / ``render``) unless one is given.
-EVAL_SEED_BASE = 1_000_000
 #: Evaluation episodes per policy and scenario unless a suite or ``swarm-marl eval`` says otherwise.
 EVAL_EPISODES = 10
 
 #: Per-step series of an evaluation episode kept for the plots (see ``EpisodeResult.trace``).
 TRACE_KEYS = ("polarisation", "mean_force", "mean_force_unit")
-
-
-def evaluation_seeds(base: int, episodes: int) -> tuple[int, ...]:
-    """The reset seeds of the evaluation episodes: base, base + 1, ..., base + episodes - 1."""
-    return tuple(range(base, base + episodes))
-
-
-def check_seeds_disjoint(train_seeds: Sequence[int], eval_seeds: Sequence[int]) -> None:
-    """Raise ``ValueError`` if an evaluation seed could be a training env's seed.
-
-    A training run with seed s may reset its envs with seeds s .. s + DERIVED_SEED_SPAN - 1, and the
-    bundled algorithms draw their training episodes' seeds from [2**31, 2**32)
-    (``swarm_marl.algorithms.references.TRAINING_SEED_BASE``), so evaluation seeds stay below 2**31.
-    """
-    from swarm_marl.algorithms.references import TRAINING_SEED_BASE
-
-    too_high = [seed for seed in eval_seeds if seed >= TRAINING_SEED_BASE]
-    if too_high:
-        raise ValueError(
-            f"evaluation seeds {too_high[:3]} are >= 2**31, where the bundled algorithms draw their training "
-            f"episode seeds: keep eval_seed_base + eval_episodes below {TRAINING_SEED_BASE}"
-        )
-    reserved = [(seed, seed + DERIVED_SEED_SPAN) for seed in train_seeds]
-    clashes = sorted({e for e in eval_seeds for low, high in reserved if low <= e < high})
-    if clashes:
-        raise ValueError(
-            f"evaluation seeds {clashes[:5]}{'...' if len(clashes) > 5 else ''} overlap the training seeds "
-            f"{sorted(train_seeds)} (each reserves seed .. seed + {DERIVED_SEED_SPAN - 1} for its envs): "
-            f"raise eval_seed_base or change the training seeds"
-        )
 
 
 def initial_states(env_options: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, np.ndarray]]:

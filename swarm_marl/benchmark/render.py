@@ -16,7 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from swarm_marl.algorithms.api import Policy
+from swarm_marl.api import Policy
 from swarm_marl.benchmark.io import atomic_writer
 from swarm_marl.rollout import EpisodeResult, run_episode
 

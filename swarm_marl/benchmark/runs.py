@@ -5,7 +5,7 @@
 * :func:`execute_run` does the work, anywhere (this process, a worker process, a Ray task): it
   touches no results file and returns a :class:`RunOutcome` holding everything, the saved policy
   included as a tar archive. Algorithms are built with ``get_algorithm`` and driven only through
-  the protocol in :mod:`swarm_marl.algorithms.api`.
+  the protocol in :mod:`swarm_marl.api`.
 * :func:`find_trained_runs` and :func:`reused_training` let a suite reuse the trained policies of
   another results folder (``Suite.reuse_training_from``): a run whose :func:`training_key` matches
   one finished there is evaluated on the saved policy instead of training again.
@@ -42,8 +42,8 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
-from swarm_marl.algorithms.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
+from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.benchmark.io import (
     fsync_tree,
     pack_dir,
@@ -534,7 +534,7 @@ def write_missing_metadata(saved: Path, algorithm: Any, spec: RunSpec) -> None:
     """Write ``policy.json`` beside what ``Policy.save`` wrote when it wrote none: the protocol asks a
     policy for its own files only, and the harness knows the rest (the algorithm's spec, setting,
     hyperparameters and training env), so a plug-in implementing only the two protocols of
-    :mod:`swarm_marl.algorithms.api` reloads through its own ``load_policy``. A ``policy.json`` that
+    :mod:`swarm_marl.api` reloads through its own ``load_policy``. A ``policy.json`` that
     the policy wrote itself (every bundled one does) is kept as it is."""
     from swarm_marl.algorithms import algorithm_spec, save_policy_metadata
     from swarm_marl.config import AESFlockConfig

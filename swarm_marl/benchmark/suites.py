@@ -60,8 +60,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.benchmark.protocol import EVAL_EPISODES, EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
+from swarm_marl.benchmark.protocol import EVAL_EPISODES
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
+from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 
 #: A frozen mapping: sorted (key, value) pairs, values frozen recursively (lists become tuples,
 #: nested mappings :class:`FrozenMap`). Plain tuples pickle, so suites travel to worker processes.
