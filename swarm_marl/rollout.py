@@ -51,6 +51,20 @@ EPISODE_METRICS = (
 )
 
 
+def swarm_reward(robot_rewards: np.ndarray) -> np.ndarray:
+    """What a step adds to an episode's return when each robot is rewarded: the mean over the robots
+    (last axis). Every robot's reward is the team reward unless ``reward_mode="local"``. The one rule
+    of :func:`run_episode` and of the batched static-action episodes of the references."""
+    return np.mean(robot_rewards, axis=-1)
+
+
+def episode_time_to_order(polarisation_series: np.ndarray) -> np.ndarray:
+    """The ``time_to_order`` metric of (B, T) or (T,) polarisation series (index 0 the reset state):
+    control steps until psi stays >= :data:`ORDER_THRESHOLD` to the end, NaN when it never does."""
+    steps = metrics.time_to_order(np.asarray(polarisation_series), ORDER_THRESHOLD)
+    return np.where(steps >= 0, np.asarray(steps, dtype=np.float64), np.nan)
+
+
 def make_env(setting: str, env_options: Mapping[str, Any]) -> AESFlockCentralisedEnv | AESFlockEnv:
     """A fresh env of the setting ("centralised" or "decentralised") with these options."""
     if setting == "centralised":
@@ -103,7 +117,7 @@ def run_episode(
             actions = policy.act(np.stack([observations[agent] for agent in agents]))
             observations, rewards, terminations, truncations, agent_infos = parallel.step(dict(zip(agents, actions)))
             info = agent_infos[agents[0]]
-            reward = float(np.mean([rewards[agent] for agent in agents]))
+            reward = float(swarm_reward(np.asarray([rewards[agent] for agent in agents])))
             terminated, truncated = terminations[agents[0]], truncations[agents[0]]
         steps += 1
         total_return += float(reward)
@@ -116,7 +130,6 @@ def run_episode(
         done = terminated or truncated
     positions = np.asarray(env.positions)[None]
     _, largest = metrics.connected_components(positions, env.config.cutoff)
-    to_order = int(metrics.time_to_order(np.asarray(polarisation), ORDER_THRESHOLD))
     result = {
         "return": total_return,
         "length": float(steps),
@@ -125,7 +138,7 @@ def run_episode(
         "final_mean_force": force[-1],
         "final_mean_force_unit": force_unit[-1],
         "mean_abs_strain": float(info["mean_abs_strain"]),
-        "time_to_order": float(to_order) if to_order >= 0 else float("nan"),
+        "time_to_order": float(episode_time_to_order(np.asarray(polarisation))),
         "radius_of_gyration": float(info["radius_of_gyration"]),
         "largest_component_fraction": float(largest[0]),
         "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),

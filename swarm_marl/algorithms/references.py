@@ -46,7 +46,7 @@ from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.rollout import ORDER_THRESHOLD, run_episode
+from swarm_marl.rollout import episode_time_to_order, run_episode, swarm_reward
 from swarm_marl.seeding import training_seeds
 
 #: The file a reference policy writes beside ``policy.json``.
@@ -445,28 +445,26 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
     lengths = np.zeros(pairs, dtype=np.int64)
     final_polarisation = np.zeros(pairs)
     diverged = np.zeros(pairs, dtype=bool)
-    # The last step whose psi is below the order threshold (0: the reset state, -1: none), as
-    # metrics.time_to_order reads the series of the reset state and every step.
-    last_below = np.where(swarms.summary()[:, 0] < ORDER_THRESHOLD, 0, -1)
+    # Each pair's polarisation series from the reset state on; a finished pair repeats its last
+    # value, which leaves its time to order unchanged (the last sample below the threshold stays).
+    series = [swarms.summary()[:, 0].copy()]
     active = np.ones(pairs, dtype=bool)
     while active.any():
         outcome = swarms.step(actions, active, want_local_reward=local)
         results = outcome.results
-        # run_episode's return: the team reward, or the mean of the robots' local rewards
         if local:
             assert outcome.local_reward is not None  # asked for
-            reward = outcome.local_reward.mean(axis=1)
+            reward = swarm_reward(outcome.local_reward)
         else:
             reward = results["reward_total"]
         returns[active] += reward[active]
         force_sum[active] += results["mean_force"][active]
         lengths[active] += 1
         final_polarisation[active] = results["polarisation"][active]
-        below = active & (results["polarisation"] < ORDER_THRESHOLD)
-        last_below[below] = lengths[below]
+        series.append(np.where(active, results["polarisation"], series[-1]))
         diverged |= results["diverged"]
         active &= ~(results["terminated"] | results["truncated"])
-    time_to_order = np.where(last_below == lengths, np.nan, last_below + 1.0)
+    time_to_order = episode_time_to_order(np.stack(series, axis=1))
     return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged, time_to_order
 
 
