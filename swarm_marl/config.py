@@ -25,6 +25,7 @@ from swarm_marl.tasks.v0 import RewardPreset  # noqa: F401 - re-exported: the v0
 Lattice = Literal["square", "hex"]
 Integrator = Literal["semi_implicit", "explicit"]
 RewardMode = Literal["team", "local"]
+FailureMode = Literal["vanish", "freeze"]
 
 
 #: Task v0's presets ("ddpg", "trpo"); every task's are in ``swarm_marl.tasks.TASKS[name].presets``.
@@ -104,6 +105,13 @@ class AESFlockConfig:
     """Centralised observation: 3 (x, y, theta; the paper) or 4 (x, y, cos theta, sin theta)."""
     divergence_factor: float = 1000.0
     """The episode ends as diverged when the radius of gyration exceeds this times the lattice's."""
+    failure_fraction: float = 0.0
+    """Robot failures: round(fraction x N) robots, drawn at each reset from the env's generator, fail
+    at ``failure_step`` (in [0, 1); 0: none). A reset option ``failures`` replaces the draw."""
+    failure_step: int = 300
+    """The step (>= 1) at which the drawn robots fail (after ``max_cycles``: never)."""
+    failure_mode: FailureMode = "vanish"
+    """"vanish" (the robot leaves the physics, its bonds cut) or "freeze" (stays bonded, never moves)."""
 
     def __post_init__(self) -> None:
         def fail(name: str, accepted: str) -> None:
@@ -127,6 +135,11 @@ class AESFlockConfig:
         integer_at_least("n_robots", 2)
         integer_at_least("substeps", 1)
         integer_at_least("max_cycles", 1)
+        integer_at_least("failure_step", 1)
+        fraction = self.failure_fraction
+        if (isinstance(fraction, bool) or not isinstance(fraction, (int, float)) or not math.isfinite(fraction)
+                or not 0.0 <= fraction < 1.0):
+            fail("failure_fraction", "a number in [0, 1)")
         for name in ("spacing", "cutoff", "v0", "dt", "divergence_factor"):
             finite_positive(name)
         for name in ("position_noise", "sensing_noise", "heading_noise"):
@@ -147,6 +160,7 @@ class AESFlockConfig:
             "integrator": ("semi_implicit", "explicit"),
             "reward_mode": ("team", "local"),
             "image_channels": (3, 4),
+            "failure_mode": ("vanish", "freeze"),
         }
         for name, accepted in choices.items():
             if getattr(self, name) not in accepted:
@@ -215,6 +229,11 @@ class AESFlockConfig:
     def substep_length(self) -> float:
         """h = dt / substeps."""
         return self.dt / self.substeps
+
+    @property
+    def n_failing(self) -> int:
+        """Robots drawn to fail at each reset: round(failure_fraction x N) (Python's round)."""
+        return round(self.failure_fraction * self.n_robots)
 
     @property
     def side(self) -> int:

@@ -121,6 +121,8 @@ INFO_TYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
 def test_info_table_lists_every_live_info_key_with_its_type_and_reset_value(setting: str, task: str) -> None:
     table = {key: row for key, row in info_table(aes_flock.__doc__).items() if row[1] in ("all", task)}
     assert table and all(row[0] in INFO_TYPES for row in table.values())
+    if setting == "centralised":
+        del table["active"]  # per agent: the per-robot env only
     env = make_env(setting, {"n_robots": 16, "task": task})
     if setting == "centralised":
         assert "aes_flock_v0" in centralised.__doc__.split("### Info")[1].split("###")[0]

@@ -309,7 +309,7 @@ def test_rejected_reset_of_the_centralised_and_vector_envs_changes_nothing(optio
 
 def test_reset_options_must_be_a_dict_of_known_keys():
     env = aes_flock_v0.parallel_env(n_robots=4)
-    with pytest.raises(ValueError, match=r"unknown reset option 'position'.*\['positions', 'headings'\]"):
+    with pytest.raises(ValueError, match=r"unknown reset option 'position'.*\['positions', 'headings', 'failures'\]"):
         env.reset(seed=0, options={"position": np.zeros((4, 2))})
     with pytest.raises(ValueError, match=r"reset options must be a dict or None, got list"):
         env.reset(seed=0, options=[np.zeros((4, 2))])

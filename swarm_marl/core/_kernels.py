@@ -201,64 +201,95 @@ def _polarisation_of(headings, b):
 
 
 @njit(**_JIT)
-def _polarisation_of_unit(unit_headings, b):
-    """:func:`_polarisation_of` from cached (cos, sin) of the headings (B, N, 2): bitwise the same value."""
+def _polarisation_of_unit(unit_headings, b, mask):
+    """:func:`_polarisation_of` from cached (cos, sin) of the headings (B, N, 2): bitwise the same value.
+
+    ``mask``: None (every robot), or (B, N) bool: the mean runs over the robots with ``mask[b, i]``
+    (0 when there are none). So do the other metrics' masks.
+    """
     n = unit_headings.shape[1]
     sx = 0.0
     sy = 0.0
+    count = 0
     for i in range(n):
+        if mask is not None and not mask[b, i]:  # (None: compiled away, the unmasked loop is unchanged)
+            continue
         sx += unit_headings[b, i, 0]
         sy += unit_headings[b, i, 1]
-    return math.hypot(sx / n, sy / n)
+        count += 1
+    if count == 0:
+        return 0.0
+    return math.hypot(sx / count, sy / count)
 
 
 @njit(**_JIT)
 def _mean_force_of(forces, stiffness, b):
     """(1/N) sum_i |k_i f_i|, with stiffness (B, 1) or (B, N)."""
-    return _mean_forces_of(forces, stiffness, b)[0]
+    return _mean_forces_of(forces, stiffness, b, None)[0]
 
 
 @njit(**_JIT)
-def _mean_forces_of(forces, stiffness, b):
+def _mean_forces_of(forces, stiffness, b, mask):
     """((1/N) sum_i |k_i f_i|, (1/N) sum_i |f_i|): F at the gains and at unit stiffness, one |f_i| per robot."""
     n = forces.shape[1]
     total = 0.0
     unit_total = 0.0
+    count = 0
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            continue
         k = stiffness[b, i if stiffness.shape[1] > 1 else 0]
         magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1])
         total += abs(k) * magnitude
         unit_total += magnitude  # = |1| * |f_i| exactly
-    return total / n, unit_total / n
+        count += 1
+    if count == 0:
+        return 0.0, 0.0
+    return total / count, unit_total / count
 
 
 @njit(**_JIT)
-def _mean_abs_strain_of(positions, bonds, rest_lengths, b):
+def _mean_abs_strain_of(positions, bonds, rest_lengths, b, mask):
+    """Mean over bonds of |strain|; with ``mask``, over the bonds whose two ends are in it."""
     total = 0.0
+    count = 0
     for e in range(bonds.shape[0]):
         i = bonds[e, 0]
         j = bonds[e, 1]
+        if mask is not None and not (mask[b, i] and mask[b, j]):
+            continue
         distance = math.hypot(positions[b, i, 0] - positions[b, j, 0], positions[b, i, 1] - positions[b, j, 1])
         total += abs(distance - rest_lengths[e]) / rest_lengths[e]
-    return total / bonds.shape[0]
+        count += 1
+    if count == 0:
+        return 0.0
+    return total / count
 
 
 @njit(**_JIT)
-def _radius_of_gyration_of(positions, b):
+def _radius_of_gyration_of(positions, b, mask):
     n = positions.shape[1]
     cx = 0.0
     cy = 0.0
+    count = 0
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            continue
         cx += positions[b, i, 0]
         cy += positions[b, i, 1]
-    cx /= n
-    cy /= n
+        count += 1
+    if count == 0:
+        return 0.0
+    cx /= count
+    cy /= count
     total = 0.0
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            continue
         dx = positions[b, i, 0] - cx
         dy = positions[b, i, 1] - cy
         total += dx * dx + dy * dy
-    return math.sqrt(total / n)
+    return math.sqrt(total / count)
 
 
 @njit(**_JIT)
@@ -281,7 +312,7 @@ def mean_force_magnitude(forces, stiffness):
 def mean_abs_strain(positions, bonds, rest_lengths):
     out = np.empty(positions.shape[0])
     for b in range(positions.shape[0]):
-        out[b] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
+        out[b] = _mean_abs_strain_of(positions, bonds, rest_lengths, b, None)
     return out
 
 
@@ -289,20 +320,20 @@ def mean_abs_strain(positions, bonds, rest_lengths):
 def radius_of_gyration(positions):
     out = np.empty(positions.shape[0])
     for b in range(positions.shape[0]):
-        out[b] = _radius_of_gyration_of(positions, b)
+        out[b] = _radius_of_gyration_of(positions, b, None)
     return out
 
 
 @njit(**_JIT)
-def _divergence_of(positions, headings, b, radius_limit):
+def _divergence_of(positions, headings, b, radius_limit, mask):
     """(diverged, finite) for swarm b: diverged when a coordinate or heading is not finite, or when
-    the radius of gyration exceeds ``radius_limit``."""
+    the radius of gyration (of the robots in ``mask``, None: all) exceeds ``radius_limit``."""
     finite = True
     for i in range(positions.shape[1]):
         if not (math.isfinite(positions[b, i, 0]) and math.isfinite(positions[b, i, 1]) and math.isfinite(headings[b, i])):
             finite = False
             break
-    return not (finite and _radius_of_gyration_of(positions, b) <= radius_limit), finite
+    return not (finite and _radius_of_gyration_of(positions, b, mask) <= radius_limit), finite
 
 
 @njit(**_JIT)
@@ -310,7 +341,7 @@ def diverged(positions, headings, radius_limit):
     """(B,) bool: any non-finite coordinate or heading, or a radius of gyration above the limit."""
     out = np.empty(positions.shape[0], dtype=np.bool_)
     for b in range(positions.shape[0]):
-        out[b] = _divergence_of(positions, headings, b, radius_limit)[0]
+        out[b] = _divergence_of(positions, headings, b, radius_limit, None)[0]
     return out
 
 
@@ -340,10 +371,10 @@ def _summary_into(out, b, positions, headings, unit_forces, stiffness, bonds, re
     if unit_headings is None:
         out[b, 0] = _polarisation_of(headings, b)
     else:
-        out[b, 0] = _polarisation_of_unit(unit_headings, b)
-    out[b, 1], out[b, 2] = _mean_forces_of(unit_forces, stiffness, b)
-    out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b)
-    out[b, 4] = _radius_of_gyration_of(positions, b)
+        out[b, 0] = _polarisation_of_unit(unit_headings, b, None)
+    out[b, 1], out[b, 2] = _mean_forces_of(unit_forces, stiffness, b, None)
+    out[b, 3] = _mean_abs_strain_of(positions, bonds, rest_lengths, b, None)
+    out[b, 4] = _radius_of_gyration_of(positions, b, None)
     for c in range(5):
         out[b, c] = _finite_metric(out[b, c])
 
@@ -391,16 +422,31 @@ def bounded_rewards(values):
 
 # ------------------------------------------------------------------------------- observations
 @njit(**_JIT)
-def _zscore_into(values, out, channel, b, n, epsilon, bound):
+def _zscore_into(values, out, channel, b, n, epsilon, bound, mask):
+    """z-scores of ``values`` (N,) into ``out[b, channel]``; with ``mask`` (B, N), mean and deviation
+    over the robots in it and 0 in the others' cells."""
     mean = 0.0
+    count = 0
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            continue
         mean += values[i]
-    mean /= n
+        count += 1
+    if count == 0:
+        for i in range(n):
+            out[b, channel, i] = 0.0
+        return
+    mean /= count
     variance = 0.0
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            continue
         variance += (values[i] - mean) ** 2
-    scale = 1.0 / (math.sqrt(variance / n) + epsilon)
+    scale = 1.0 / (math.sqrt(variance / count) + epsilon)
     for i in range(n):
+        if mask is not None and not mask[b, i]:
+            out[b, channel, i] = 0.0
+            continue
         z = (values[i] - mean) * scale
         if not math.isfinite(z):
             z = 0.0
@@ -408,32 +454,41 @@ def _zscore_into(values, out, channel, b, n, epsilon, bound):
 
 
 @njit(**_JIT)
-def centralised_image(positions, headings, channels, n_cells, epsilon, bound):
-    """(B, C, n_cells) float32; robot i fills flat cell i. See observations.centralised_image."""
+def centralised_image(positions, headings, channels, n_cells, epsilon, bound, mask):
+    """(B, C, n_cells) float32; robot i fills flat cell i. See observations.centralised_image.
+
+    ``mask``: None, or (B, N) bool, the robots imaged (see :func:`_image_into`)."""
     batch, n = headings.shape
     out = np.zeros((batch, channels, n_cells), dtype=np.float32)
     values = np.empty(n)
     for b in range(batch):
-        _image_into(out, b, positions, headings, epsilon, bound, values)
+        _image_into(out, b, positions, headings, epsilon, bound, values, mask)
     return out
 
 
 @njit(**_JIT)
-def _image_into(out, b, positions, headings, epsilon, bound, values):
-    """Swarm b's image into ``out`` (B, C, n_cells), zeros beyond N; ``values`` is (N,) scratch."""
+def _image_into(out, b, positions, headings, epsilon, bound, values, mask):
+    """Swarm b's image into ``out`` (B, C, n_cells), zeros beyond N; ``values`` is (N,) scratch.
+
+    ``mask``: None, or (B, N) bool: the robots imaged (z-scored over them); the others' cells are 0.
+    """
     n = headings.shape[1]
     for c in range(2):
         for i in range(n):
             values[i] = positions[b, i, c]
-        _zscore_into(values, out, c, b, n, epsilon, bound)
+        _zscore_into(values, out, c, b, n, epsilon, bound, mask)
     if out.shape[1] == 3:
         for i in range(n):
             values[i] = _wrap(headings[b, i])
-        _zscore_into(values, out, 2, b, n, epsilon, bound)
+        _zscore_into(values, out, 2, b, n, epsilon, bound, mask)
     else:
         for i in range(n):
-            out[b, 2, i] = math.cos(headings[b, i])
-            out[b, 3, i] = math.sin(headings[b, i])
+            if mask is not None and not mask[b, i]:
+                out[b, 2, i] = 0.0
+                out[b, 3, i] = 0.0
+            else:
+                out[b, 2, i] = math.cos(headings[b, i])
+                out[b, 3, i] = math.sin(headings[b, i])
 
 
 @njit(**_JIT)
@@ -445,19 +500,27 @@ def _clip_finite(value, low, high):
 
 @njit(**_JIT)
 def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out):
-    """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call."""
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
+    """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call.
+
+    ``present`` (None or (B, N) bool): the robots in the bond graph; a slot whose neighbour is not
+    present is padding. ``observed`` (None or (B, N) bool): a robot outside it observes all zeros.
+    """
+    if observed is not None and not observed[b, i]:
+        for f in range(out.shape[2]):
+            out[b, i, f] = 0.0
+        return
     cos = unit_headings[b, i, 0]
     sin = unit_headings[b, i, 1]
     xi = positions[b, i, 0]
     yi = positions[b, i, 1]
     for s in range(neighbours.shape[1]):
         base = 6 * s
-        if not slot_mask[i, s]:
+        j = neighbours[i, s]
+        if not slot_mask[i, s] or (present is not None and not present[b, j]):
             for f in range(6):
                 out[b, i, base + f] = 0.0
             continue
-        j = neighbours[i, s]
         dx = positions[b, j, 0] - xi
         dy = positions[b, j, 1] - yi
         cos_j = unit_headings[b, j, 0]
@@ -493,18 +556,20 @@ def unit_headings(headings):
 
 @njit(**_JIT)
 def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
     """All robots' observations given the (B, N, 2) cos/sin of the headings (e.g. the batched driver's cache)."""
     n = positions.shape[1]
     for index in range(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, present,
+                       observed)
 
 
 @njit(parallel=True, **_JIT)
 def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                     noise_scale, position_bound, strain_low, strain_high, force_bound, out):
+                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
     n = positions.shape[1]
     for index in prange(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out)
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, present,
+                       observed)

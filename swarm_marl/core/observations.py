@@ -74,12 +74,17 @@ def local_observations_with_noise(
     noise_scale: float,
     noise_angles: np.ndarray | None,
     unit_headings: np.ndarray | None = None,
+    present: np.ndarray | None = None,
+    observed: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`local_observations` with its random draw given: ``noise_angles`` (B, N) or None when off.
 
     For callers that draw each swarm's noise from its own generator (the batched episode engine).
     ``unit_headings`` (B, N, 2), optional: cos and sin of ``headings`` when the caller keeps them
     (the batched driver's cache; bitwise the same values), so they are not computed again.
+    Failed robots (see ``docs/tasks.md``): ``present`` (B, N) bool, the robots in the bond graph
+    (a slot whose neighbour is absent is padding); ``observed`` (B, N) bool, the robots that
+    observe (the others' rows are zero). None: every robot.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
@@ -91,7 +96,7 @@ def local_observations_with_noise(
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
     kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
            lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
-           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out)
+           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out, present, observed)
     return out
 
 
@@ -113,5 +118,6 @@ def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Latt
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
-    flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n))
+    flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n),
+                                      None)
     return flat.reshape(batch, channels, lattice.side, lattice.side)

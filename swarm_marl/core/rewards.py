@@ -39,11 +39,17 @@ def robot_force_magnitude(unit_forces: np.ndarray, stiffness: np.ndarray) -> np.
     return np.abs(stiffness) * np.hypot(unit_forces[..., 0], unit_forces[..., 1])
 
 
-def local_alignment(headings: np.ndarray, lattice: Lattice) -> np.ndarray:
-    """(B, N): |mean of exp(i theta)| over each robot and its bonded neighbours."""
+def local_alignment(headings: np.ndarray, lattice: Lattice, counted: np.ndarray | None = None) -> np.ndarray:
+    """(B, N): |mean of exp(i theta)| over each robot and its bonded neighbours.
+
+    ``counted`` (B, N) bool, optional: only the neighbours in it are counted (failed robots are
+    left out of psi_i); None: all.
+    """
     cos, sin = np.cos(headings), np.sin(headings)
     mask = lattice.slot_mask
-    count = 1.0 + mask.sum(axis=1)
+    if counted is not None:
+        mask = mask & counted[:, lattice.neighbours]
+    count = 1.0 + mask.sum(axis=-1)
     mean_cos = (cos + (cos[:, lattice.neighbours] * mask).sum(axis=2)) / count
     mean_sin = (sin + (sin[:, lattice.neighbours] * mask).sum(axis=2)) / count
     return np.hypot(mean_cos, mean_sin)

@@ -45,7 +45,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
@@ -57,11 +57,22 @@ from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.lattice import Lattice, build_lattice
 from swarm_marl.core.observations import ZSCORE_EPSILON, image_bound, sensing_noise_scale
-from swarm_marl.envs._validation import NUMERIC_KINDS, check_memory, checked_option, not_finite_error, numeric_array
+from swarm_marl.envs._validation import (
+    NUMERIC_KINDS,
+    check_memory,
+    checked_failures,
+    checked_option,
+    not_finite_error,
+    numeric_array,
+)
 from swarm_marl.tasks import Task
 
 RNG_MODES = ("per_swarm", "shared")
 SeedLike = int | Sequence[int | None] | None
+
+#: The failure step of a robot that does not fail.
+NEVER = np.iinfo(np.int64).max
+_NEVER = NEVER  # (a global the kernels read as a constant)
 
 NOT_RESET = "Cannot call step() before calling reset()"
 ENDED = "The episode has ended (terminated or truncated); call reset() before step()"
@@ -82,7 +93,7 @@ def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
 # ------------------------------------------------------------------------------ compiled rules
 @njit(**_kernels._JIT)
 def _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                  robot_mean_action, backup):
+                  robot_mean_action, backup, moving):
     """Check and clip actions (B, G, 3) into gains; save the active swarms' state for keep-last-finite.
 
     Returns the flat index of the first non-finite action component (nothing is then meaningful,
@@ -92,6 +103,8 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
     (B, G); and ``backup`` (B, N, 7) = (x, y, theta, cos theta, sin theta, f_x, f_y) of the active
     swarms. Sums run from 0.0 in index order, as numpy's sums over these axes do, so the means are
     bitwise those of ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
+    ``moving``: None, or (B, N) bool with per-robot gains: a failed robot's action is ignored (not
+    checked, clipped, counted or averaged; its gains are 0); the means run over the others.
     """
     batch, count = actions.shape[0], actions.shape[1]
     sums = np.empty(3)
@@ -99,7 +112,14 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
     for b in range(batch):
         clipped = 0
         sums[:] = 0.0
+        taking_part = count
         for g in range(count):
+            if moving is not None and not moving[b, g]:  # (None: compiled away)
+                taking_part -= 1
+                robot_mean_action[b, g] = 0.0
+                for c in range(3):
+                    gains[b, g, c] = 0.0
+                continue
             robot_sum = 0.0
             for c in range(3):
                 value = actions[b, g, c]
@@ -119,7 +139,7 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
             robot_mean_action[b, g] = robot_sum / 3.0
         if count > 1:
             for c in range(3):
-                means[c] = sums[c] / count
+                means[c] = sums[c] / taking_part if taking_part > 0 else 0.0
         row = results[b]
         row["n_clipped_actions"] = clipped
         row["mean_action_k"] = means[0]
@@ -144,7 +164,7 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
 
 @njit(**_kernels._JIT)
 def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound):
+                 rest_lengths, radius_limit, results, images, bound, moving, present):
     """The engine's rules after the driver has stepped the active swarms.
 
     Per active swarm: divergence (``_kernels._divergence_of``) into the results' ``diverged``; a
@@ -154,13 +174,17 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
     but meaningless to callers. The task's rewards and episode flags follow (``Task.finish_step``).
     ``images``: None, or a zeroed (B, C, side**2) float32 array that receives every swarm's core
     image (``_kernels.centralised_image``, clipped to +-``bound``), for tasks that observe it.
+    Failed robots (None: there are none): ``moving`` (B, N) bool, the robots that took part in the
+    step (psi and the image are over them); ``present`` (B, N) bool, the robots in the bond graph
+    (F, strain, R_g and divergence are over them: with vanishing, the moving robots; with freezing,
+    all).
     """
     batch, n = headings.shape
     values = np.empty(n)
     for b in range(batch):
         diverged = False
         if active[b]:
-            diverged, finite = _kernels._divergence_of(positions, headings, b, radius_limit)
+            diverged, finite = _kernels._divergence_of(positions, headings, b, radius_limit, present)
             if not finite:
                 for i in range(n):
                     positions[b, i, 0] = backup[b, i, 0]
@@ -175,16 +199,18 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
                 stiffness[b, g] = gains[b, g, 0]
         row = results[b]
         row["diverged"] = diverged
+        row["too_few_active"] = False  # (with failed robots, _after_failures follows)
         # A metric that overflowed (a state near the float limit) is reported as METRIC_BOUND, as in
         # the core's summary, so infos and the rewards built from these fields stay finite.
-        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b))
-        force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b)
+        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b, moving))
+        force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b, present)
         row["mean_force"] = _kernels._finite_metric(force)
         row["mean_force_unit"] = _kernels._finite_metric(force_unit)
-        row["mean_abs_strain"] = _kernels._finite_metric(_kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b))
-        row["radius_of_gyration"] = _kernels._finite_metric(_kernels._radius_of_gyration_of(positions, b))
+        row["mean_abs_strain"] = _kernels._finite_metric(
+            _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b, present))
+        row["radius_of_gyration"] = _kernels._finite_metric(_kernels._radius_of_gyration_of(positions, b, present))
         if images is not None:
-            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values)
+            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values, moving)
 
 
 @njit(**_kernels._JIT)
@@ -197,14 +223,96 @@ def _advance_serial(actions, bounds, active, positions, headings, unit_headings,
     (one swarm of 100 robots: a few microseconds each). Returns the bad action index or -1.
     """
     bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                        robot_mean_action, backup)
+                        robot_mean_action, backup, None)
     if bad >= 0:
         return bad
     numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
-                                     params, substeps, offsets, weight, rest)
+                                     params, substeps, offsets, weight, rest, None)
     _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound)
+                 rest_lengths, radius_limit, results, images, bound, None, None)
     return -1
+
+
+@njit(**_kernels._JIT)
+def _advance_serial_failing(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
+                            robot_mean_action, backup, params, substeps, offsets, rest, stiffness, steps, bonds,
+                            rest_lengths, radius_limit, images, bound, failure_steps, masks, events, weights, base,
+                            vanish, action_mask):
+    """:func:`_advance_serial` for swarms with failed robots (a separate kernel: the failure-free one
+    keeps its arguments and cost); the failure state is :meth:`BatchedSwarms._set_failure_views`'s.
+    ``action_mask``: the ``alive`` mask with per-robot gains (failed robots' actions are ignored), else None."""
+    moving = masks[0]
+    present = masks[1]
+    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
+                        robot_mean_action, backup, action_mask)
+    if bad >= 0:
+        return bad
+    _apply_failures(active, masks, events, weights, base, offsets, rest, vanish, positions, unit_forces, backup)
+    numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
+                                     params, substeps, offsets, weights, rest, moving)
+    _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
+                 rest_lengths, radius_limit, results, images, bound, moving, present)
+    _after_failures(results, active, failure_steps, steps, masks, events)
+    return -1
+
+
+# The failure state of B swarms (BatchedSwarms._set_failure_views), kept event-driven so that a
+# step without a failure due costs O(1) per swarm: masks (3, B, N) bool and events (4, B) int64.
+MOVING, PRESENT, ALIVE = 0, 1, 2
+"""masks rows: robots that take part in the coming (or the last) step; robots in the bond graph
+(vanish: the moving ones; freeze: all); robots not failed (failure step > step count)."""
+NEXT, PENDING, COUNT, NEWLY = 0, 1, 2, 3
+"""events rows: the next step in which robots fail; 1 when ``alive`` changed since the last step's
+physics; the number of robots alive; the number that failed in the last step."""
+
+
+@njit(**_kernels._JIT)
+def _apply_failures(active, masks, events, weights, base, offsets, rest, vanish, positions, unit_forces, backup):
+    """Before a step's physics: the robots that failed in the previous step leave it.
+
+    They stop moving (``moving`` := ``alive``); with ``vanish`` their bonds are cut in ``weights[b]``
+    (``present`` = ``moving``) and swarm b's forces recomputed, so no one feels them; frozen robots
+    stay bonded (``present`` stays all True: F, strain and R_g keep them).
+    """
+    n = masks.shape[2]
+    for b in range(masks.shape[1]):
+        if not active[b] or events[PENDING, b] == 0:
+            continue
+        events[PENDING, b] = 0
+        for i in range(n):
+            masks[MOVING, b, i] = masks[ALIVE, b, i]
+        if vanish:
+            for i in range(n):
+                masks[PRESENT, b, i] = masks[MOVING, b, i]
+            numba_batched.cut_bonds_into(b, base, offsets, masks[PRESENT], weights)
+            numba_batched.refresh_forces(b, positions, unit_forces, offsets, weights[b], rest)
+            for i in range(n):  # the last finite state, as the robots are now bonded
+                backup[b, i, 5] = unit_forces[b, i, 0]
+                backup[b, i, 6] = unit_forces[b, i, 1]
+
+
+@njit(**_kernels._JIT)
+def _after_failures(results, active, failure_steps, steps, masks, events):
+    """After a step: the robots whose failure step it was are no longer ``alive``; ``too_few_active``
+    when fewer than 2 robots are left alive (the task's episode rule then terminates)."""
+    n = failure_steps.shape[1]
+    for b in range(failure_steps.shape[0]):
+        events[NEWLY, b] = 0
+        if active[b] and steps[b] == events[NEXT, b]:
+            count = 0
+            upcoming = _NEVER
+            for i in range(n):
+                step = failure_steps[b, i]
+                if step == steps[b]:
+                    masks[ALIVE, b, i] = False
+                    events[NEWLY, b] += 1
+                elif step > steps[b]:
+                    count += 1
+                    upcoming = min(upcoming, step)
+            events[COUNT, b] = count
+            events[NEXT, b] = upcoming
+            events[PENDING, b] = 1
+        results[b]["too_few_active"] = active[b] and events[COUNT, b] < 2
 
 
 class StepOutcome(NamedTuple):
@@ -294,6 +402,17 @@ class BatchedSwarms:
         self._fused = self._noise_free and numba_batched.uses_serial_driver(b, n, self.stencil, parallel_threshold)
         self.rngs: list[np.random.Generator] = [seeding.np_random(None)[0] for _ in range(b)]
         self.shared_rng: np.random.Generator = seeding.np_random(None)[0]
+        # Robot failures (docs/tasks.md): each robot's failure step (NEVER: none). While no swarm's
+        # episode has a failure within max_cycles, every kernel runs its failure-free specialisation.
+        self.failure_steps = np.full((b, n), NEVER, dtype=np.int64)
+        self._vanish = config.failure_mode == "vanish"
+        self._failing = False
+        self._masks = np.ones((3, b, n), dtype=bool)  # moving, present, alive (see MOVING ...)
+        self._moving, self._present, self._alive = self._masks
+        self._events = np.zeros((4, b), dtype=np.int64)  # next failure step, pending, alive count, newly failed
+        # Vanishing cuts bonds per swarm; freezing keeps the shared weights (a writable copy: one kernel types both).
+        self._weights = np.repeat(self.stencil.weights, b if self._vanish else 1, axis=0)
+        self._set_failure_views()
 
     # ------------------------------------------------------------------------------ reset
     def seed(self, seed: SeedLike) -> None:
@@ -311,17 +430,22 @@ class BatchedSwarms:
         seeds: Sequence[int | None] | None = None,
         positions: np.ndarray | None = None,
         headings: np.ndarray | None = None,
+        failures: Any = None,
     ) -> np.ndarray:
         """Start new episodes in the swarms of ``mask`` (default all); returns their indices.
 
         ``seeds`` (one per swarm, None keeps that swarm's generator) re-seed before drawing.
         ``positions`` (N, 2) or (B, N, 2) and ``headings`` (N,) or (B, N) set exact states, as the
-        single envs' reset options do (the random start is still drawn first, as there); they are
-        validated before anything is drawn or changed.
+        single envs' reset options do (the random start is still drawn first, as there);
+        ``failures``, one mapping robot -> step per swarm (a sequence of B, None entries drawing as
+        usual), replaces the failure draw; all are validated before anything is drawn or changed.
+        With ``failure_fraction`` > 0, each swarm without a given schedule then draws
+        round(fraction x N) distinct robots (``Generator.choice``), after the initial state.
         """
         physics, lattice, n = self.config.physics, self.lattice, self.config.n_robots
         exact_positions = checked_option(positions, "positions", (n, 2), self.num_swarms)
         exact_headings = checked_option(headings, "headings", (n,), self.num_swarms)
+        exact_failures = checked_failures(failures, n, self.num_swarms)
         index = np.arange(self.num_swarms) if mask is None else np.flatnonzero(mask)
         if seeds is not None:
             if self.rng_mode == "shared":
@@ -344,6 +468,7 @@ class BatchedSwarms:
             new_positions = exact_positions[index]
         if exact_headings is not None:
             new_headings = exact_headings[index]
+        schedules = self._failure_schedules(index, exact_failures)  # the last draw of a reset
         state = dynamics.make_state(new_positions, new_headings, lattice)
         self.positions[index] = state.positions
         self.headings[index] = state.headings
@@ -356,8 +481,55 @@ class BatchedSwarms:
         self.has_state[index] = True
         self.ended[index] = False
         self._unready = int(np.count_nonzero(~self.has_state | self.ended))
+        self.failure_steps[index] = schedules
+        self._masks[:, index] = True
+        self._events[:, index] = 0
+        self._events[NEXT, index] = schedules.min(axis=1)
+        self._events[COUNT, index] = n
+        if self._vanish:
+            self._weights[index] = self.stencil.weight
+        self._failing = bool((self.failure_steps <= self.config.max_cycles).any())
+        self._set_failure_views()
         self.task.reset_memory(self, index)
         return index
+
+    def _failure_schedules(self, index: np.ndarray, exact: list[np.ndarray | None] | None) -> np.ndarray:
+        """(len(index), N) failure steps of the swarms being reset: given, drawn, or none (NEVER)."""
+        config, n = self.config, self.config.n_robots
+        schedules = np.full((len(index), n), NEVER, dtype=np.int64)
+        count = config.n_failing
+        for row, b in enumerate(index):
+            given = None if exact is None else exact[b]
+            if given is not None:
+                schedules[row] = given
+            elif count > 0:
+                rng = self.shared_rng if self.rng_mode == "shared" else self.rngs[b]
+                schedules[row, rng.choice(n, size=count, replace=False)] = config.failure_step
+        return schedules
+
+    # ------------------------------------------------------------------------ failures
+    @property
+    def alive(self) -> np.ndarray:
+        """(B, N) bool, a read-only view (it changes as the swarms step): robots not failed (failure
+        step after the current step count)."""
+        view = self._alive.view()
+        view.setflags(write=False)
+        return view
+
+    @property
+    def newly_failed(self) -> np.ndarray:
+        """(B,) int64 view: robots that failed in the last step (0 without failures)."""
+        return self._events[NEWLY]
+
+    def _set_failure_views(self) -> None:
+        """``moving_mask``, ``present_mask`` and the kernels' failure state: None while no failure is due."""
+        failing = self._failing
+        #: (B, N) bool, the robots that took part in the last step (or since the reset); None: no failures.
+        self.moving_mask = self._moving if failing else None
+        #: (B, N) bool, the robots in the bond graph (``vanish``: the moving ones); None: all of them.
+        self.present_mask = self._present if failing and self._vanish else None
+        self._failures = ((self.failure_steps, self._masks, self._events, self._weights, self.stencil.weight,
+                           self._vanish, self._alive if self.per_robot_gains else None) if failing else None)
 
     # ------------------------------------------------------------------------------- step
     def check_can_step(self, active: np.ndarray | None = None) -> None:
@@ -399,32 +571,55 @@ class BatchedSwarms:
         gains, lattice = self._gains, self.lattice
         results = np.empty(self.num_swarms, dtype=self.results_dtype) if out is None else out
         kernel_images = np.zeros(self._image_shape, dtype=np.float32) if want_images and self._image_in_step else None
-        if self._fused:
+        failures = self._failures
+        if self._fused and failures is None:
             bad = _advance_serial(
                 actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
                 self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
-                self.params, config.substeps, self.stencil.offsets, self.stencil.weight, self.stencil.rest,
+                self.params, config.substeps, self.stencil.offsets, self.stencil.weights, self.stencil.rest,
                 self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths, self._divergence_radius,
                 kernel_images, self._image_bound,
             )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
-        else:
-            bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
-                                self.headings, self.unit_headings, self.unit_forces, gains, results,
-                                self.robot_mean_action, self._backup)
+        elif self._fused:
+            bad = _advance_serial_failing(
+                actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
+                self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
+                self.params, config.substeps, self.stencil.offsets, self.stencil.rest, self.stiffness, self.steps,
+                lattice.bonds, lattice.rest_lengths, self._divergence_radius, kernel_images, self._image_bound,
+                *failures,
+            )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
+        else:
+            moving = present = None
+            action_mask = self._alive if failures is not None and self.per_robot_gains else None
+            bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
+                                self.headings, self.unit_headings, self.unit_forces, gains, results,
+                                self.robot_mean_action, self._backup, action_mask)
+            if bad >= 0:
+                raise self._non_finite_action(actions, bad)
+            if failures is not None:
+                _apply_failures(active, self._masks, self._events, self._weights, self.stencil.weight,
+                                self.stencil.offsets, self.stencil.rest, self._vanish, self.positions,
+                                self.unit_forces, self._backup)
+                moving, present = self._moving, self._present
             angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
             numba_batched.step_in_place(
                 self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
                 self.params, config.substeps, lattice, self.stencil, active, self.parallel_threshold,
+                moving, None if failures is None or not self._vanish else self._weights,
             )
             _finish_step(active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup,
                          gains, self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths,
-                         self._divergence_radius, results, kernel_images, self._image_bound)
+                         self._divergence_radius, results, kernel_images, self._image_bound, moving, present)
+            if failures is not None:
+                _after_failures(results, active, self.failure_steps, self.steps, self._masks, self._events)
         self._unready += self.task.finish_step(results, active, self)
         local = self.task.local_rewards(self, active) if want_local_reward else None
+        if local is not None and failures is not None:
+            local[~self._moving] = 0.0  # failed robots are left out of the reward
         images = None
         if kernel_images is not None:
             images = kernel_images.reshape(self._image_shape[0], self._image_shape[1], lattice.side, lattice.side)
@@ -498,8 +693,8 @@ class BatchedSwarms:
         """A step's infos as (B,) arrays keyed by ``task.info_keys()`` (views of ``results``)."""
         columns = {name: results[name] for name in self.task.float_fields()}
         columns["step"] = self.steps.copy()
-        columns["n_clipped_actions"] = results["n_clipped_actions"]
-        columns["diverged"] = results["diverged"]
+        for name in ("n_clipped_actions", "diverged", "too_few_active"):
+            columns[name] = results[name]
         return columns
 
     def reset_info_columns(self) -> dict[str, np.ndarray]:
@@ -514,6 +709,7 @@ class BatchedSwarms:
         columns["step"] = self.steps.copy()
         columns["n_clipped_actions"] = np.zeros(batch, dtype=np.int64)
         columns["diverged"] = np.zeros(batch, dtype=np.bool_)
+        columns["too_few_active"] = np.zeros(batch, dtype=np.bool_)
         return columns
 
 

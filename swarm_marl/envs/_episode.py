@@ -19,12 +19,12 @@ from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs._validation import checked_option, reset_options
+from swarm_marl.envs._validation import checked_failures, checked_option, reset_options
 
 _SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
 
 #: The keys ``reset(options=...)`` of the single envs accepts.
-RESET_OPTION_KEYS = ("positions", "headings")
+RESET_OPTION_KEYS = ("positions", "headings", "failures")
 
 
 class StepOutcome(NamedTuple):
@@ -69,7 +69,8 @@ class SwarmEpisode:
         results, dtype = self._results, self._results.dtype
         assert [dtype.fields[key][1] for key in self._float_keys] == [8 * i for i in range(len(self._float_keys))]
         self._floats = results.view(np.uint8)[: 8 * len(self._float_keys)].view(np.float64)
-        self._flags = tuple(results[name] for name in ("n_clipped_actions", "diverged", "terminated", "truncated"))
+        self._flags = tuple(results[name] for name in ("n_clipped_actions", "diverged", "too_few_active", "terminated",
+                                                       "truncated"))
 
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
@@ -102,8 +103,9 @@ class SwarmEpisode:
         return dynamics.SwarmState(engine.positions, engine.headings, engine.unit_forces)
 
     # ----------------------------------------------------------------------------------- reset
-    def exact_state(self, options: Any) -> dict[str, np.ndarray | None]:
-        """The validated reset options: "positions" (N, 2) and "headings" (N,) as (1, ...) arrays.
+    def exact_state(self, options: Any) -> dict[str, Any]:
+        """The validated reset options: "positions" (N, 2) and "headings" (N,) as (1, ...) arrays,
+        "failures" (a mapping robot -> step, validated) as a list of one mapping.
 
         Raises ``ValueError`` (``TypeError`` for non-numeric values) for options that are not a
         Mapping or None, unknown keys, wrong shapes, non-finite values and positions beyond
@@ -111,16 +113,20 @@ class SwarmEpisode:
         """
         options = reset_options(options, RESET_OPTION_KEYS)
         n = self.config.n_robots
-        return {
+        exact: dict[str, Any] = {
             name: checked_option(options.get(name), name, shape, 1, per_swarm=False)
             for name, shape in (("positions", (n, 2)), ("headings", (n,)))
         }
+        failures = options.get("failures")
+        checked_failures(failures, n, 1, per_swarm=False)
+        exact["failures"] = None if failures is None else [failures]  # (the engine's form: one per swarm)
+        return exact
 
-    def reset(self, rng: np.random.Generator, exact: Mapping[str, np.ndarray | None]) -> dict[str, Any]:
+    def reset(self, rng: np.random.Generator, exact: Mapping[str, Any]) -> dict[str, Any]:
         """Start a new episode from :meth:`exact_state`'s options (None: the random start)."""
         engine = self.engine
         engine.rngs[0] = rng
-        engine.reset(positions=exact.get("positions"), headings=exact.get("headings"))
+        engine.reset(positions=exact.get("positions"), headings=exact.get("headings"), failures=exact.get("failures"))
         info: dict[str, Any] = dict(self._reset_template)
         info.update(zip(_SUMMARY_COLUMNS, engine.summary()[0]))
         return info
@@ -137,10 +143,11 @@ class SwarmEpisode:
         engine.rngs[0] = rng
         outcome = engine.step(actions, None, want_local_reward, want_image, out=self._results)
         info: dict[str, Any] = dict(zip(self._float_keys, self._floats))
-        clipped, diverged, terminated, truncated = self._flags
+        clipped, diverged, too_few, terminated, truncated = self._flags
         info["step"] = engine.steps[0]
         info["n_clipped_actions"] = clipped[0]
         info["diverged"] = diverged[0]
+        info["too_few_active"] = too_few[0]
         local, images = outcome.local_reward, outcome.images
         return StepOutcome(info["reward_total"], None if local is None else local[0], bool(terminated[0]),
                            bool(truncated[0]), info, None if images is None else images[0])
@@ -177,6 +184,21 @@ class SwarmEpisode:
         forces.setflags(write=False)
         return forces
 
+    @property
+    def alive(self) -> np.ndarray:
+        self._require_state()
+        return readonly(self.engine.alive[0].copy())
+
+    @property
+    def newly_failed(self) -> int:
+        """Robots that failed in the last step."""
+        return int(self.engine.newly_failed[0])
+
+    @property
+    def failing(self) -> bool:
+        """Whether this episode has a failure within ``max_cycles`` (else every robot stays active)."""
+        return self.engine._failing
+
     def _require_state(self) -> None:
         if not self.engine.has_state[0]:
             raise ResetNeeded("The environment has no state before reset()")
@@ -211,6 +233,11 @@ class SwarmViewsMixin:
     def lattice(self) -> Lattice:
         """The fixed lattice and bond graph."""
         return self._episode.lattice
+
+    @property
+    def alive(self) -> np.ndarray:
+        """(N,) read-only bool: robots that have not failed (vanished or frozen) in this episode."""
+        return self._episode.alive
 
     def render(self) -> np.ndarray | None:
         """An (H, W, 3) uint8 frame in "rgb_array" mode; draws to a window in "human" mode."""

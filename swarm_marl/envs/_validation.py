@@ -110,6 +110,42 @@ def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, pe
     return array
 
 
+def checked_failures(value: Any, n_robots: int, batch: int, per_swarm: bool = True) -> list[np.ndarray | None] | None:
+    """The reset option ``failures`` as one (N,) int64 array of failure steps per swarm (None: draw).
+
+    A single env takes one mapping robot index -> step; a vector env (``per_swarm``) a sequence of
+    B of them (an entry None draws as usual). Robots are ints in [0, N), steps ints >= 1; robots
+    not named never fail (the failure step is ``np.iinfo(np.int64).max``). ``ValueError`` naming
+    the robot otherwise (also for a value that is not a mapping, or a sequence of them).
+    """
+    if value is None:
+        return None
+    if per_swarm:
+        if isinstance(value, (Mapping, str, bytes)) or not hasattr(value, "__len__"):
+            raise ValueError(
+                f"options['failures'] must be a sequence of {batch} mappings robot -> step (one per swarm, "
+                f"None to draw), got {type(value).__name__}")
+        if len(value) != batch:
+            raise ValueError(f"options['failures'] must hold one mapping per swarm ({batch}), got {len(value)}")
+        return [None if entry is None else _failure_steps(entry, n_robots, f"options['failures'][{b}]")
+                for b, entry in enumerate(value)]
+    return [_failure_steps(value, n_robots, "options['failures']")]
+
+
+def _failure_steps(mapping: Any, n_robots: int, owner: str) -> np.ndarray:
+    if not isinstance(mapping, Mapping):
+        raise ValueError(  # noqa: TRY004 - as above
+            f"{owner} must be a mapping robot index -> failure step, got {type(mapping).__name__}")
+    steps = np.full(n_robots, np.iinfo(np.int64).max, dtype=np.int64)
+    for robot, step in mapping.items():
+        if isinstance(robot, (bool, np.bool_)) or not isinstance(robot, (int, np.integer)) or not 0 <= robot < n_robots:
+            raise ValueError(f"{owner}: robot {robot!r} is invalid: expected an integer index in [0, {n_robots})")
+        if isinstance(step, (bool, np.bool_)) or not isinstance(step, (int, np.integer)) or step < 1:
+            raise ValueError(f"{owner}: robot {int(robot)} has failure step {step!r}: expected an integer >= 1")
+        steps[int(robot)] = min(int(step), np.iinfo(np.int64).max)
+    return steps
+
+
 # -------------------------------------------------------------------------------------- memory
 #: Bytes per robot and swarm, per bond slot and fixed (engine arrays, lattice, observations),
 #: and per agent of the per-robot envs (names, spaces, observation and info dicts). Fitted to the

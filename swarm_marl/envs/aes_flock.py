@@ -89,8 +89,9 @@ either: a metric that overflowed reports 1e300, a reward term the reward's bound
 Robots on the nominal lattice (square: ((i % side) l0, (i // side) l0)) plus Gaussian jitter of
 standard deviation ``position_noise`` per coordinate; headings uniform on (-pi, pi]. Bonds are all
 pairs nearer than ``cutoff`` on the nominal lattice and are kept for the episode.
-``reset(options={"positions": (N, 2), "headings": (N,)})`` starts from that exact state; these are
-the only reset options (others, or options that are not a dict, raise ``ValueError``; PettingZoo's
+``reset(options={"positions": (N, 2), "headings": (N,)})`` starts from that exact state, and
+``options["failures"]`` sets the failure schedule (see Robot failures); these are the only reset
+options (others, or options that are not a dict, raise ``ValueError``; PettingZoo's
 ``api_test`` probe key ``"options"`` is ignored), and positions must be finite with |x|, |y| <= 1e12.
 
 ### Episode end
@@ -99,11 +100,31 @@ Truncation after ``max_cycles`` steps (all agents together, and ``agents`` is em
 step). Termination with ``info["diverged"] = True`` when the state is not finite (the last finite
 state is kept) or the radius of gyration exceeds ``divergence_factor`` times the lattice's.
 
+### Robot failures
+
+Off by default. ``failure_fraction`` > 0: at each reset round(fraction x N) robots, drawn from the
+env's generator after the initial state, fail at step ``failure_step``;
+``reset(options={"failures": {5: 3, 17: 3}})`` gives the exact schedule (robot index -> step >= 1)
+instead. A robot scheduled for step t takes part in step t normally (physics, metrics, rewards,
+its neighbours' observations); in step t's return its ``info["active"]`` is False (its last
+observation and reward are given); before step t + 1 it is removed. ``failure_mode="vanish"``: it
+leaves the physics, its bonds are cut (no force on or from it), its neighbours' slots for it become
+padding and it is left out of every metric and reward. ``"freeze"``: it stays bonded but never moves
+or turns; it is left out of psi (and psi_i) and kept in F, strain and R_g. Means divide by the
+robots they include. ``env.unwrapped.alive`` is the (N,) read-only mask of robots not failed.
+
+``failed_agents="remove"`` (default, PettingZoo's agent death): the robot's ``terminations`` entry is
+True in step t's return and its agent leaves ``agents`` (an action for it is then an unknown-agent
+error). ``failed_agents="mask"`` (a fixed group, for TorchRL, BenchMARL, SB3): every agent stays, a
+failed one gets a zero observation, reward 0 and ``info["active"] = False``, its actions are
+ignored, and its terminations and truncations stay False until the episode ends for everyone.
+Fewer than 2 active robots after a step's failures terminate the episode (``too_few_active``).
+
 ### Info
 
 Every agent's info is one flat dict of numpy scalars (float64, int64, bool), the same for all
-agents, with the same keys after ``reset()`` and after every step (``reset()`` gives the values in
-the last column). The reward keys are the team reward's terms, also in ``reward_mode="local"``.
+agents but ``active``, with the same keys after ``reset()`` and after every step (``reset()`` gives
+the values in the last column). The reward keys are the team reward's terms, also in ``reward_mode="local"``.
 Keys marked v0 exist on task v0 only.
 
 | Key                 | Type    | Task | Meaning                                                        | At reset |
@@ -127,10 +148,13 @@ Keys marked v0 exist on task v0 only.
 | step                | int64   | all  | control steps taken in this episode                            | 0        |
 | n_clipped_actions   | int64   | all  | action components clipped into [0, 1] in the step              | 0        |
 | diverged            | bool    | all  | the step ended the episode by divergence (termination)         | False    |
+| too_few_active      | bool    | all  | fewer than 2 robots active after the step's failures (termination) | False |
+| active              | bool    | all  | per agent: this robot has not failed (per-robot env only)      | True     |
 
 ### Arguments
 
-``aes_flock_v0.parallel_env(render_mode=None, **options)``; every option is a field of
+``aes_flock_v0.parallel_env(render_mode=None, failed_agents="remove", **options)``;
+``failed_agents`` is "remove" or "mask" (see Robot failures); every other option is a field of
 :class:`swarm_marl.config.AESFlockConfig` (unknown names raise ``UnknownOptionError``, a
 ``ValueError`` and ``TypeError``; a swarm whose estimated memory exceeds the available memory, or
 ``SWARM_MARL_MAX_BYTES``, raises ``InsufficientMemoryError`` before anything is allocated):
@@ -158,6 +182,9 @@ Keys marked v0 exist on task v0 only.
 | reward_mode       | "team"           | "team" or "local"                                         |
 | image_channels    | 3                | channels of ``state()``: 3 or 4                           |
 | divergence_factor | 1000.0           | divergence threshold on the radius of gyration            |
+| failure_fraction  | 0.0              | robots that fail, round(fraction x N), in [0, 1)          |
+| failure_step      | 300              | the step at which they fail (>= 1; after max_cycles: never) |
+| failure_mode      | "vanish"         | "vanish" (leaves the physics) or "freeze" (stays bonded, inert) |
 
 ### Version History
 
@@ -171,6 +198,10 @@ Keys marked v0 exist on task v0 only.
   ``mean_action_*`` were added.
 * v1 (``aes_flock_v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi`` and the one
   preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
+* v0 and v1, robot failures (no version bump: off by default, and with them off every dynamics,
+  space, reward and random stream is unchanged): ``failure_fraction``, ``failure_step``,
+  ``failure_mode``, the reset option ``failures``, ``failed_agents``, and the info keys
+  ``too_few_active`` and ``active``.
 """
 
 from __future__ import annotations
@@ -190,6 +221,9 @@ from swarm_marl.envs._validation import NUMERIC_KINDS, action_row, check_memory
 
 _BOOL = np.dtype(bool)
 
+#: ``failed_agents``: "remove" (PettingZoo's agent death) or "mask" (a fixed group of agents).
+FAILED_AGENTS = ("remove", "mask")
+
 AgentID = str
 
 
@@ -203,9 +237,12 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         "is_parallelizable": True,
     }
 
-    def __init__(self, render_mode: str | None = None, **options: Any) -> None:
+    def __init__(self, render_mode: str | None = None, failed_agents: str = "remove", **options: Any) -> None:
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
+        if failed_agents not in FAILED_AGENTS:
+            raise ValueError(f"failed_agents={failed_agents!r} is invalid: expected one of {FAILED_AGENTS}")
+        self.failed_agents = failed_agents
         self.config = AESFlockConfig.from_kwargs(**options)
         self.metadata = {**type(self).metadata, "name": f"aes_flock_{self.config.task}"}
         check_memory(self.config, 1, per_robot_agents=True)  # before the per-agent lists below
@@ -244,6 +281,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if seed is not None:
             self._np_random, self._np_random_seed = seeding.np_random(seed)
         common = self._episode.reset(self._np_random, exact)
+        common["active"] = np.True_
         self.agents = list(self.possible_agents)
         return self._observations(), {agent: dict(common) for agent in self.agents}
 
@@ -255,9 +293,12 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         dict[AgentID, dict[str, Any]],
     ]:
         self._episode.check_can_step()
+        episode = self._episode
+        if episode.failing:
+            return self._step_with_failures(actions)
         stacked = self._stack_actions(actions)
         local = self.config.reward_mode == "local"
-        outcome = self._episode.step(stacked[None], self._np_random, want_local_reward=local)
+        outcome = episode.step(stacked[None], self._np_random, want_local_reward=local)
         agents = self.agents
         observations = self._observations()
         if local:
@@ -266,21 +307,82 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
             rewards = dict.fromkeys(agents, float(outcome.reward))
         terminations = dict.fromkeys(agents, outcome.terminated)
         truncations = dict.fromkeys(agents, outcome.truncated)
-        infos = {agent: outcome.info.copy() for agent in agents}
+        info = outcome.info
+        info["active"] = np.True_
+        infos = {agent: info.copy() for agent in agents}
         if outcome.terminated or outcome.truncated:
             self.agents = []
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
 
+    def _step_with_failures(self, actions: Mapping[AgentID, Any]) -> tuple[
+        dict[AgentID, np.ndarray],
+        dict[AgentID, float],
+        dict[AgentID, bool],
+        dict[AgentID, bool],
+        dict[AgentID, dict[str, Any]],
+    ]:
+        """A step of an episode with failures (see the module docstring's Robot failures).
+
+        ``agents`` are the robots alive before the step with ``failed_agents="remove"``, every robot
+        with "mask"; the engine ignores the actions of robots failed before the step.
+        """
+        episode, names = self._episode, self.possible_agents
+        agents = self.agents
+        remove = self.failed_agents == "remove"
+        before = episode.alive.copy()
+        if remove and len(agents) < len(names):
+            full = np.zeros((self.config.n_robots, 3))
+            full[before] = self._stack_actions(actions)  # agents are the alive robots, in index order
+        else:
+            full = self._stack_actions(actions)
+        local = self.config.reward_mode == "local"
+        outcome = episode.step(full[None], self._np_random, want_local_reward=local)
+        alive = episode.alive
+        newly = np.flatnonzero(before & ~alive).tolist() if episode.newly_failed else []  # failed in this step
+        observed = episode.observations(self._np_random)  # rows of robots failed before the step are zero
+        if len(agents) == len(names):
+            observations = dict(zip(names, observed))
+        else:
+            observations = dict(zip(agents, observed[before]))
+        if local:
+            rewards = dict(zip(agents, outcome.local_reward[before if remove else slice(None)].tolist()))
+        else:
+            rewards = dict.fromkeys(agents, float(outcome.reward))
+            if not remove:
+                for i in np.flatnonzero(~before).tolist():
+                    rewards[names[i]] = 0.0
+        terminations = dict.fromkeys(agents, outcome.terminated)
+        truncations = dict.fromkeys(agents, outcome.truncated)
+        info = outcome.info
+        info["active"] = np.True_
+        infos = {agent: info.copy() for agent in agents}
+        if remove:
+            # PettingZoo's agent death: True in the failure step's return, then gone from agents.
+            for i in newly:
+                infos[names[i]]["active"] = np.False_
+                terminations[names[i]] = True
+        else:
+            for i in np.flatnonzero(~alive).tolist():
+                infos[names[i]]["active"] = np.False_
+        if outcome.terminated or outcome.truncated:
+            self.agents = []
+        elif remove and newly:
+            self.agents = [names[i] for i in np.flatnonzero(alive).tolist()]
+        if self.render_mode == "human":
+            self.render()
+        return observations, rewards, terminations, truncations, infos
+
     def _stack_actions(self, actions: Mapping[AgentID, Any]) -> np.ndarray:
-        """(N, 3) float64 actions in agent order; ValueError on wrong keys, shapes or non-finite values
-        (the engine finds those), TypeError on non-numeric ones (bool, complex, strings, objects)."""
+        """(len(agents), 3) float64 actions in agent order; ValueError on wrong keys, shapes or non-finite
+        values (the engine finds those), TypeError on non-numeric ones (bool, complex, strings, objects)."""
         if not isinstance(actions, Mapping):
             raise ValueError(f"actions must be a dict from agent name to a (3,) array, got {type(actions).__name__}")
-        if len(actions) != len(self.agents) or actions.keys() != self._agent_index.keys():
+        live = self._agent_index if len(self.agents) == len(self.possible_agents) else dict.fromkeys(self.agents)
+        if len(actions) != len(self.agents) or actions.keys() != live.keys():
             missing = [agent for agent in self.agents if agent not in actions]
-            unknown = [key for key in actions if key not in self._agent_index]
+            unknown = [key for key in actions if key not in live]
             raise ValueError(f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}")
         rows = [actions[agent] for agent in self.agents]
         try:

@@ -54,8 +54,9 @@ either: a metric that overflowed reports 1e300, a reward term the reward's bound
 ### Starting state
 
 As ``aes_flock_v0``: lattice plus jitter, uniform headings; ``reset(options={"positions": (N, 2),
-"headings": (N,)})`` sets the exact state. These are the only reset options (others, or options
-that are not a dict, raise ``ValueError``), and positions must be finite with |x|, |y| <= 1e12.
+"headings": (N,)})`` sets the exact state, ``options["failures"]`` the failure schedule (see
+Robot failures). These are the only reset options (others, or options that are not a dict, raise
+``ValueError``), and positions must be finite with |x|, |y| <= 1e12.
 
 ### Episode end
 
@@ -65,9 +66,16 @@ gyration.
 
 ### Info
 
-Exactly the keys, types and reset values of the per-robot env's Info table (``aes_flock_v0``): one
-flat dict of numpy scalars, the same keys after ``reset()`` and after every step; equal to any
-agent's info of the per-robot env on the same swarm.
+Exactly the keys, types and reset values of the per-robot env's Info table (``aes_flock_v0``) but
+the per-agent ``active``: one flat dict of numpy scalars, the same keys after ``reset()`` and after
+every step; equal to any agent's info of the per-robot env on the same swarm, less ``active``.
+
+### Robot failures
+
+As ``aes_flock_v0`` (``failure_fraction``, ``failure_step``, ``failure_mode``, the reset option
+``failures``; ``alive``). The image keeps its shape: from the step after a robot's failure its cells
+are 0 and the z-scores are over the active robots only. The swarm's action applies to the active
+robots (``alive`` says which). When fewer than 2 remain after a step's failures, that step terminates the episode with ``info["too_few_active"] = True`` (False at reset and otherwise).
 
 ### Arguments
 
@@ -87,6 +95,9 @@ The same keyword options as ``aes_flock_v0`` (every field of
   ``mean_action_*`` were added.
 * v1 (``swarm_marl/AESFlock-v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi``
   and the one preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
+* v0 and v1, robot failures (no version bump: off by default, and with them off every dynamics,
+  space, reward and random stream is unchanged): the failure options, the reset option
+  ``failures``, and the info key ``too_few_active``.
 """
 
 from __future__ import annotations

@@ -52,11 +52,14 @@ ENGINE_FLOAT_FIELDS: tuple[str, ...] = (
     "mean_action_k", "mean_action_beta", "mean_action_alpha",
     "mean_gain_k", "mean_gain_beta", "mean_gain_alpha",
 )
-#: The step fields every task's results end with: the number of clipped action components (engine),
-#: ``diverged`` (engine: a non-finite or spread-apart swarm), ``terminated`` and ``truncated`` (task).
+#: The step fields every task's results end with: the number of clipped action components,
+#: ``diverged`` (a non-finite or spread-apart swarm) and ``too_few_active`` (fewer than 2 robots
+#: left active after the step's failures, ``docs/tasks.md``: the engine terminates the episode),
+#: all from the engine, then ``terminated`` and ``truncated`` (task, then engine).
 ENGINE_FLAG_FIELDS: tuple[tuple[str, Any], ...] = (
     ("n_clipped_actions", np.int64),
     ("diverged", np.bool_),
+    ("too_few_active", np.bool_),
     ("terminated", np.bool_),
     ("truncated", np.bool_),
 )
@@ -117,7 +120,7 @@ class Task(abc.ABC):
 
     def info_keys(self) -> tuple[str, ...]:
         """The keys of every env info, reset and step alike, in order (documented in the env manuals)."""
-        return (*self.float_fields(), "step", "n_clipped_actions", "diverged")
+        return (*self.float_fields(), "step", "n_clipped_actions", "diverged", "too_few_active")
 
     # ------------------------------------------------------------------------ rewards and episode end
     @abc.abstractmethod
@@ -150,13 +153,14 @@ class Task(abc.ABC):
     def local_observations(self, engine: BatchedSwarms, noise_angles: np.ndarray | None) -> np.ndarray:
         """(B, N, obs) float32 per-robot observations; ``noise_angles`` (B, N) drawn by the engine or None."""
         return local_observations_with_noise(engine.positions, engine.headings, engine.unit_forces, engine.lattice,
-                                             engine.noise_scale, noise_angles, engine.unit_headings)
+                                             engine.noise_scale, noise_angles, engine.unit_headings,
+                                             engine.present_mask, engine.moving_mask)
 
     def centralised_images(self, engine: BatchedSwarms) -> np.ndarray:
         """(B, C, side, side) float32 centralised images of every swarm."""
         config, lattice = engine.config, engine.lattice
         flat = _kernels.centralised_image(engine.positions, engine.headings, config.image_channels, lattice.side**2,
-                                          ZSCORE_EPSILON, image_bound(config.n_robots))
+                                          ZSCORE_EPSILON, image_bound(config.n_robots), engine.moving_mask)
         return flat.reshape(engine.num_swarms, config.image_channels, lattice.side, lattice.side)
 
     def __repr__(self) -> str:

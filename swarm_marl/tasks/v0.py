@@ -11,8 +11,8 @@ the reset state's F at k = 1); mean(a) the mean of the clipped normalised action
 Local mode: robot i gets the same formula on its own force |k_i f_i|, its previous force and the
 alignment of itself and its bonded neighbours. Every reward is bounded (``core.rewards``).
 
-Episode end: terminated when the engine finds the swarm diverged; truncated after ``max_cycles``
-steps unless diverged. Observations: the core's (:class:`swarm_marl.tasks.base.Task`'s defaults).
+Episode end: terminated when the engine finds the swarm diverged or left with fewer than 2 active
+robots (robot failures); truncated after ``max_cycles`` steps unless terminated. Observations: the core's (:class:`swarm_marl.tasks.base.Task`'s defaults).
 The full specification is in ``docs/tasks.md``.
 """
 
@@ -75,17 +75,19 @@ def _terms(force, previous_force, alignment, mean_action, w_force, w_polarisatio
 
 @njit(**_JIT)
 def end_episode(results, b, active, steps, ended, max_cycles):
-    """The episode end of swarm b: terminated = diverged; truncated after ``max_cycles`` steps unless diverged.
+    """The episode end of swarm b: terminated = diverged or too few active robots (``too_few_active``,
+    robot failures); truncated after ``max_cycles`` steps unless terminated.
 
-    Both flags are False for an inactive swarm (the engine leaves its ``diverged`` False). Marks an
-    active swarm's ended episode in ``ended``; returns 1 if it ended now, else 0.
+    Both flags are False for an inactive swarm (the engine leaves its ``diverged`` and
+    ``too_few_active`` False). Marks an active swarm's ended episode in ``ended``; returns 1 if it
+    ended now, else 0.
     """
     row = results[b]
-    diverged = row["diverged"]
-    truncated = active[b] and steps[b] >= max_cycles and not diverged
-    row["terminated"] = diverged
+    terminated = row["diverged"] or row["too_few_active"]
+    truncated = active[b] and steps[b] >= max_cycles and not terminated
+    row["terminated"] = terminated
     row["truncated"] = truncated
-    if active[b] and (diverged or truncated):
+    if active[b] and (terminated or truncated):
         ended[b] = True
         return 1
     return 0
@@ -138,7 +140,7 @@ class TaskV0(Task):
 
     def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
         robot_force = robot_force_magnitude(engine.unit_forces, engine.stiffness)
-        terms = reward_terms(robot_force, engine.previous_robot_force, local_alignment(engine.headings, engine.lattice),
+        terms = reward_terms(robot_force, engine.previous_robot_force, local_alignment(engine.headings, engine.lattice, engine.moving_mask),
                              engine.robot_mean_action, engine.config.reward_preset)
         engine.previous_robot_force[active] = robot_force[active]
         return bounded_reward(terms["total"])

@@ -85,7 +85,8 @@ class TaskV1(Task):
     def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
         w_force, w_polarisation = engine.reward_weights
         unit_force = np.hypot(engine.unit_forces[..., 0], engine.unit_forces[..., 1])
-        return bounded_reward(-w_force * unit_force + w_polarisation * local_alignment(engine.headings, engine.lattice))
+        return bounded_reward(-w_force * unit_force + w_polarisation * local_alignment(engine.headings, engine.lattice,
+                                                                                     engine.moving_mask))
 
 
 TASK = TaskV1()

@@ -18,7 +18,8 @@ Autoreset follows Gymnasium 1.x and is declared in ``metadata["autoreset_mode"]`
 keys are those of the single env (flat and numeric, the same at reset and at every step; see the
 single env's Info table). ``reset(options={"reset_mask": mask})`` resets
 only some swarms; ``options["positions"]`` (N, 2) or (B, N, 2) and ``options["headings"]`` set
-exact states; other keys, or options that are not a dict, raise ``ValueError`` before anything
+exact states, ``options["failures"]`` (a sequence of B mappings robot -> step, None entries drawing
+as configured) the failure schedules (see the single env's Robot failures); other keys, or options that are not a dict, raise ``ValueError`` before anything
 changes.
 """
 
@@ -81,7 +82,7 @@ class AESFlockVectorEnv(VectorEnv):
     def reset(
         self, *, seed: SeedLike = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        options = reset_options(options, ("reset_mask", "positions", "headings"))
+        options = reset_options(options, ("reset_mask", "positions", "headings", "failures"))
         mask = options.get("reset_mask")
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
@@ -89,7 +90,7 @@ class AESFlockVectorEnv(VectorEnv):
                   and mask.any()):
             raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) with a True")
         index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), options.get("positions"),
-                                  options.get("headings"))
+                                  options.get("headings"), options.get("failures"))
         self._started = True
         self._autoreset[index] = False
         infos = _merge({}, _reset_columns(self.swarms), mask)

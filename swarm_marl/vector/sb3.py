@@ -13,7 +13,13 @@
 Both follow SB3's conventions: a finished swarm is reset in the same step (SB3 has no other mode);
 its last observation is in ``infos[k]["terminal_observation"]`` and
 ``infos[k]["TimeLimit.truncated"]`` is True when the episode was cut by ``max_cycles`` rather than
-ended by divergence. ``seed(s)`` then ``reset()`` seeds swarm b with ``s + b``.
+ended by divergence. ``seed(s)`` then ``reset()`` seeds swarm b with ``s + b``; the reset options
+(``set_options``) are the single envs' ``positions``, ``headings`` and ``failures`` (one mapping
+robot -> step per swarm).
+
+Robot failures in :class:`AESFlockRobotVecEnv`: in the step in which a robot fails, its row is done
+with its ``terminal_observation``; after it, the row gets a zero observation, reward 0, done False
+and ``info["active"] = False`` until its swarm's episode ends (its actions are ignored).
 """
 
 from __future__ import annotations
@@ -38,10 +44,11 @@ class _BatchedVecEnv(VecEnv):
     render_mode = None
 
     def _reset_all(self) -> None:
-        options = reset_options(self._options[0] if self._options else None, ("positions", "headings"))
+        options = reset_options(self._options[0] if self._options else None, ("positions", "headings", "failures"))
         # Swarm b takes the seed of row b (seed(s) gives s + b, as for B single envs).
         seeds = list(self._seeds)[: self.swarms.num_swarms]
-        self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"))
+        self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"),
+                          failures=options.get("failures"))
         self._reset_seeds()
         self._reset_options()
 
@@ -137,6 +144,8 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         swarms, b_count, n = self.swarms, self.num_swarms, self.n_robots
         actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
+        failing = swarms._failing
+        before = swarms.alive.reshape(-1).copy() if failing else None
         outcome = swarms.step(actions, want_local_reward=local)
         results = outcome.results
         observations = swarms.local_observations()
@@ -146,8 +155,25 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         else:
             rewards = np.repeat(results["reward_total"].astype(np.float32), n)
         self.swarm_infos = swarms.info_columns(results)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = terminated | truncated
+        robot_done = np.repeat(done, n)
+        if failing:
+            # A robot that failed in this step ends its sub-episode; after it, a zero observation
+            # (the engine's), reward 0, done False and info["active"] False until the swarm's ends.
+            gone = ~before & ~robot_done
+            infos: list[dict[str, Any]] = [{"active": np.False_} if g else {} for g in gone.tolist()]
+            rewards[~before] = 0.0
+            if swarms.newly_failed.any():
+                newly = np.flatnonzero(before & ~swarms.alive.reshape(-1) & ~robot_done)
+                flat = observations.reshape(-1, observations.shape[-1])
+                for k in newly.tolist():
+                    infos[k]["terminal_observation"] = flat[k].copy()
+                    infos[k]["TimeLimit.truncated"] = False
+                    infos[k]["active"] = np.False_
+                flat[newly] = 0.0
+                robot_done[newly] = True
+        else:
+            infos = [{} for _ in range(self.num_envs)]
         if done.any():
             index = np.flatnonzero(done)
             cut = truncated & ~terminated
@@ -158,7 +184,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             swarms.reset(done)
             fresh = swarms.local_observations(index)
             observations[index] = fresh[index]
-        return self._flat(observations), rewards, np.repeat(done, n), infos
+        return self._flat(observations), rewards, robot_done, infos
 
     @staticmethod
     def _flat(observations: np.ndarray) -> np.ndarray:

@@ -63,6 +63,9 @@ class BondStencil:
         self.rest[cls, lower] = lattice.slot_rest_lengths[lower, slot]
         for array in (self.offsets, self.weight, self.rest):
             array.setflags(write=False)
+        #: (1, Q, N): the weights as the drivers take them, one set shared by every swarm (a batch of
+        #: swarms that lost robots passes (B, Q, N), its own per swarm: :func:`cut_bonds_into`).
+        self.weights = self.weight[None]
 
 
 # ------------------------------------------------------------------------------------ forces
@@ -135,11 +138,22 @@ def _load_xy(positions, b, lo, hi, x, y):
         y[i] = positions[b, i, 1]
 
 
+@njit(**_JIT)
+def _swarm_weight(weight, b):
+    """Swarm b's bond weights (Q, N) from (1, Q, N) shared or (B, Q, N) per-swarm weights."""
+    if weight.shape[0] == 1:
+        return weight[0]
+    return weight[np.int64(b)]
+
+
 # --------------------------------------------------------------------------------- integrate
 @njit(**_JIT)
 def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                     heading_eps, params):
+                     heading_eps, params, moving):
+    """Integrate robots lo .. hi - 1 of swarm b; ``moving`` (None: all, or (B, N) bool) skips failed robots."""
     for i in range(lo, hi):
+        if moving is not None and not moving[b, i]:  # (None: compiled away)
+            continue
         theta, cos, sin = _kernels._advance_robot(b, i, sub, unit_headings[b, i, 0], unit_headings[b, i, 1],
                                                   positions, headings, unit_forces, gains, sensing_angles,
                                                   heading_eps, params)
@@ -155,7 +169,7 @@ def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_fo
 # ------------------------------------------------------------------------------------ drivers
 @njit(**_JIT)
 def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps, params,
-                substeps, offsets, weight, rest):
+                substeps, offsets, weight, rest, moving):
     n = positions.shape[1]
     x = np.empty(n)
     y = np.empty(n)
@@ -165,7 +179,7 @@ def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensi
     ty = np.empty((offsets.shape[0], n))
     for sub in range(substeps):
         _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                         heading_eps, params)
+                         heading_eps, params, moving)
         _load_xy(positions, b, 0, n, x, y)
         _bond_phase(0, n, offsets, weight, rest, x, y, tx, ty)
         _accumulate_phase(b, 0, n, unit_forces, offsets, tx, ty, fx, fy)
@@ -173,26 +187,30 @@ def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensi
 
 @njit(**_JIT)
 def step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                       params, substeps, offsets, weight, rest):
-    """Advance in place every swarm b with active[b]; unit_headings (B, N, 2) is the cos/sin cache."""
+                       params, substeps, offsets, weight, rest, moving):
+    """Advance in place every swarm b with active[b]; unit_headings (B, N, 2) is the cos/sin cache.
+
+    ``weight`` (1, Q, N) shared or (B, Q, N) per swarm (bonds cut by failures); ``moving`` None or
+    (B, N) bool, the robots that integrate (failed robots neither move nor turn).
+    """
     for b in range(positions.shape[0]):
         if active[b]:
             _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, weight, rest)
+                        params, substeps, offsets, _swarm_weight(weight, b), rest, moving)
 
 
 @njit(parallel=True, **_JIT)
 def step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                         params, substeps, offsets, weight, rest):
+                         params, substeps, offsets, weight, rest, moving):
     for b in prange(positions.shape[0]):
         if active[b]:
             _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, weight, rest)
+                        params, substeps, offsets, _swarm_weight(weight, b), rest, moving)
 
 
 @njit(parallel=True, **_JIT)
 def step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, weight, rest, chunk):
+                        params, substeps, offsets, weight, rest, chunk, moving):
     """Large swarms: threads split each phase over chunks of robots (the phases are the barriers)."""
     batch, n = headings.shape
     chunks = (n + chunk - 1) // chunk
@@ -209,13 +227,14 @@ def step_split_parallel(active, positions, headings, unit_headings, unit_forces,
                 lo = (item % chunks) * chunk
                 hi = min(n, lo + chunk)
                 _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains,
-                                 sensing_angles, heading_eps, params)
+                                 sensing_angles, heading_eps, params, moving)
                 _load_xy(positions, b, lo, hi, x[b], y[b])
         for item in prange(batch * chunks):
             b = item // chunks
             if active[b]:
                 lo = (item % chunks) * chunk
-                _bond_phase(lo, min(n, lo + chunk), offsets, weight, rest, x[b], y[b], tx[b], ty[b])
+                _bond_phase(lo, min(n, lo + chunk), offsets, _swarm_weight(weight, b), rest, x[b], y[b],
+                            tx[b], ty[b])
         for item in prange(batch * chunks):
             b = item // chunks
             if active[b]:
@@ -240,7 +259,7 @@ def step_slots_serial(active, positions, headings, unit_headings, unit_forces, g
         for b in range(positions.shape[0]):
             if active[b]:
                 _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains,
-                                 sensing_angles, heading_eps, params)
+                                 sensing_angles, heading_eps, params, None)
         _slot_forces_into(active, positions, neighbours, slot_rest, slot_stiffness, unit_forces)
 
 
@@ -252,6 +271,32 @@ def unit_headings_into(headings, active, out):
             for i in range(headings.shape[1]):
                 out[b, i, 0] = math.cos(headings[b, i])
                 out[b, i, 1] = math.sin(headings[b, i])
+
+
+@njit(**_JIT)
+def cut_bonds_into(b, base, offsets, present, out):
+    """out[b] = ``base`` (Q, N) with every bond (i, i + o) that has an end outside ``present[b]`` cut (0)."""
+    n = base.shape[1]
+    for q in range(offsets.shape[0]):
+        o = offsets[q]
+        for i in range(n):
+            keep = i + o < n and present[b, i] and present[b, i + o]
+            out[b, q, i] = base[q, i] if keep else 0.0
+
+
+@njit(**_JIT)
+def refresh_forces(b, positions, unit_forces, offsets, weight, rest):
+    """unit_forces[b] from positions[b] with the bond weights ``weight`` (Q, N) (after bonds were cut)."""
+    n = positions.shape[1]
+    x = np.empty(n)
+    y = np.empty(n)
+    fx = np.empty(n)
+    fy = np.empty(n)
+    tx = np.empty((offsets.shape[0], n))
+    ty = np.empty((offsets.shape[0], n))
+    _load_xy(positions, b, 0, n, x, y)
+    _bond_phase(0, n, offsets, weight, rest, x, y, tx, ty)
+    _accumulate_phase(b, 0, n, unit_forces, offsets, tx, ty, fx, fy)
 
 
 def uses_serial_driver(batch: int, n: int, stencil: BondStencil, parallel_threshold: int | None = None) -> bool:
@@ -277,24 +322,31 @@ def step_in_place(
     stencil: BondStencil,
     active: np.ndarray,
     parallel_threshold: int | None = None,
+    moving: np.ndarray | None = None,
+    weights: np.ndarray | None = None,
 ) -> None:
     """One control step of the swarms with ``active[b]``, in place; same arguments as the core's drivers.
 
     ``gains`` (B, 1, 3) or (B, N, 3) float64 C-contiguous; noise arrays (substeps, B, N) or None;
     ``params`` as built by :func:`swarm_marl.core.dynamics.step_params`. Threads are used when
-    B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``).
+    B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``). Failed robots:
+    ``moving`` (B, N) bool, the robots that integrate; ``weights`` (B, Q, N), each swarm's bond
+    weights with the bonds of vanished robots cut (:func:`cut_bonds_into`); None: every robot and bond.
     """
     batch, n = headings.shape
+    weight = stencil.weights if weights is None else weights
     if not stencil.usable:
+        if moving is not None or weights is not None:
+            raise ValueError("failed robots need a lattice with a bond stencil (every built-in lattice has one)")
         step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
                           heading_eps, params, substeps, lattice.neighbours, lattice.slot_rest_lengths,
                           lattice.slot_stiffness)
     elif uses_serial_driver(batch, n, stencil, parallel_threshold):
         step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                           heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest)
+                           heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, moving)
     elif n >= SPLIT_SWARM_FROM and batch < 4:
         step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                            heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest, CHUNK)
+                            heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, CHUNK, moving)
     else:
         step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                             heading_eps, params, substeps, stencil.offsets, stencil.weight, stencil.rest)
+                             heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, moving)
