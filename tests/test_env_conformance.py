@@ -55,6 +55,13 @@ def test_pettingzoo_state_test(task, options):
 
 
 @pytest.mark.parametrize("task", TASKS)
+@pytest.mark.parametrize("state_format", ["flat", "hwc"])
+def test_pettingzoo_state_test_in_every_state_format(task, state_format):
+    options = {"n_robots": 20, "lattice": "hex", "image_channels": 4, "state_format": state_format}
+    state_test(MODULES[task].env(**options), MODULES[task].parallel_env(**options))
+
+
+@pytest.mark.parametrize("task", TASKS)
 def test_pettingzoo_max_cycles_test(task):
     max_cycles_test(MODULES[task])
 

@@ -145,6 +145,7 @@ def run_sweep(
     only: Mapping[str, Sequence[str]] | None = None,
     seeds: Sequence[int] | None = None,
     max_runs: int | None = None,
+    group_seeds: bool = True,
     quiet: bool = False,
     report: bool = True,
     command: Sequence[str] | None = None,
@@ -155,6 +156,9 @@ def run_sweep(
     ``seeds`` (training seeds, added to the suite's where it lacks them), ``only`` and ``max_runs``
     limit what executes in this invocation (for finishing a long suite in pieces, or adding seeds);
     the report always covers every finished run of the folder (see the module docstring).
+    ``group_seeds``: the runs to do that differ only by seed train in one ``train_seeds`` call
+    where the algorithm has one (:mod:`swarm_marl.benchmark.groups`; ``max_runs`` applies first,
+    counting a group of S as S runs).
     """
     root = results_folder(results, suite, name)
     if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 0):
@@ -195,6 +199,7 @@ def run_sweep(
             "only": {key: list(values) for key, values in (only or {}).items()},
             "seeds": list(seeds) if seeds is not None else None,
             "max_runs": max_runs,
+            "group_seeds": group_seeds,
             "set_aside": {run_id: str(path.relative_to(root)) for run_id, path in set_aside_now.items()},
             "to_run": [spec.run_id for spec in todo],
             "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
@@ -235,7 +240,8 @@ def run_sweep(
                 progress.finished(spec.run_id, f"FAILED {spec.run_id}: {last} (traceback in {failure})")
 
         try:
-            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address)
+            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address,
+                    group_seeds=group_seeds)
         finally:
             progress.close()
             invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))

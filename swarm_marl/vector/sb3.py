@@ -81,8 +81,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
     def __init__(self, num_envs: int, *, rng_mode: str = "per_swarm", parallel_threshold: int | None = None,
                  **options: Any) -> None:
         self.config = AESFlockConfig.from_kwargs(**options)
-        if self.config.reward_mode != "team":
-            raise ValueError("reward_mode='local' is invalid for the centralised env: expected 'team'")
+        self.config.check_centralised()
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
         config = self.config
         observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
