@@ -31,8 +31,8 @@ class EpisodeResult:
     metrics: dict[str, float]
     trace: dict[str, np.ndarray] = field(default_factory=dict)
     """Per-step series, index 0 the reset state: "polarisation", "mean_force", "mean_force_unit"."""
-    snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = field(default_factory=dict)
-    """Requested steps -> (positions (N, 2), headings (N,)) copies."""
+    snapshots: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = field(default_factory=dict)
+    """Requested steps -> (positions (N, 2), headings (N,), alive (N,) bool) copies."""
 
 
 EPISODE_METRICS = (
@@ -49,6 +49,13 @@ EPISODE_METRICS = (
     "min_pairwise_distance",
     "diverged",
 )
+
+#: Metrics of an episode with robot failures (added to ``EPISODE_METRICS``'s when robots fail
+#: within the episode): ``recovery_time`` (``core.metrics.recovery_time`` of psi around the first
+#: failure step, in control steps; -1 never) and ``n_failed`` (robots failed by the end).
+#: With failures, psi is the survivors' (the envs' infos) and, with ``failure_mode="vanish"``,
+#: ``largest_component_fraction`` is that of the survivors' proximity graph.
+FAILURE_METRICS = ("recovery_time", "n_failed")
 
 
 def make_env(setting: str, env_options: Mapping[str, Any]) -> AESFlockCentralisedEnv | AESFlockEnv:
@@ -81,9 +88,9 @@ def run_episode(
     polarisation = [float(info["polarisation"])]
     force = [float(info["mean_force"])]
     force_unit = [float(info["mean_force_unit"])]
-    snapshots: dict[int, tuple[np.ndarray, np.ndarray]] = {}
+    snapshots: dict[int, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
     if 0 in snapshot_steps:
-        snapshots[0] = (np.array(env.positions), np.array(env.headings))
+        snapshots[0] = (np.array(env.positions), np.array(env.headings), np.array(env.alive))
     total_return, steps, done, diverged = 0.0, 0, False, False
     while not done:
         if centralised:
@@ -95,7 +102,8 @@ def run_episode(
             observation, rewards, terminations, truncations, infos = env.step(dict(zip(agents, actions)))
             info = infos[agents[0]]
             reward = float(np.mean([rewards[agent] for agent in agents]))
-            terminated, truncated = terminations[agents[0]], truncations[agents[0]]
+            # (with robot failures an agent may terminate alone; the episode ends when none is left)
+            terminated, truncated = not env.agents and terminations[agents[0]], truncations[agents[0]]
         steps += 1
         total_return += float(reward)
         polarisation.append(float(info["polarisation"]))
@@ -103,10 +111,14 @@ def run_episode(
         force_unit.append(float(info["mean_force_unit"]))
         diverged = diverged or bool(info["diverged"])
         if steps in snapshot_steps:
-            snapshots[steps] = (np.array(env.positions), np.array(env.headings))
+            snapshots[steps] = (np.array(env.positions), np.array(env.headings), np.array(env.alive))
         done = terminated or truncated
     positions = np.asarray(env.positions)[None]
-    _, largest = metrics.connected_components(positions, env.config.cutoff)
+    failure_steps = env._episode.engine.failure_steps[0]
+    first_failure = int(failure_steps.min())
+    failing = first_failure <= env.config.max_cycles
+    survivors = np.asarray(env.alive)[None] if failing and env.config.failure_mode == "vanish" else None
+    _, largest = metrics.connected_components(positions, env.config.cutoff, survivors)
     to_order = int(metrics.time_to_order(np.asarray(polarisation), ORDER_THRESHOLD))
     result = {
         "return": total_return,
@@ -122,6 +134,10 @@ def run_episode(
         "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),
         "diverged": float(diverged),
     }
+    if failing:
+        recovery = metrics.recovery_time(np.asarray(polarisation), first_failure) if first_failure < len(polarisation) else -1
+        result["recovery_time"] = float(recovery)
+        result["n_failed"] = float(np.count_nonzero(~np.asarray(env.alive)))
     env.close()
     trace = {
         "polarisation": np.asarray(polarisation),

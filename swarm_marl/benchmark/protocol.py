@@ -29,7 +29,7 @@ import numpy as np
 
 from swarm_marl.algorithms.api import Policy, Setting
 from swarm_marl.envs.aes_flock import AESFlockEnv
-from swarm_marl.rollout import EPISODE_METRICS, EpisodeResult, make_env, run_episode
+from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS, EpisodeResult, make_env, run_episode
 
 #: An algorithm may seed its parallel training envs with run_seed + i for i < this.
 DERIVED_SEED_SPAN = 10_000
@@ -68,17 +68,23 @@ def check_seeds_disjoint(train_seeds: Sequence[int], eval_seeds: Sequence[int]) 
         )
 
 
-def initial_states(env_options: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, np.ndarray]]:
-    """The initial positions and headings of ``reset(seed)`` for each seed, from a reference env.
+def initial_states(env_options: Mapping[str, Any], seeds: Sequence[int]) -> list[dict[str, Any]]:
+    """The initial positions and headings of ``reset(seed)`` for each seed, from a reference env,
+    and, when the options configure robot failures, the failure schedule that reset drew
+    (``"failures"``: robot -> step), so that every method meets the same failures.
 
-    Both settings draw the start from the same core function with the same generator, so the
-    decentralised env serves as the reference for either.
+    Both settings draw the start (and the failures) from the same core functions with the same
+    generator, so the decentralised env serves as the reference for either.
     """
     env = make_env("decentralised", env_options)
     states = []
     for seed in seeds:
         env.reset(seed=int(seed))
-        states.append({"positions": np.array(env.positions), "headings": np.array(env.headings)})
+        state: dict[str, Any] = {"positions": np.array(env.positions), "headings": np.array(env.headings)}
+        if env.config.failure_fraction > 0:
+            steps = env._episode.engine.failure_steps[0]
+            state["failures"] = {int(i): int(steps[i]) for i in np.flatnonzero(steps <= env.config.max_cycles)}
+        states.append(state)
     env.close()
     return states
 
@@ -113,7 +119,7 @@ class ScenarioEvaluation:
 
     eval_seeds: tuple[int, ...]
     metrics: list[dict[str, float]]
-    """Per episode, :data:`EPISODE_METRICS` by name."""
+    """Per episode, :data:`EPISODE_METRICS` by name (and ``FAILURE_METRICS`` when robots fail)."""
     traces: dict[str, np.ndarray] = field(default_factory=dict)
     """Per :data:`TRACE_KEYS` name, (episodes, max_cycles + 1) float32, NaN after an early end."""
     snapshot_steps: tuple[int, ...] = ()
@@ -158,7 +164,8 @@ def evaluate_policy(
         result = run_episode(
             policy, options, int(seed), reset_options=starts[index], snapshot_steps=wanted if index == 0 else ()
         )
-        metrics.append({name: float(result.metrics[name]) for name in EPISODE_METRICS})
+        names = EPISODE_METRICS + tuple(name for name in FAILURE_METRICS if name in result.metrics)
+        metrics.append({name: float(result.metrics[name]) for name in names})
         for key in TRACE_KEYS:
             series = np.asarray(result.trace[key], dtype=np.float32)[: horizon + 1]
             traces[key][index, : series.shape[0]] = series

@@ -2,8 +2,8 @@
 
 The episode is one :func:`swarm_marl.rollout.run_episode` call (the same code that measures every
 method) with snapshots every ``every`` steps; each snapshot is drawn with the envs' own renderer
-(:class:`swarm_marl.envs.rendering.SwarmRenderer`: robots as triangles, bonds coloured by strain)
-and stamped with its step and polarisation. GIFs are written with Pillow (a matplotlib dependency);
+(:class:`swarm_marl.envs.rendering.SwarmRenderer`: robots as triangles, bonds coloured by strain,
+failed robots grey and crossed out) and stamped with its step and polarisation. GIFs are written with Pillow (a matplotlib dependency);
 MP4 needs imageio with its ffmpeg plugin (``pip install imageio imageio-ffmpeg``).
 """
 
@@ -47,9 +47,13 @@ def episode_frames(
     frames = []
     try:
         for step in sorted(result.snapshots):
-            positions, headings = result.snapshots[step]
-            strains = bond_strains(np.asarray(positions)[None], lattice)[0]
-            frame = renderer.draw(np.asarray(positions), np.asarray(headings), lattice.bonds, strains)
+            positions, headings, alive = result.snapshots[step]
+            bonds, strains = lattice.bonds, bond_strains(np.asarray(positions)[None], lattice)[0]
+            failed = ~np.asarray(alive)
+            if failed.any() and config.failure_mode == "vanish":  # a vanished robot's bonds are cut
+                kept = ~(failed[bonds[:, 0]] | failed[bonds[:, 1]])
+                bonds, strains = bonds[kept], strains[kept]
+            frame = renderer.draw(np.asarray(positions), np.asarray(headings), bonds, strains, failed)
             assert frame is not None  # "rgb_array" mode returns the frame
             image = Image.fromarray(frame)
             text = f"t = {step}   polarisation = {result.trace['polarisation'][step]:.3f}"

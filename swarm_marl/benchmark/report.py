@@ -53,7 +53,7 @@ from swarm_marl.benchmark.runs import (
 )
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
 from swarm_marl.benchmark.suites import Suite, suite_from_mapping, thaw
-from swarm_marl.rollout import EPISODE_METRICS
+from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS
 
 GROUP_KEYS = ["algorithm", "setting", "train", "scenario"]
 SUMMARY_COLUMNS = [
@@ -238,7 +238,7 @@ def summarise(raw: pd.DataFrame, confidence: float = 0.95, reps: int = 10_000, s
             ]
         )
     summary = pd.DataFrame(rows, columns=SUMMARY_COLUMNS)
-    order = {name: index for index, name in enumerate(EPISODE_METRICS)}
+    order = {name: index for index, name in enumerate(EPISODE_METRICS + FAILURE_METRICS)}
     summary["_order"] = summary["metric"].map(order).fillna(len(order))
     return (
         summary.sort_values(["train", "scenario", "algorithm", "_order"]).drop(columns="_order").reset_index(drop=True)

@@ -54,7 +54,7 @@ from swarm_marl.benchmark.io import (
 from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
 from swarm_marl.benchmark.protocol import ScenarioEvaluation, applicability, evaluate_policy
 from swarm_marl.benchmark.suites import Frozen, Suite, freeze, thaw
-from swarm_marl.rollout import EPISODE_METRICS, make_env
+from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS, make_env
 
 #: Columns of the raw per-episode rows (long form: one metric value per row).
 RAW_COLUMNS = (
@@ -620,7 +620,7 @@ def eval_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str])
         if evaluation is None:
             continue
         for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
-            for metric in EPISODE_METRICS:
+            for metric in EPISODE_METRICS + tuple(name for name in FAILURE_METRICS if name in metrics):
                 rows.append(
                     (
                         spec.suite,

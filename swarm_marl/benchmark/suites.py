@@ -722,6 +722,40 @@ BUILTIN_SUITES["generalisation_v1"] = {
 }
 
 
+#: failures_v1: the robot-failure scenarios, robots failing at step 300 of 1000.
+FAILURE_FRACTIONS = (0.1, 0.3, 0.5)
+FAILURE_STEP = 300
+
+BUILTIN_SUITES["failures_v1"] = {
+    "name": "failures_v1",
+    "description": (
+        "Robot failures on task v1, evaluation only: paper_v1's trained policies (their training reused from "
+        "results/paper_v1: the same algorithms, budgets, training env and seeds) and the static references, "
+        "evaluated with 10%, 30% and 50% of the robots failing at step 300 of 1000, each as vanishing robots "
+        "(bonds cut, gone) and as frozen ones (bonded, inert), plus the nominal swarm; 5 seeds, 10 held-out "
+        "episodes, every method meeting the same failures (the schedule drawn once per scenario and episode). "
+        "Decentralised policies act on their surviving robots; centralised ones see the failed robots' image "
+        "cells as 0 and the z-scores over the active robots."
+    ),
+    "seeds": [0, 1, 2, 3, 4],
+    "env": {"n_robots": 100, "max_cycles": 1000, "task": "v1"},
+    "algorithms": _paper_v1_algorithms(search_episodes=600),
+    "train": [{"name": "n100", "env": {}}],
+    "scenarios": [
+        {"name": "nominal", "env": {}},
+        *(
+            {"name": f"{mode}_{round(100 * fraction)}",
+             "env": {"failure_fraction": fraction, "failure_step": FAILURE_STEP, "failure_mode": mode}}
+            for mode in ("vanish", "freeze")
+            for fraction in FAILURE_FRACTIONS
+        ),
+    ],
+    "eval_episodes": 10,
+    "snapshot_steps": [0, FAILURE_STEP, 500, 1000],
+    "reuse_training_from": ["paper_v1"],
+}
+
+
 def builtin_suite(name: str) -> Suite:
     """A built-in suite, validated."""
     if name not in BUILTIN_SUITES:

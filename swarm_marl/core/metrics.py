@@ -67,14 +67,24 @@ def radius_of_gyration(positions: np.ndarray) -> np.ndarray:
     return _kernels.radius_of_gyration(np.ascontiguousarray(positions, dtype=np.float64))
 
 
-def connected_components(positions: np.ndarray, cutoff: float) -> tuple[np.ndarray, np.ndarray]:
+def connected_components(
+    positions: np.ndarray, cutoff: float, mask: np.ndarray | None = None
+) -> tuple[np.ndarray, np.ndarray]:
     """Components of the proximity graph (edge when |x_i - x_j| < cutoff).
 
     Returns (number of components (B,) int64, largest-component fraction (B,) float64). Uses a
-    k-d tree per swarm, so it is O(N log N) in the number of robots.
+    k-d tree per swarm, so it is O(N log N) in the number of robots. ``mask`` (B, N) bool,
+    optional: the graph of the robots in it only (the survivors of robot failures), the fraction
+    of them; a swarm with none has 0 components and fraction 0.
     """
     counts, fractions = [], []
-    for swarm in np.asarray(positions):
+    for b, swarm in enumerate(np.asarray(positions)):
+        if mask is not None:
+            swarm = swarm[np.asarray(mask)[b]]
+            if len(swarm) == 0:
+                counts.append(0)
+                fractions.append(0.0)
+                continue
         n = swarm.shape[0]
         pairs = cKDTree(swarm).query_pairs(r=np.nextafter(cutoff, 0.0), output_type="ndarray")
         graph = coo_matrix((np.ones(len(pairs)), (pairs[:, 0], pairs[:, 1])), shape=(n, n))
@@ -107,3 +117,26 @@ def time_to_order(polarisation_series: np.ndarray, threshold: float = 0.95) -> n
     last_below = np.where(below.any(axis=1), length - 1 - np.argmax(below[:, ::-1], axis=1), -1)
     result = np.where(last_below == length - 1, -1, last_below + 1)
     return result if np.ndim(polarisation_series) == 2 else result[0]
+
+
+def recovery_time(polarisation_series: np.ndarray, failure_step: int, threshold: float = 0.95) -> int:
+    """Control steps a swarm takes to recover its polarisation after robots fail at ``failure_step``.
+
+    ``polarisation_series`` (T + 1,): index 0 the reset state, index t the survivors' psi after step
+    t. With psi_pre = psi(t_f), the least s >= 1 from which psi(t_f + s) >= ``threshold`` x psi_pre
+    holds to the end of the series; 0 if psi never drops below that after t_f; -1 if it is below it
+    at the end (never recovers) or the series ends at t_f. ``ValueError`` if t_f is not in the series.
+    """
+    series = np.asarray(polarisation_series, dtype=np.float64)
+    if not 1 <= failure_step < len(series):
+        raise ValueError(f"failure_step={failure_step!r} is invalid: expected 1 <= t_f < {len(series)} (the series)")
+    after = series[failure_step + 1:]
+    if len(after) == 0:
+        return -1
+    below = after < threshold * series[failure_step]
+    if not below.any():
+        return 0
+    last_below = len(after) - 1 - int(np.argmax(below[::-1]))  # index in ``after``; s = index + 1
+    if last_below == len(after) - 1:
+        return -1
+    return last_below + 2

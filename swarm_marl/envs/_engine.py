@@ -104,7 +104,7 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
     swarms. Sums run from 0.0 in index order, as numpy's sums over these axes do, so the means are
     bitwise those of ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
     ``moving``: None, or (B, N) bool with per-robot gains: a failed robot's action is ignored (not
-    checked, clipped, counted or averaged; its gains are 0); the means run over the others.
+    checked, clipped, counted or averaged; it keeps the gains it applied last); the means run over the others.
     """
     batch, count = actions.shape[0], actions.shape[1]
     sums = np.empty(3)
@@ -115,10 +115,8 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
         taking_part = count
         for g in range(count):
             if moving is not None and not moving[b, g]:  # (None: compiled away)
-                taking_part -= 1
+                taking_part -= 1  # its gains stay those it applied last (its k still weighs its force in F)
                 robot_mean_action[b, g] = 0.0
-                for c in range(3):
-                    gains[b, g, c] = 0.0
                 continue
             robot_sum = 0.0
             for c in range(3):

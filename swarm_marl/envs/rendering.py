@@ -1,8 +1,9 @@
 """Optional rendering of one swarm with pygame, imported only when ``render()`` is first called.
 
 Robots are drawn as triangles pointing along their heading, bonds as lines whose colour shows their
-strain (grey at rest, red stretched, blue compressed). The view follows the swarm's centroid and
-scales to fit it.
+strain (grey at rest, red stretched, blue compressed). Failed robots (robot failures) are drawn
+grey and crossed out; a vanished robot's bonds are not drawn. The view follows the swarm's
+centroid and scales to fit it.
 """
 
 from __future__ import annotations
@@ -15,6 +16,8 @@ import numpy as np
 WINDOW_SIZE = 600
 BACKGROUND = (255, 255, 255)
 ROBOT_COLOUR = (30, 90, 200)
+FAILED_COLOUR = (150, 150, 150)
+CROSS_COLOUR = (60, 60, 60)
 
 
 class SwarmRenderer:
@@ -41,8 +44,12 @@ class SwarmRenderer:
             self.window = None
         self.surface = pygame.Surface((WINDOW_SIZE, WINDOW_SIZE))
 
-    def draw(self, positions: np.ndarray, headings: np.ndarray, bonds: np.ndarray, strains: np.ndarray) -> np.ndarray | None:
+    def draw(self, positions: np.ndarray, headings: np.ndarray, bonds: np.ndarray, strains: np.ndarray,
+             failed: np.ndarray | None = None) -> np.ndarray | None:
+        """A frame; ``failed`` (N,) bool marks the robots drawn grey and crossed (None: none)."""
         pygame = self.pygame
+        if failed is None:
+            failed = np.zeros(len(positions), dtype=bool)
         surface = self.surface
         surface.fill(BACKGROUND)
         finite = np.isfinite(positions).all(axis=1)
@@ -60,12 +67,16 @@ class SwarmRenderer:
             colour = (200, 200 - level, 200 - level) if strain > 0 else (200 - level, 200 - level, 200)
             pygame.draw.line(surface, colour, screen[i], screen[j], 1)
         size = max(4.0, min(12.0, scale * 1.5))
-        for (x, y), heading in zip(screen, np.nan_to_num(headings)):
+        for (x, y), heading, down in zip(screen, np.nan_to_num(headings), failed):
             c, s = np.cos(heading), -np.sin(heading)  # screen y points down
             tip = (x + size * c, y + size * s)
             left = (x - 0.6 * size * c - 0.5 * size * s, y - 0.6 * size * s + 0.5 * size * c)
             right = (x - 0.6 * size * c + 0.5 * size * s, y - 0.6 * size * s - 0.5 * size * c)
-            pygame.draw.polygon(surface, ROBOT_COLOUR, [tip, left, right])
+            pygame.draw.polygon(surface, FAILED_COLOUR if down else ROBOT_COLOUR, [tip, left, right])
+            if down:
+                arm = 0.7 * size
+                pygame.draw.line(surface, CROSS_COLOUR, (x - arm, y - arm), (x + arm, y + arm), 2)
+                pygame.draw.line(surface, CROSS_COLOUR, (x - arm, y + arm), (x + arm, y - arm), 2)
         if self.mode == "human":
             self.window.blit(surface, (0, 0))
             pygame.event.pump()
@@ -92,5 +103,10 @@ def render_swarm(renderer: SwarmRenderer | None, episode: Any, mode: str, fps: i
         from gymnasium.error import ResetNeeded
 
         raise ResetNeeded("Cannot call render() before calling reset()")
+    bonds = episode.lattice.bonds
     strains = bond_strains(state.positions, episode.lattice)[0]
-    return renderer, renderer.draw(state.positions[0], state.headings[0], episode.lattice.bonds, strains)
+    failed = ~np.asarray(episode.alive)
+    if failed.any() and episode.config.failure_mode == "vanish":  # a vanished robot's bonds are cut
+        kept = ~(failed[bonds[:, 0]] | failed[bonds[:, 1]])
+        bonds, strains = bonds[kept], strains[kept]
+    return renderer, renderer.draw(state.positions[0], state.headings[0], bonds, strains, failed)
