@@ -201,6 +201,19 @@ def _polarisation_of(headings, b):
 
 
 @njit(**_JIT)
+def _weight(mask, b, i):
+    """1.0 for a robot a masked metric counts, else 0.0; ``mask`` None: 1.0, a constant the compiler
+    folds away (x * 1.0 is x exactly), so the unmasked metrics compile to their plain loops.
+
+    Masked sums multiply by the weight instead of branching: failed robots are scattered, and a
+    branch per robot would be mispredicted; adding +-0.0 leaves a sum unchanged.
+    """
+    if mask is None:
+        return 1.0
+    return 1.0 if mask[b, i] else 0.0
+
+
+@njit(**_JIT)
 def _polarisation_of_unit(unit_headings, b, mask):
     """:func:`_polarisation_of` from cached (cos, sin) of the headings (B, N, 2): bitwise the same value.
 
@@ -210,14 +223,13 @@ def _polarisation_of_unit(unit_headings, b, mask):
     n = unit_headings.shape[1]
     sx = 0.0
     sy = 0.0
-    count = 0
+    count = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:  # (None: compiled away, the unmasked loop is unchanged)
-            continue
-        sx += unit_headings[b, i, 0]
-        sy += unit_headings[b, i, 1]
-        count += 1
-    if count == 0:
+        w = _weight(mask, b, i)
+        sx += unit_headings[b, i, 0] * w
+        sy += unit_headings[b, i, 1] * w
+        count += w
+    if count == 0.0:
         return 0.0
     return math.hypot(sx / count, sy / count)
 
@@ -234,16 +246,15 @@ def _mean_forces_of(forces, stiffness, b, mask):
     n = forces.shape[1]
     total = 0.0
     unit_total = 0.0
-    count = 0
+    count = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            continue
+        w = _weight(mask, b, i)
         k = stiffness[b, i if stiffness.shape[1] > 1 else 0]
-        magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1])
+        magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1]) * w
         total += abs(k) * magnitude
         unit_total += magnitude  # = |1| * |f_i| exactly
-        count += 1
-    if count == 0:
+        count += w
+    if count == 0.0:
         return 0.0, 0.0
     return total / count, unit_total / count
 
@@ -252,16 +263,15 @@ def _mean_forces_of(forces, stiffness, b, mask):
 def _mean_abs_strain_of(positions, bonds, rest_lengths, b, mask):
     """Mean over bonds of |strain|; with ``mask``, over the bonds whose two ends are in it."""
     total = 0.0
-    count = 0
+    count = 0.0
     for e in range(bonds.shape[0]):
         i = bonds[e, 0]
         j = bonds[e, 1]
-        if mask is not None and not (mask[b, i] and mask[b, j]):
-            continue
+        w = _weight(mask, b, i) * _weight(mask, b, j)
         distance = math.hypot(positions[b, i, 0] - positions[b, j, 0], positions[b, i, 1] - positions[b, j, 1])
-        total += abs(distance - rest_lengths[e]) / rest_lengths[e]
-        count += 1
-    if count == 0:
+        total += abs(distance - rest_lengths[e]) / rest_lengths[e] * w
+        count += w
+    if count == 0.0:
         return 0.0
     return total / count
 
@@ -271,24 +281,22 @@ def _radius_of_gyration_of(positions, b, mask):
     n = positions.shape[1]
     cx = 0.0
     cy = 0.0
-    count = 0
+    count = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            continue
-        cx += positions[b, i, 0]
-        cy += positions[b, i, 1]
-        count += 1
-    if count == 0:
+        w = _weight(mask, b, i)
+        cx += positions[b, i, 0] * w
+        cy += positions[b, i, 1] * w
+        count += w
+    if count == 0.0:
         return 0.0
     cx /= count
     cy /= count
     total = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            continue
+        w = _weight(mask, b, i)
         dx = positions[b, i, 0] - cx
         dy = positions[b, i, 1] - cy
-        total += dx * dx + dy * dy
+        total += (dx * dx + dy * dy) * w
     return math.sqrt(total / count)
 
 
@@ -424,33 +432,28 @@ def bounded_rewards(values):
 @njit(**_JIT)
 def _zscore_into(values, out, channel, b, n, epsilon, bound, mask):
     """z-scores of ``values`` (N,) into ``out[b, channel]``; with ``mask`` (B, N), mean and deviation
-    over the robots in it and 0 in the others' cells."""
+    over the robots in it (weighted sums, see :func:`_weight`) and 0 in the others' cells."""
     mean = 0.0
-    count = 0
+    count = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            continue
-        mean += values[i]
-        count += 1
-    if count == 0:
+        w = _weight(mask, b, i)
+        mean += values[i] * w
+        count += w
+    if count == 0.0:
         for i in range(n):
             out[b, channel, i] = 0.0
         return
     mean /= count
     variance = 0.0
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            continue
-        variance += (values[i] - mean) ** 2
+        variance += (values[i] - mean) ** 2 * _weight(mask, b, i)
     scale = 1.0 / (math.sqrt(variance / count) + epsilon)
     for i in range(n):
-        if mask is not None and not mask[b, i]:
-            out[b, channel, i] = 0.0
-            continue
         z = (values[i] - mean) * scale
         if not math.isfinite(z):
             z = 0.0
-        out[b, channel, i] = min(max(z, -bound), bound)
+        z = min(max(z, -bound), bound)
+        out[b, channel, i] = z if _weight(mask, b, i) != 0.0 else 0.0
 
 
 @njit(**_JIT)
@@ -500,11 +503,10 @@ def _clip_finite(value, low, high):
 
 @njit(**_JIT)
 def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
     """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call.
 
-    ``present`` (None or (B, N) bool): the robots in the bond graph; a slot whose neighbour is not
-    present is padding. ``observed`` (None or (B, N) bool): a robot outside it observes all zeros.
+    ``observed`` (None or (B, N) bool): a robot outside it observes all zeros (failed robots).
     """
     if observed is not None and not observed[b, i]:
         for f in range(out.shape[2]):
@@ -517,7 +519,7 @@ def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot
     for s in range(neighbours.shape[1]):
         base = 6 * s
         j = neighbours[i, s]
-        if not slot_mask[i, s] or (present is not None and not present[b, j]):
+        if not slot_mask[i, s]:
             for f in range(6):
                 out[b, i, base + f] = 0.0
             continue
@@ -556,20 +558,41 @@ def unit_headings(headings):
 
 @njit(**_JIT)
 def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
     """All robots' observations given the (B, N, 2) cos/sin of the headings (e.g. the batched driver's cache)."""
     n = positions.shape[1]
     for index in range(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, present,
-                       observed)
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed)
 
 
 @njit(parallel=True, **_JIT)
 def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, present, observed):
+                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
     n = positions.shape[1]
     for index in prange(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, present,
-                       observed)
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed)
+
+
+@njit(**_JIT)
+def clear_absent_slots(out, present, observed, neighbours, slot_mask, reverse_slots):
+    """Make padding of every observed robot's slot whose neighbour is not ``present`` (it vanished).
+
+    Visits only the absent robots' own bonds: absent robot j's slot s holds neighbour i, in whose
+    list j sits at slot ``reverse_slots[j, s]``; so the cost is (absent robots x D), and the
+    observation kernel itself keeps its unmasked slot loop.
+    """
+    for b in range(present.shape[0]):
+        for j in range(present.shape[1]):
+            if present[b, j]:
+                continue
+            for s in range(neighbours.shape[1]):
+                if not slot_mask[j, s]:
+                    continue
+                i = neighbours[j, s]
+                if observed is not None and not observed[b, i]:
+                    continue
+                base = 6 * reverse_slots[j, s]
+                for f in range(6):
+                    out[b, i, base + f] = 0.0

@@ -132,11 +132,14 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
                          spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
         self.swarm_infos: dict[str, np.ndarray] = {}
+        self._failed = np.zeros(self.num_envs, dtype=bool)
+        self._failed_rows: list[int] = []
 
     def reset(self) -> np.ndarray:
         self._reset_all()
         self.swarm_infos = self.swarms.reset_info_columns()
         self.reset_infos = [{} for _ in range(self.num_envs)]
+        self._note_failed()
         return self._flat(self.swarms.local_observations())
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -144,7 +147,6 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
         failing = swarms._failing
-        before = swarms.alive.reshape(-1).copy() if failing else None
         outcome = swarms.step(actions, want_local_reward=local)
         results = outcome.results
         observations = swarms.local_observations()
@@ -156,34 +158,44 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         self.swarm_infos = swarms.info_columns(results)
         done = terminated | truncated
         robot_done = np.repeat(done, n)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         if failing:
-            # A robot that failed in this step ends its sub-episode; after it, a zero observation
-            # (the engine's), reward 0, done False and info["active"] False until the swarm's ends.
-            gone = ~before & ~robot_done
-            infos: list[dict[str, Any]] = [{"active": np.False_} if g else {} for g in gone.tolist()]
-            rewards[~before] = 0.0
+            # A robot that failed before this step: zero observation (the engine's), reward 0, done
+            # False and info["active"] False until its swarm's episode ends. (The failed rows change
+            # only when robots fail or swarms reset, so they are kept between steps.)
+            inactive = np.False_
+            for k in self._failed_rows:
+                infos[k] = {"active": inactive}
+            rewards[self._failed] = 0.0
             if swarms.newly_failed.any():
-                newly = np.flatnonzero(before & ~swarms.alive.reshape(-1) & ~robot_done)
+                # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
+                newly = np.flatnonzero(~self._failed & ~swarms.alive.reshape(-1) & ~robot_done)
                 flat = observations.reshape(-1, observations.shape[-1])
                 for k in newly.tolist():
                     infos[k]["terminal_observation"] = flat[k].copy()
                     infos[k]["TimeLimit.truncated"] = False
-                    infos[k]["active"] = np.False_
+                    infos[k]["active"] = inactive
                 flat[newly] = 0.0
                 robot_done[newly] = True
-        else:
-            infos = [{} for _ in range(self.num_envs)]
         if done.any():
             index = np.flatnonzero(done)
             cut = truncated & ~terminated
             for b in index:
                 for i in range(b * n, (b + 1) * n):
-                    infos[i]["terminal_observation"] = observations[b, i - b * n].copy()
-                    infos[i]["TimeLimit.truncated"] = bool(cut[b])
+                    info = infos[i] = {}  # (a failed robot's "active" ends with its swarm's episode)
+                    info["terminal_observation"] = observations[b, i - b * n].copy()
+                    info["TimeLimit.truncated"] = bool(cut[b])
             swarms.reset(done)
             fresh = swarms.local_observations(index)
             observations[index] = fresh[index]
+        if failing and (done.any() or swarms.newly_failed.any()):
+            self._note_failed()
         return self._flat(observations), rewards, robot_done, infos
+
+    def _note_failed(self) -> None:
+        """The rows of robots failed so far in their swarms' episodes (from the engine's alive mask)."""
+        self._failed = ~self.swarms.alive.reshape(-1)
+        self._failed_rows = np.flatnonzero(self._failed).tolist()
 
     @staticmethod
     def _flat(observations: np.ndarray) -> np.ndarray:
