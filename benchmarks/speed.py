@@ -3,6 +3,7 @@
 
     python benchmarks/speed.py                 # full table, writes results/performance/speed.{csv,md}
     python benchmarks/speed.py --quick         # a smoke run (fewer cases, short timings)
+    python benchmarks/speed.py --failures-only --out DIR   # the robot-failure rows only
 
 Measures (each figure the median of ``--repeats`` timed blocks; the machine may be shared, so the
 load average is recorded before and after):
@@ -10,6 +11,8 @@ load average is recorded before and after):
 * env steps at N = 100: ``AESFlockCentralisedEnv.step``, ``aes_flock_v0`` ParallelEnv step, and the
   vector envs (Gymnasium ``AESFlockVectorEnv``, SB3 ``AESFlockSB3VecEnv``, per-robot
   ``AESFlockRobotVecEnv``) with a cost breakdown of the centralised step;
+* robot failures: the env steps with 30% of the robots vanished or frozen against the intact swarm,
+  N = 100, B = 1 and 64 (``--failures-only`` runs just these, into ``speed_failures.{csv,md}``);
 * the batched core at N = 100 for B in {1, 16, 256, 1024, 4096}: the in-place driver behind the
   vector envs (``core.backends.numba_batched``) and the pure ``core.dynamics.step``;
 * one swarm at N in {100, 1000, 10000, 100000}: reset, step and observation times, ns per robot-step;
@@ -254,6 +257,36 @@ def vector_envs(table: Table, timer: Timer, quick: bool) -> None:
                   *timer(lambda: robots.step(actions)), 100 * batch, note=f"{batch * 100} agents")
 
 
+def failure_steps(table: Table, timer: Timer) -> None:
+    """Env steps with 30% of the robots failed (at step 1) against the intact swarm, N = 100, B = 1 and 64."""
+    from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockVectorEnv
+
+    print("robot failures, N = 100: intact vs 30% failed at step 1 (episodes never end while timed)", flush=True)
+    cases = {"intact": {}, **{f"30% {mode}": {"failure_fraction": 0.3, "failure_step": 1, "failure_mode": mode}
+                              for mode in ("vanish", "freeze")}}
+    for note, failures in cases.items():
+        options = {"max_cycles": 10**9, **failures}
+        central = AESFlockCentralisedEnv(**options)
+        central.reset(seed=0)
+        table.add("failures", "AESFlockCentralisedEnv.step", 100, 1, *timer(lambda: central.step(ACTION)), 100,
+                  note=note)
+        par = aes_flock_v0.parallel_env(**options)
+        par.reset(seed=0)
+        table.add("failures", "aes_flock_v0 ParallelEnv.step", 100, 1,
+                  *timer(lambda: par.step({agent: ACTION for agent in par.agents})), 100, note=note)
+        for batch in (1, 64):
+            vector = AESFlockVectorEnv(batch, **options)
+            vector.reset(seed=0)
+            actions = np.full((batch, 3), 0.5, dtype=np.float32)
+            table.add("failures", "AESFlockVectorEnv.step (Gymnasium)", 100, batch,
+                      *timer(lambda: vector.step(actions)), 100 * batch, note=note)
+            robots = AESFlockRobotVecEnv(batch, **options)
+            robots.reset()
+            robot_actions = np.full((batch * 100, 3), 0.5, dtype=np.float32)
+            table.add("failures", "AESFlockRobotVecEnv.step (B x N agents)", 100, batch,
+                      *timer(lambda: robots.step(robot_actions)), 100 * batch, note=note)
+
+
 def _driver_case(n: int, batch: int, threshold: int | None = None):
     config = AESFlockConfig(n_robots=n)
     lattice = build_lattice(config)
@@ -488,10 +521,10 @@ def training_rows(table: Table, quick: bool) -> None:
 
 
 # ------------------------------------------------------------------------------ output
-def write(table: Table, summary: list[tuple[str, str, str, str]], out_dir: Path) -> None:
+def write(table: Table, summary: list[tuple[str, str, str, str]], out_dir: Path, stem: str = "speed") -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     fields = list(table.rows[0].keys())
-    with open(out_dir / "speed.csv", "w", newline="") as handle:
+    with open(out_dir / f"{stem}.csv", "w", newline="") as handle:
         writer = csv.DictWriter(handle, fieldnames=fields)
         writer.writeheader()
         writer.writerows(table.rows)
@@ -514,8 +547,8 @@ def write(table: Table, summary: list[tuple[str, str, str, str]], out_dir: Path)
         lines.append(f"| {row['section']} | {row['case']} | {row['n_robots']} | {row['batch']} | "
                      f"{fmt(row['us_per_call'])} | {fmt(rate / 1e6, 2) + ' M' if isinstance(rate, float) else ''} | "
                      f"{fmt(row['ns_per_robot_step'])} | {row['note']} |")
-    (out_dir / "speed.md").write_text("\n".join(lines) + "\n")
-    print(f"wrote {out_dir / 'speed.csv'} and {out_dir / 'speed.md'}")
+    (out_dir / f"{stem}.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {out_dir / f'{stem}.csv'} and {out_dir / f'{stem}.md'}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -528,6 +561,8 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--threading-layer", choices=("default", "omp", "workqueue", "tbb"), default="default",
                         help="numba threading layer (set before any threaded kernel runs)")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "performance")
+    parser.add_argument("--failures-only", action="store_true",
+                        help="only the robot-failure rows, written to OUT/speed_failures.{csv,md}")
     args = parser.parse_args(argv)
     if args.threading_layer != "default":
         import numba
@@ -538,8 +573,14 @@ def main(argv: list[str] | None = None) -> None:
     table = Table(machine_meta(["benchmarks/speed.py"] + argv))
     print("machine:", {k: table.meta[k] for k in ("cpu", "cpu_count", "numba_threads", "load_average_start")})
 
+    if args.failures_only:
+        failure_steps(table, timer)
+        table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+        write(table, [], args.out, stem="speed_failures")
+        return
     envs = env_steps(table, timer)
     vector_envs(table, timer, args.quick)
+    failure_steps(table, timer)
     core = batched_core(table, timer, args.quick)
     swarm = single_swarm(table, timer, args.quick)
     profile(table, timer)
