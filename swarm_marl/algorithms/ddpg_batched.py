@@ -243,7 +243,9 @@ class BatchedDDPG:
                callbacks: list[TrainingCallback]) -> Params:
         S = len(seeds)
         env = AESFlockVectorEnv(S, autoreset_mode=AutoresetMode.SAME_STEP, **_vector_options(env_options))
-        image = tuple(env.single_observation_space.shape)
+        shape = env.single_observation_space.shape
+        assert shape is not None  # a Box
+        image = tuple(shape)
         state = self.init_state(self.nets(image), seeds)
         # Per-seed generators: parameters from torch's (above), everything else (warm-up actions,
         # noise, minibatch rows) from numpy's, each seed drawing only from its own, in a fixed order.

@@ -25,7 +25,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +61,7 @@ def checked_seeds(total_steps: int, seeds: Sequence[int], callbacks: Sequence[Tr
         raise ValueError("seeds is empty: expected at least one seed")
     for seed in seeds:
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seed={seed!r} is invalid: expected an integer")  # noqa: TRY004 (as references.py)
+            raise ValueError(f"seed={seed!r} is invalid: expected an integer")
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds={seeds} repeat a seed: the runs of a group must be distinct")
     if callbacks is None:
@@ -149,7 +149,7 @@ class StackedSGD:
     about 0.04 ms); element-wise, so each seed's slice is that seed's own SGD.
     """
 
-    def __init__(self, params: Sequence[th.Tensor], lr: float, momentum: float) -> None:
+    def __init__(self, params: Iterable[th.Tensor], lr: float, momentum: float) -> None:
         self.params = list(params)
         self.lr, self.momentum = float(lr), float(momentum)
         self.buffers = [th.zeros_like(p, requires_grad=False) for p in self.params]

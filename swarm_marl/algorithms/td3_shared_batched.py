@@ -222,7 +222,9 @@ class BatchedSharedTD3:
                callbacks: list[TrainingCallback]) -> tuple[Params, int]:
         S = len(seeds)
         env = AESFlockRobotVecEnv(S, **options)
-        n, obs_dim = AESFlockConfig.from_kwargs(**options).n_robots, int(env.observation_space.shape[0])
+        shape = env.observation_space.shape
+        assert shape is not None  # a Box
+        n, obs_dim = AESFlockConfig.from_kwargs(**options).n_robots, int(shape[0])
         state = self.init_state(obs_dim, seeds)
         rngs = [np.random.default_rng(seed) for seed in seeds]
         generators = [th.Generator().manual_seed(int(np.random.SeedSequence(seed).generate_state(1)[0]))

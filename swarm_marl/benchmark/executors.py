@@ -28,7 +28,7 @@ import time
 import traceback
 from collections.abc import Callable, Sequence
 from concurrent.futures import ProcessPoolExecutor, as_completed
-from typing import Any, Literal
+from typing import Any, Literal, Self
 
 from swarm_marl.benchmark.groups import execute_unit, seed_groups
 from swarm_marl.benchmark.progress import QueueSink, SweepProgress
@@ -85,7 +85,7 @@ class _Drain:
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, name="swarm-marl-progress", daemon=True)
 
-    def __enter__(self) -> _Drain:
+    def __enter__(self) -> Self:
         self._thread.start()
         return self
 
@@ -116,19 +116,18 @@ def run_process_pool(units: Sequence[list[RunSpec]], jobs: int, on_outcome: OnOu
                      grouped: bool = True) -> None:
     context = multiprocessing.get_context("spawn")
     progress_queue = context.Queue(maxsize=10_000)
-    with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress):
-        with ProcessPoolExecutor(
-            max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue, os.getpid())
-        ) as pool:
-            futures = {pool.submit(_execute_in_worker, unit, grouped): unit for unit in units}
-            for future in as_completed(futures):
-                unit = futures[future]
-                try:
-                    outcomes = future.result()
-                except Exception as error:  # noqa: BLE001 - a worker that died (BrokenProcessPool)
-                    outcomes = [_failed(spec, error) for spec in unit]
-                for spec, outcome in zip(unit, outcomes):
-                    on_outcome(spec, outcome)
+    with _Drain(lambda timeout: progress_queue.get(timeout=timeout), progress), ProcessPoolExecutor(
+        max_workers=jobs, mp_context=context, initializer=_init_worker, initargs=(progress_queue, os.getpid())
+    ) as pool:
+        futures = {pool.submit(_execute_in_worker, unit, grouped): unit for unit in units}
+        for future in as_completed(futures):
+            unit = futures[future]
+            try:
+                outcomes = future.result()
+            except Exception as error:  # noqa: BLE001 - a worker that died (BrokenProcessPool)
+                outcomes = [_failed(spec, error) for spec in unit]
+            for spec, outcome in zip(unit, outcomes):
+                on_outcome(spec, outcome)
     progress_queue.close()
 
 

@@ -47,7 +47,7 @@ class AESFlockVectorEnv(VectorEnv):
     :class:`swarm_marl.config.AESFlockConfig` option.
     """
 
-    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}  # noqa: RUF012 - Gymnasium's form
+    metadata = {"autoreset_mode": AutoresetMode.NEXT_STEP, "render_modes": []}
 
     def __init__(
         self,
@@ -81,15 +81,15 @@ class AESFlockVectorEnv(VectorEnv):
     def reset(
         self, *, seed: SeedLike = None, options: dict[str, Any] | None = None
     ) -> tuple[np.ndarray, dict[str, Any]]:
-        options = reset_options(options, ("reset_mask", "positions", "headings", "failures"))
-        mask = options.get("reset_mask")
+        given = reset_options(options, ("reset_mask", "positions", "headings", "failures"))
+        mask = given.get("reset_mask")
         if mask is None:
             mask = np.ones(self.num_envs, dtype=bool)
         elif not (isinstance(mask, np.ndarray) and mask.shape == (self.num_envs,) and mask.dtype == np.bool_
                   and mask.any()):
             raise ValueError(f"options['reset_mask'] must be a bool array of shape ({self.num_envs},) with a True")
-        index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), options.get("positions"),
-                                  options.get("headings"), options.get("failures"))
+        index = self.swarms.reset(mask, swarm_seeds(seed, self.num_envs), given.get("positions"),
+                                  given.get("headings"), given.get("failures"))
         self._started = True
         self._autoreset[index] = False
         infos = _merge({}, _reset_columns(self.swarms), mask)
