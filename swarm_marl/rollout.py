@@ -112,7 +112,8 @@ def run_episode(
             info = agent_infos[agents[0]]
             reward = float(np.mean([rewards[agent] for agent in agents]))
             # (with robot failures an agent may terminate alone; the episode ends when none is left)
-            terminated, truncated = not env.agents and terminations[agents[0]], truncations[agents[0]]
+            terminated = not parallel.agents and terminations[agents[0]]
+            truncated = truncations[agents[0]]
         steps += 1
         total_return += float(reward)
         polarisation.append(float(info["polarisation"]))

@@ -528,7 +528,7 @@ class BatchedSwarms:
         self.moving_mask = self._moving if failing else None
         #: (B, N) bool, the robots in the bond graph (``vanish``: the moving ones); None: all of them.
         self.present_mask = self._present if failing and self._vanish else None
-        self._failures = ((self.failure_steps, self._masks, self._events, self._weights, self.stencil.weight,
+        self._failures: tuple[Any, ...] | None = ((self.failure_steps, self._masks, self._events, self._weights, self.stencil.weight,
                            self._vanish, self._alive if self.per_robot_gains else None) if failing else None)
 
     # ------------------------------------------------------------------------------- step
@@ -582,7 +582,7 @@ class BatchedSwarms:
             )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
-        elif self._fused:
+        elif self._fused and failures is not None:
             bad = _advance_serial_failing(
                 actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
                 self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,

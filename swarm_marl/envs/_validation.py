@@ -134,7 +134,7 @@ def checked_failures(value: Any, n_robots: int, batch: int, per_swarm: bool = Tr
 
 def _failure_steps(mapping: Any, n_robots: int, owner: str) -> np.ndarray:
     if not isinstance(mapping, Mapping):
-        raise ValueError(  # noqa: TRY004 - as above
+        raise ValueError(
             f"{owner} must be a mapping robot index -> failure step, got {type(mapping).__name__}")
     steps = np.full(n_robots, np.iinfo(np.int64).max, dtype=np.int64)
     for robot, step in mapping.items():

@@ -369,7 +369,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
             observations = dict(zip(names, observed))
         else:
             observations = dict(zip(agents, observed[before]))
-        if local:
+        if outcome.local_reward is not None:
             rewards = dict(zip(agents, outcome.local_reward[before if remove else slice(None)].tolist()))
         else:
             rewards = dict.fromkeys(agents, float(outcome.reward))
