@@ -502,7 +502,7 @@ def builtin_suite_file(name: str) -> Path:
 
 
 #: The order ``swarm-marl bench --list`` shows them in (smallest first); other files follow by name.
-_LISTED_FIRST = ("quick", "paper", "generalisation", "paper_v1", "generalisation_v1")
+_LISTED_FIRST = ("quick", "paper", "generalisation", "paper_v1", "generalisation_v1", "failures_v1")
 
 BUILTIN_SUITES: dict[str, dict[str, Any]] = {
     file.stem: read_suite_file(file)
