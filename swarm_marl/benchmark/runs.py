@@ -55,7 +55,7 @@ from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
 from swarm_marl.benchmark.protocol import TRACE_KEYS, ScenarioEvaluation, applicability, evaluate_policy
 from swarm_marl.benchmark.stats import column_means
 from swarm_marl.benchmark.suites import Frozen, Suite, freeze, thaw
-from swarm_marl.rollout import EPISODE_METRICS, make_env
+from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS, make_env
 
 #: Columns of the raw per-episode rows (long form: one metric value per row).
 RAW_COLUMNS = (
@@ -615,12 +615,13 @@ def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
 # ----------------------------------------------------------------------------- storing
 def episode_rows(evaluation: ScenarioEvaluation) -> list[tuple[int, int, str, float]]:
     """One scenario's evaluation in long form: (episode, eval_seed, metric, value) per episode and
-    :data:`~swarm_marl.rollout.EPISODE_METRICS` name, in that order. The core of :func:`eval_rows`
-    and of ``swarm-marl eval --out``."""
+    :data:`~swarm_marl.rollout.EPISODE_METRICS` name, then the
+    :data:`~swarm_marl.rollout.FAILURE_METRICS` the episode reports (those with robot failures).
+    The core of :func:`eval_rows` and of ``swarm-marl eval --out``."""
     return [
         (episode, eval_seed, metric, metrics[metric])
         for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True))
-        for metric in EPISODE_METRICS
+        for metric in EPISODE_METRICS + tuple(name for name in FAILURE_METRICS if name in metrics)
     ]
 
 

@@ -6,6 +6,8 @@ inside its space, even for a swarm that has come apart.
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 
 from swarm_marl.core import _kernels
@@ -74,12 +76,17 @@ def local_observations_with_noise(
     noise_scale: float,
     noise_angles: np.ndarray | None,
     unit_headings: np.ndarray | None = None,
+    present: np.ndarray | None = None,
+    observed: np.ndarray | None = None,
 ) -> np.ndarray:
     """:func:`local_observations` with its random draw given: ``noise_angles`` (B, N) or None when off.
 
     For callers that draw each swarm's noise from its own generator (the batched episode engine).
     ``unit_headings`` (B, N, 2), optional: cos and sin of ``headings`` when the caller keeps them
     (the batched driver's cache; bitwise the same values), so they are not computed again.
+    Failed robots (see ``docs/tasks.md``): ``present`` (B, N) bool, the robots in the bond graph
+    (a slot whose neighbour is absent is padding); ``observed`` (B, N) bool, the robots that
+    observe (the others' rows are zero). None: every robot.
     """
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
@@ -91,8 +98,23 @@ def local_observations_with_noise(
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
     kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
            lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
-           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out)
+           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out, observed)
+    if present is not None:
+        _kernels.clear_absent_slots(out, present, observed, lattice.neighbours, lattice.slot_mask,
+                                    reverse_slots(lattice))
     return out
+
+
+@functools.lru_cache(maxsize=32)
+def reverse_slots(lattice: Lattice) -> np.ndarray:
+    """(N, D) int64: for robot j's slot s holding neighbour i, the slot at which i lists j (0 in padding)."""
+    neighbours, mask = lattice.neighbours, lattice.slot_mask
+    reverse = np.zeros(neighbours.shape, dtype=np.int64)
+    rows, slots = np.nonzero(mask)
+    targets = neighbours[rows, slots]
+    reverse[rows, slots] = np.argmax((neighbours[targets] == rows[:, None]) & mask[targets], axis=1)
+    reverse.setflags(write=False)
+    return reverse
 
 
 def image_bound(n_robots: int) -> float:
@@ -113,5 +135,6 @@ def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Latt
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
-    flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n))
+    flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n),
+                                      None)
     return flat.reshape(batch, channels, lattice.side, lattice.side)

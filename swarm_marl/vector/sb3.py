@@ -13,7 +13,13 @@
 Both follow SB3's conventions: a finished swarm is reset in the same step (SB3 has no other mode);
 its last observation is in ``infos[k]["terminal_observation"]`` and
 ``infos[k]["TimeLimit.truncated"]`` is True when the episode was cut by ``max_cycles`` rather than
-ended by divergence. ``seed(s)`` then ``reset()`` seeds swarm b with ``s + b``.
+ended by divergence. ``seed(s)`` then ``reset()`` seeds swarm b with ``s + b``; the reset options
+(``set_options``) are the single envs' ``positions``, ``headings`` and ``failures`` (one mapping
+robot -> step per swarm).
+
+Robot failures in :class:`AESFlockRobotVecEnv`: in the step in which a robot fails, its row is done
+with its ``terminal_observation``; after it, the row gets a zero observation, reward 0, done False
+and ``info["active"] = False`` until its swarm's episode ends (its actions are ignored).
 """
 
 from __future__ import annotations
@@ -37,10 +43,11 @@ class _BatchedVecEnv(VecEnv):
     render_mode = None
 
     def _reset_all(self) -> None:
-        options = reset_options(self._options[0] if self._options else None, ("positions", "headings"))
+        options = reset_options(self._options[0] if self._options else None, ("positions", "headings", "failures"))
         # Swarm b takes the seed of row b (seed(s) gives s + b, as for B single envs).
         seeds = list(self._seeds)[: self.swarms.num_swarms]
-        self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"))
+        self.swarms.reset(seeds=seeds, positions=options.get("positions"), headings=options.get("headings"),
+                          failures=options.get("failures"))
         self._reset_seeds()
         self._reset_options()
 
@@ -124,17 +131,21 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
                          self.config.task_spec.action_space())
         self.swarm_infos: dict[str, np.ndarray] = {}
+        self._failed = np.zeros(self.num_envs, dtype=bool)
+        self._failed_rows: list[int] = []
 
     def reset(self) -> np.ndarray:
         self._reset_all()
         self.swarm_infos = self.swarms.reset_info_columns()
         self.reset_infos = [{} for _ in range(self.num_envs)]
+        self._note_failed()
         return self._flat(self.swarms.local_observations())
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms, b_count, n = self.swarms, self.num_swarms, self.n_robots
         actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
+        failing = swarms._failing
         outcome = swarms.step(actions, want_local_reward=local)
         results = outcome.results
         observations = swarms.local_observations()
@@ -145,19 +156,46 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         else:
             rewards = np.repeat(results["reward_total"].astype(np.float32), n)
         self.swarm_infos = swarms.info_columns(results)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         done = terminated | truncated
+        robot_done = np.repeat(done, n)
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        if failing:
+            # A robot that failed before this step: zero observation (the engine's), reward 0, done
+            # False and info["active"] False until its swarm's episode ends. (The failed rows change
+            # only when robots fail or swarms reset, so they are kept between steps.)
+            inactive = np.False_
+            for k in self._failed_rows:
+                infos[k] = {"active": inactive}
+            rewards[self._failed] = 0.0
+            if swarms.newly_failed.any():
+                # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
+                newly = np.flatnonzero(~self._failed & ~swarms.alive.reshape(-1) & ~robot_done)
+                flat = observations.reshape(-1, observations.shape[-1])
+                for k in newly.tolist():
+                    infos[k]["terminal_observation"] = flat[k].copy()
+                    infos[k]["TimeLimit.truncated"] = False
+                    infos[k]["active"] = inactive
+                flat[newly] = 0.0
+                robot_done[newly] = True
         if done.any():
             index = np.flatnonzero(done)
             cut = truncated & ~terminated
             for b in index:
                 for i in range(b * n, (b + 1) * n):
-                    infos[i]["terminal_observation"] = observations[b, i - b * n].copy()
-                    infos[i]["TimeLimit.truncated"] = bool(cut[b])
+                    info = infos[i] = {}  # (a failed robot's "active" ends with its swarm's episode)
+                    info["terminal_observation"] = observations[b, i - b * n].copy()
+                    info["TimeLimit.truncated"] = bool(cut[b])
             swarms.reset(done)
             fresh = swarms.local_observations(index)
             observations[index] = fresh[index]
-        return self._flat(observations), rewards, np.repeat(done, n), infos
+        if failing and (done.any() or swarms.newly_failed.any()):
+            self._note_failed()
+        return self._flat(observations), rewards, robot_done, infos
+
+    def _note_failed(self) -> None:
+        """The rows of robots failed so far in their swarms' episodes (from the engine's alive mask)."""
+        self._failed = ~self.swarms.alive.reshape(-1)
+        self._failed_rows = np.flatnonzero(self._failed).tolist()
 
     @staticmethod
     def _flat(observations: np.ndarray) -> np.ndarray:
