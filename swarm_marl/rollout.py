@@ -13,7 +13,7 @@ from typing import Any, cast
 
 import numpy as np
 
-from swarm_marl.algorithms.api import Policy
+from swarm_marl.api import Policy
 from swarm_marl.core import metrics
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
@@ -56,6 +56,20 @@ EPISODE_METRICS = (
 #: With failures, psi is the survivors' (the envs' infos) and, with ``failure_mode="vanish"``,
 #: ``largest_component_fraction`` is that of the survivors' proximity graph.
 FAILURE_METRICS = ("recovery_time", "n_failed")
+
+
+def swarm_reward(robot_rewards: np.ndarray) -> np.ndarray:
+    """What a step adds to an episode's return when each robot is rewarded: the mean over the robots
+    (last axis). Every robot's reward is the team reward unless ``reward_mode="local"``. The one rule
+    of :func:`run_episode` and of the batched static-action episodes of the references."""
+    return np.mean(robot_rewards, axis=-1)
+
+
+def episode_time_to_order(polarisation_series: np.ndarray) -> np.ndarray:
+    """The ``time_to_order`` metric of (B, T) or (T,) polarisation series (index 0 the reset state):
+    control steps until psi stays >= :data:`ORDER_THRESHOLD` to the end, NaN when it never does."""
+    steps = metrics.time_to_order(np.asarray(polarisation_series), ORDER_THRESHOLD)
+    return np.where(steps >= 0, np.asarray(steps, dtype=np.float64), np.nan)
 
 
 def make_env(setting: str, env_options: Mapping[str, Any]) -> AESFlockCentralisedEnv | AESFlockEnv:
@@ -110,7 +124,7 @@ def run_episode(
             actions = policy.act(np.stack([observations[agent] for agent in agents]))
             observations, rewards, terminations, truncations, agent_infos = parallel.step(dict(zip(agents, actions)))
             info = agent_infos[agents[0]]
-            reward = float(np.mean([rewards[agent] for agent in agents]))
+            reward = float(swarm_reward(np.asarray([rewards[agent] for agent in agents])))
             # (with robot failures an agent may terminate alone; the episode ends when none is left)
             terminated = not parallel.agents and terminations[agents[0]]
             truncated = truncations[agents[0]]
@@ -129,7 +143,6 @@ def run_episode(
     failing = first_failure <= env.config.max_cycles
     survivors = np.asarray(env.alive)[None] if failing and env.config.failure_mode == "vanish" else None
     _, largest = metrics.connected_components(positions, env.config.cutoff, survivors)
-    to_order = int(metrics.time_to_order(np.asarray(polarisation), ORDER_THRESHOLD))
     result = {
         "return": total_return,
         "length": float(steps),
@@ -138,7 +151,7 @@ def run_episode(
         "final_mean_force": force[-1],
         "final_mean_force_unit": force_unit[-1],
         "mean_abs_strain": float(info["mean_abs_strain"]),
-        "time_to_order": float(to_order) if to_order >= 0 else float("nan"),
+        "time_to_order": float(episode_time_to_order(np.asarray(polarisation))),
         "radius_of_gyration": float(info["radius_of_gyration"]),
         "largest_component_fraction": float(largest[0]),
         "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),

@@ -14,7 +14,7 @@ All four work in both settings (``setting=`` "centralised" or "decentralised"; i
 setting every robot gets the same action, except that random actions are drawn per robot).
 
 Training seeds. Whatever a reference runs during ``train`` starts from episode seeds derived from
-the run's seed by :func:`training_seeds`; they are all >= 2**31, so evaluation seeds below 2**31
+the run's seed by :func:`swarm_marl.seeding.training_seeds`; they are all >= 2**31, so evaluation seeds below 2**31
 (for example 0 .. 999) are never training seeds.
 
 Policies and ``env_overrides``: see :class:`ReferencePolicy`.
@@ -35,35 +35,22 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
-from swarm_marl.algorithms.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
-    env_options_of,
     policy_env_options,
     read_policy_metadata,
     save_policy_metadata_of,
     write_text_atomically,
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
+from swarm_marl.algorithms.train_checks import checked_budget, training_env
+from swarm_marl.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs.aes_flock import AESFlockEnv
-from swarm_marl.envs.centralised import AESFlockCentralisedEnv
-from swarm_marl.rollout import ORDER_THRESHOLD, run_episode
+from swarm_marl.rollout import episode_time_to_order, run_episode, swarm_reward
+from swarm_marl.seeding import training_seeds
 
-#: Training episode seeds are drawn from [TRAINING_SEED_BASE, 2 * TRAINING_SEED_BASE).
-TRAINING_SEED_BASE = 2**31
 #: The file a reference policy writes beside ``policy.json``.
 STATE_FILE = "reference.json"
-
-
-def training_seeds(seed: int, count: int) -> list[int]:
-    """``count`` episode seeds for a run with seed ``seed``: reproducible, >= 2**31, so never an
-    evaluation seed below 2**31. Derived with ``np.random.SeedSequence`` so that nearby run seeds
-    give unrelated episode seeds."""
-    if count < 0:
-        raise ValueError(f"count={count!r} is invalid: expected an integer >= 0")
-    words = np.random.SeedSequence(seed).generate_state(max(count, 1), dtype=np.uint32)[:count]
-    return [TRAINING_SEED_BASE + int(word >> 1) for word in words]
 
 
 def _checked_setting(setting: str) -> None:
@@ -79,31 +66,11 @@ def _checked_action(values: Sequence[float], name: str, low: float = 0.0, high: 
     return values
 
 
-def _training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
-    """The config and options of the factory's env, checked against the algorithm's setting."""
-    env = env_factory()
-    try:
-        base = getattr(env, "unwrapped", env)
-        expected = AESFlockCentralisedEnv if setting == "centralised" else AESFlockEnv
-        if not isinstance(base, expected):
-            raise TypeError(f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}")
-        return base.config, env_options_of(env)
-    finally:
-        env.close()
-
-
-def _checked_budget(total_steps: int, seed: int) -> None:
-    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 0:
-        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 0")
-    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-        raise TypeError(f"seed={seed!r} is invalid: expected an integer")
-
-
 # ------------------------------------------------------------------------------------ policies
 class ReferencePolicy(abc.ABC):
     """A reference's policy: batched actions, saved as ``policy.json`` plus ``reference.json``.
 
-    Beyond the :class:`~swarm_marl.algorithms.api.Policy` protocol, every policy here has
+    Beyond the :class:`~swarm_marl.api.Policy` protocol, every policy here has
     ``env_overrides``, a mapping of env options that the policy needs on top of the evaluation's own
     (empty for all but :class:`FixedGains`, whose ``{"action_bounds_override": (1.0, 0.816, 0.181)}``
     makes its action of 1 mean exactly the hand-tuned gains). Evaluation code builds the env for a
@@ -282,8 +249,8 @@ class ConstantAction:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the constant policy, after running ``total_steps // max_cycles`` reported episodes."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         policy = ConstantPolicy(
             self.action, self.setting, algorithm=algorithm_spec(self), hyperparameters=dataclasses.asdict(self), env_options=options
         )
@@ -344,8 +311,8 @@ class FixedGains:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         policy = ConstantPolicy(
             self._action(config),
             self.setting,
@@ -376,8 +343,8 @@ class RandomActions:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> RandomPolicy:
         """Return a random policy whose stream starts at ``seed`` (the reported episodes use their own)."""
-        _checked_budget(total_steps, seed)
-        config, options = _training_env(env_factory, self.setting)
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
         common = {"algorithm": algorithm_spec(self), "hyperparameters": dataclasses.asdict(self), "env_options": options}
         # The reported episodes draw from a separate stream so the returned policy starts fresh at ``seed``.
         episode_policy = RandomPolicy(training_seeds(seed, 1)[0], self.setting, **common)
@@ -478,28 +445,26 @@ def _batched_episodes(config: AESFlockConfig, actions: np.ndarray, seeds: list[i
     lengths = np.zeros(pairs, dtype=np.int64)
     final_polarisation = np.zeros(pairs)
     diverged = np.zeros(pairs, dtype=bool)
-    # The last step whose psi is below the order threshold (0: the reset state, -1: none), as
-    # metrics.time_to_order reads the series of the reset state and every step.
-    last_below = np.where(swarms.summary()[:, 0] < ORDER_THRESHOLD, 0, -1)
+    # Each pair's polarisation series from the reset state on; a finished pair repeats its last
+    # value, which leaves its time to order unchanged (the last sample below the threshold stays).
+    series = [swarms.summary()[:, 0].copy()]
     active = np.ones(pairs, dtype=bool)
     while active.any():
         outcome = swarms.step(actions, active, want_local_reward=local)
         results = outcome.results
-        # run_episode's return: the team reward, or the mean of the robots' local rewards
         if local:
             assert outcome.local_reward is not None  # asked for
-            reward = outcome.local_reward.mean(axis=1)
+            reward = swarm_reward(outcome.local_reward)
         else:
             reward = results["reward_total"]
         returns[active] += reward[active]
         force_sum[active] += results["mean_force"][active]
         lengths[active] += 1
         final_polarisation[active] = results["polarisation"][active]
-        below = active & (results["polarisation"] < ORDER_THRESHOLD)
-        last_below[below] = lengths[below]
+        series.append(np.where(active, results["polarisation"], series[-1]))
         diverged |= results["diverged"]
         active &= ~(results["terminated"] | results["truncated"])
-    time_to_order = np.where(last_below == lengths, np.nan, last_below + 1.0)
+    time_to_order = episode_time_to_order(np.stack(series, axis=1))
     return returns, lengths, force_sum / np.maximum(lengths, 1), final_polarisation, diverged, time_to_order
 
 
@@ -598,10 +563,10 @@ class StaticGainSearch:
 
     def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
         """Search within ``total_steps`` env steps on seeds from ``training_seeds(seed, n_seeds)``."""
-        _checked_budget(total_steps, seed)
+        checked_budget(total_steps, seed, minimum=0)
         started = time.perf_counter()
         callback = callback or TrainingCallback()
-        config, options = _training_env(env_factory, self.setting)
+        config, options = training_env(env_factory, self.setting)
         candidate_cost = self.n_seeds * config.max_cycles  # steps of one candidate at full length
         if total_steps < candidate_cost:
             raise ValueError(

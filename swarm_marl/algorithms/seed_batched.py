@@ -34,7 +34,6 @@ import torch as th
 import torch.nn.functional as F
 from gymnasium import spaces
 
-from swarm_marl.algorithms.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import (
     load_torch_state,
     read_policy_metadata,
@@ -42,6 +41,8 @@ from swarm_marl.algorithms.policy_io import (
     save_torch_state,
 )
 from swarm_marl.algorithms.registry import resolve_algorithm_class
+from swarm_marl.algorithms.train_checks import check_seed, check_total_steps
+from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
 
 #: File holding a saved policy's tensors, beside ``policy.json``.
 WEIGHTS_FILE = "weights.pt"
@@ -54,14 +55,12 @@ Params = dict[str, th.Tensor]
 def checked_seeds(total_steps: int, seeds: Sequence[int], callbacks: Sequence[TrainingCallback | None] | None
                   ) -> tuple[list[int], list[TrainingCallback]]:
     """The group's seeds and one callback per seed; ``ValueError`` for a bad budget or seed list."""
-    if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < 1:
-        raise ValueError(f"total_steps={total_steps!r} is invalid: expected an integer >= 1")
+    check_total_steps(total_steps)
     seeds = list(seeds)
     if not seeds:
         raise ValueError("seeds is empty: expected at least one seed")
     for seed in seeds:
-        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
-            raise ValueError(f"seed={seed!r} is invalid: expected an integer")
+        check_seed(seed)
     if len(set(seeds)) != len(seeds):
         raise ValueError(f"seeds={seeds} repeat a seed: the runs of a group must be distinct")
     if callbacks is None:
@@ -269,7 +268,7 @@ class SeedEpisodes:
 
 # --------------------------------------------------------------------------- policies
 class StackedActorPolicy:
-    """One seed's trained actor as a :class:`~swarm_marl.algorithms.api.Policy`.
+    """One seed's trained actor as a :class:`~swarm_marl.api.Policy`.
 
     ``forward(params, x)`` is the learner's actor on feature-major inputs ``(1, features, n)``
     returning tanh outputs ``(1, 3, n)``; the action is SB3's rescaling of tanh onto the [0, 1]

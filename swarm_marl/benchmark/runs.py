@@ -5,7 +5,7 @@
 * :func:`execute_run` does the work, anywhere (this process, a worker process, a Ray task): it
   touches no results file and returns a :class:`RunOutcome` holding everything, the saved policy
   included as a tar archive. Algorithms are built with ``get_algorithm`` and driven only through
-  the protocol in :mod:`swarm_marl.algorithms.api`.
+  the protocol in :mod:`swarm_marl.api`.
 * :func:`find_trained_runs` and :func:`reused_training` let a suite reuse the trained policies of
   another results folder (``Suite.reuse_training_from``): a run whose :func:`training_key` matches
   one finished there is evaluated on the saved policy instead of training again.
@@ -42,8 +42,8 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
-from swarm_marl.algorithms.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
+from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.benchmark.io import (
     fsync_tree,
     pack_dir,
@@ -534,7 +534,7 @@ def write_missing_metadata(saved: Path, algorithm: Any, spec: RunSpec) -> None:
     """Write ``policy.json`` beside what ``Policy.save`` wrote when it wrote none: the protocol asks a
     policy for its own files only, and the harness knows the rest (the algorithm's spec, setting,
     hyperparameters and training env), so a plug-in implementing only the two protocols of
-    :mod:`swarm_marl.algorithms.api` reloads through its own ``load_policy``. A ``policy.json`` that
+    :mod:`swarm_marl.api` reloads through its own ``load_policy``. A ``policy.json`` that
     the policy wrote itself (every bundled one does) is kept as it is."""
     from swarm_marl.algorithms import algorithm_spec, save_policy_metadata
     from swarm_marl.config import AESFlockConfig
@@ -613,6 +613,18 @@ def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
 
 
 # ----------------------------------------------------------------------------- storing
+def episode_rows(evaluation: ScenarioEvaluation) -> list[tuple[int, int, str, float]]:
+    """One scenario's evaluation in long form: (episode, eval_seed, metric, value) per episode and
+    :data:`~swarm_marl.rollout.EPISODE_METRICS` name, then the
+    :data:`~swarm_marl.rollout.FAILURE_METRICS` the episode reports (those with robot failures).
+    The core of :func:`eval_rows` and of ``swarm-marl eval --out``."""
+    return [
+        (episode, eval_seed, metric, metrics[metric])
+        for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True))
+        for metric in EPISODE_METRICS + tuple(name for name in FAILURE_METRICS if name in metrics)
+    ]
+
+
 def eval_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str]) -> pd.DataFrame:
     """The run's raw per-episode rows (long form, :data:`RAW_COLUMNS`)."""
     rows = []
@@ -620,24 +632,23 @@ def eval_rows(spec: RunSpec, outcome: RunOutcome, provenance: Mapping[str, str])
         evaluation = outcome.evaluations.get(scenario.name)
         if evaluation is None:
             continue
-        for episode, (eval_seed, metrics) in enumerate(zip(evaluation.eval_seeds, evaluation.metrics, strict=True)):
-            for metric in EPISODE_METRICS + tuple(name for name in FAILURE_METRICS if name in metrics):
-                rows.append(
-                    (
-                        spec.suite,
-                        spec.label,
-                        spec.setting,
-                        spec.train,
-                        scenario.name,
-                        spec.seed,
-                        episode,
-                        eval_seed,
-                        metric,
-                        metrics[metric],
-                        provenance["package_version"],
-                        provenance["git_commit"],
-                    )
+        for episode, eval_seed, metric, value in episode_rows(evaluation):
+            rows.append(
+                (
+                    spec.suite,
+                    spec.label,
+                    spec.setting,
+                    spec.train,
+                    scenario.name,
+                    spec.seed,
+                    episode,
+                    eval_seed,
+                    metric,
+                    value,
+                    provenance["package_version"],
+                    provenance["git_commit"],
                 )
+            )
     return pd.DataFrame(rows, columns=list(RAW_COLUMNS))
 
 

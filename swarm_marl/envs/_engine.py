@@ -64,6 +64,7 @@ from swarm_marl.envs._validation import (
     checked_option,
     not_finite_error,
     numeric_array,
+    readonly,
 )
 from swarm_marl.tasks import Task
 
@@ -512,9 +513,7 @@ class BatchedSwarms:
     def alive(self) -> np.ndarray:
         """(B, N) bool, a read-only view (it changes as the swarms step): robots not failed (failure
         step after the current step count)."""
-        view = self._alive.view()
-        view.setflags(write=False)
-        return view
+        return readonly(self._alive)
 
     @property
     def newly_failed(self) -> np.ndarray:

@@ -28,7 +28,6 @@ from collections.abc import Sequence
 from typing import Any
 
 import numpy as np
-from gymnasium import spaces
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
@@ -85,7 +84,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
         self.swarms = BatchedSwarms(self.config, num_envs, rng_mode=rng_mode, parallel_threshold=parallel_threshold)
         config = self.config
         observation_space = config.task_spec.image_space(config.n_robots, config.image_channels, config.side)
-        super().__init__(num_envs, observation_space, spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+        super().__init__(num_envs, observation_space, config.task_spec.action_space())
 
     def reset(self) -> np.ndarray:
         self._reset_all()
@@ -130,7 +129,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         self.num_swarms = self.swarms.num_swarms
         self.n_robots = self.config.n_robots
         super().__init__(self.num_swarms * self.n_robots, self.config.task_spec.local_observation_space(self.swarms.lattice),
-                         spaces.Box(0.0, 1.0, shape=(3,), dtype=np.float32))
+                         self.config.task_spec.action_space())
         self.swarm_infos: dict[str, np.ndarray] = {}
         self._failed = np.zeros(self.num_envs, dtype=bool)
         self._failed_rows: list[int] = []
