@@ -326,3 +326,25 @@ def test_the_batched_learners_satisfy_the_seed_group_protocol_and_the_sb3_ones_d
         assert isinstance(learner, Algorithm) and isinstance(learner, SeedGroupAlgorithm)
     for learner in (PaperDDPG(), SharedTD3()):
         assert isinstance(learner, Algorithm) and not isinstance(learner, SeedGroupAlgorithm)
+
+
+@pytest.mark.parametrize(
+    ("batched", "reference"),
+    [(BatchedDDPG, PaperDDPG), ("td3_shared_batched", "td3_shared")],
+    ids=["ddpg", "td3_shared"],
+)
+def test_batched_learners_default_to_their_sb3_counterparts_settings(batched, reference) -> None:
+    """Each learner file documents its own settings (CleanRL's Args); this keeps the two copies of the
+    paper's hyperparameters from drifting apart: every setting both learners have defaults alike."""
+    import dataclasses
+
+    from swarm_marl.algorithms import get_algorithm
+
+    batched = get_algorithm(batched) if isinstance(batched, str) else batched
+    reference = get_algorithm(reference) if isinstance(reference, str) else reference
+    mine = {f.name: f.default for f in dataclasses.fields(batched)}
+    theirs = {f.name: f.default for f in dataclasses.fields(reference)}
+    shared = sorted(set(mine) & set(theirs))
+    assert len(shared) >= 8, shared  # the network, optimiser, buffer and noise settings
+    assert {name: mine[name] for name in shared} == {name: theirs[name] for name in shared}
+    assert batched.default_total_steps == reference.default_total_steps
