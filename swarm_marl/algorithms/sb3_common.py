@@ -47,6 +47,7 @@ from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from swarm_marl.algorithms.policy_io import (
+    PolicyMetadata,
     load_torch_state,
     read_policy_metadata,
     save_policy_metadata_of,
@@ -535,6 +536,18 @@ class SB3Policy:
         save_torch_state(Path(path) / WEIGHTS_FILE, {"policy": state})
 
 
+def own_policy_metadata(path: str | Path, algorithm: Any) -> PolicyMetadata:
+    """The metadata of the policy under ``path``, which ``algorithm``'s own class must have saved in
+    ``algorithm``'s setting; ``ValueError`` naming the path otherwise (every learner's loader checks this)."""
+    metadata = read_policy_metadata(path)
+    saved_by, this_class = resolve_algorithm_class(metadata.algorithm), type(algorithm)
+    if saved_by is not this_class:
+        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {this_class.__name__}")
+    if metadata.setting != algorithm.setting:
+        raise ValueError(f"policy at {path} is {metadata.setting}, but {algorithm.name} is {algorithm.setting}")
+    return metadata
+
+
 def load_sb3_policy(
     algorithm: Any, path: str | Path, build: Callable[[spaces.Box, spaces.Box], BasePolicy]
 ) -> SB3Policy:
@@ -543,12 +556,7 @@ def load_sb3_policy(
     ``build(observation_space, action_space)`` must construct the same SB3 policy class with the
     same architecture; the spaces come from the saved env options.
     """
-    metadata = read_policy_metadata(path)
-    saved_by, this_class = resolve_algorithm_class(metadata.algorithm), type(algorithm)
-    if saved_by is not this_class:
-        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {this_class.__name__}")
-    if metadata.setting != algorithm.setting:
-        raise ValueError(f"policy at {path} is {metadata.setting}, but {algorithm.name} is {algorithm.setting}")
+    metadata = own_policy_metadata(path, algorithm)
     observation_space, action_space = spaces_of(metadata.setting, metadata.env_options)
     policy = build(observation_space, action_space)
     state = load_torch_state(Path(path) / WEIGHTS_FILE)

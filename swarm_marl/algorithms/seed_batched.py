@@ -36,11 +36,9 @@ from gymnasium import spaces
 
 from swarm_marl.algorithms.policy_io import (
     load_torch_state,
-    read_policy_metadata,
     save_policy_metadata_of,
     save_torch_state,
 )
-from swarm_marl.algorithms.registry import resolve_algorithm_class
 from swarm_marl.algorithms.train_checks import check_seed, check_total_steps
 from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
 
@@ -319,14 +317,9 @@ def load_stacked_policy(algorithm: Any, path: str | Path, forward: Callable[[Par
     ``expected`` holds a freshly initialised actor of the saved architecture (seed axis of 1): the
     saved tensors must have exactly its names and shapes.
     """
-    from swarm_marl.algorithms.sb3_common import spaces_of
+    from swarm_marl.algorithms.sb3_common import own_policy_metadata, spaces_of
 
-    metadata = read_policy_metadata(path)
-    saved_by, this_class = resolve_algorithm_class(metadata.algorithm), type(algorithm)
-    if saved_by is not this_class:
-        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {this_class.__name__}")
-    if metadata.setting != algorithm.setting:
-        raise ValueError(f"policy at {path} is {metadata.setting}, but {algorithm.name} is {algorithm.setting}")
+    metadata = own_policy_metadata(path, algorithm)
     observation_space, _ = spaces_of(metadata.setting, metadata.env_options)
     actor = load_torch_state(Path(path) / WEIGHTS_FILE)["actor"]
     shapes = {name: tuple(t.shape) for name, t in actor.items()}
