@@ -1,4 +1,4 @@
-"""The episode engine (swarm_marl.envs._engine.BatchedSwarms): the one implementation of the episode rules.
+"""The episode engine (swarm_marl.engine.BatchedSwarms): the one implementation of the episode rules.
 
 The single envs run it with B = 1 and the vector envs with B swarms, so a rule tested here holds for
 every env; the parity of single and vector envs is in test_vector.py.
@@ -15,7 +15,7 @@ from gymnasium.error import ResetNeeded
 from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core.rewards import REWARD_BOUND, bounded_reward, robot_force_magnitude
-from swarm_marl.envs._engine import BatchedSwarms
+from swarm_marl.engine import BatchedSwarms
 from swarm_marl.tasks.v0 import reward_terms
 from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv
 

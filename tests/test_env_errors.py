@@ -9,7 +9,7 @@ from gymnasium.error import ResetNeeded
 
 import swarm_marl
 from swarm_marl import aes_flock_v0, aes_flock_v1
-from swarm_marl.envs import _validation
+from swarm_marl.engine import validation
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 from swarm_marl.vector import AESFlockSB3VecEnv, AESFlockVectorEnv
@@ -428,8 +428,8 @@ def test_aec_rejects_a_bad_action_at_its_own_step_and_stays_usable(agent_index, 
 def test_huge_swarms_are_refused_before_anything_is_allocated(monkeypatch):
     import tracemalloc
 
-    monkeypatch.delenv(_validation.MAX_BYTES_VARIABLE, raising=False)
-    monkeypatch.setattr(_validation, "_available_memory", lambda: 4 * 10**9)
+    monkeypatch.delenv(validation.MAX_BYTES_VARIABLE, raising=False)
+    monkeypatch.setattr(validation, "_available_memory", lambda: 4 * 10**9)
     tracemalloc.start()
     try:
         for factory in (aes_flock_v0.parallel_env, AESFlockCentralisedEnv, lambda **o: AESFlockVectorEnv(4, **o)):
@@ -445,14 +445,14 @@ def test_huge_swarms_are_refused_before_anything_is_allocated(monkeypatch):
 
 
 def test_the_memory_limit_variable_sets_the_limit(monkeypatch):
-    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "1e5")
+    monkeypatch.setenv(validation.MAX_BYTES_VARIABLE, "1e5")
     with pytest.raises(MemoryError, match=r"more than the SWARM_MARL_MAX_BYTES=1e5 \(0.0001 GB\)"):
         AESFlockCentralisedEnv(n_robots=400)
-    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "1e6")
+    monkeypatch.setenv(validation.MAX_BYTES_VARIABLE, "1e6")
     AESFlockCentralisedEnv(n_robots=400).reset(seed=0)
-    monkeypatch.setattr(_validation, "_available_memory", lambda: 10**3)  # the variable raises the limit too
+    monkeypatch.setattr(validation, "_available_memory", lambda: 10**3)  # the variable raises the limit too
     AESFlockCentralisedEnv(n_robots=400).reset(seed=0)
-    monkeypatch.setenv(_validation.MAX_BYTES_VARIABLE, "lots")
+    monkeypatch.setenv(validation.MAX_BYTES_VARIABLE, "lots")
     with pytest.raises(ValueError, match="SWARM_MARL_MAX_BYTES='lots' is invalid"):
         AESFlockCentralisedEnv(n_robots=4)
 

@@ -1,7 +1,9 @@
 """The package's import graph: no import cycles, and no import from the lower layers up into the
 algorithms or the benchmark (the rules both sides share live below both: swarm_marl.api,
-swarm_marl.seeding). Read from the source with ``ast``, every runtime import counted, those inside
-functions too; imports under ``if TYPE_CHECKING:`` never run and are left out."""
+swarm_marl.seeding); within the lower layers, the physics, the task and the config below the episode
+engine, and the engine below the adapters over it. Read from the source with ``ast``, every runtime
+import counted, those inside functions too; imports under ``if TYPE_CHECKING:`` never run and are
+left out."""
 
 from __future__ import annotations
 
@@ -13,8 +15,12 @@ import swarm_marl
 PACKAGE = Path(swarm_marl.__file__).parent
 #: Modules and packages that the algorithms, the benchmark and the integrations build on.
 LOWER = ("swarm_marl.api", "swarm_marl.seeding", "swarm_marl.config", "swarm_marl.rollout", "swarm_marl.core",
-         "swarm_marl.tasks", "swarm_marl.envs", "swarm_marl.vector")
+         "swarm_marl.tasks", "swarm_marl.engine", "swarm_marl.envs", "swarm_marl.vector")
 UPPER = ("swarm_marl.algorithms", "swarm_marl.benchmark", "swarm_marl.integrations")
+#: The lower layers from the bottom up: a module imports from its own layer or the ones below it.
+#: ``core.torch_backend`` reads the config, so the config shares the bottom layer with what it holds.
+ENGINE_LAYERS = (("swarm_marl.core", "swarm_marl.tasks", "swarm_marl.config"), ("swarm_marl.engine",),
+                 ("swarm_marl.envs", "swarm_marl.vector"))
 
 
 def _modules() -> dict[str, Path]:
@@ -105,4 +111,16 @@ def test_no_import_cycles() -> None:
 def test_no_upward_imports() -> None:
     upward = sorted((name, target) for name, targets in _import_graph().items() if _within(name, LOWER)
                     for target in targets if _within(target, UPPER))
+    assert upward == []
+
+
+def _layer(name: str) -> int | None:
+    return next((level for level, layer in enumerate(ENGINE_LAYERS) if _within(name, layer)), None)
+
+
+def test_engine_between_physics_and_adapters() -> None:
+    graph = _import_graph()
+    assert "swarm_marl.engine" in graph.get("swarm_marl.vector", set())  # read it
+    upward = sorted((name, target) for name, targets in graph.items() if (level := _layer(name)) is not None
+                    for target in targets if (other := _layer(target)) is not None and other > level)
     assert upward == []

@@ -45,7 +45,7 @@ from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_cla
 from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
-from swarm_marl.envs._engine import BatchedSwarms
+from swarm_marl.engine import BatchedSwarms
 from swarm_marl.rollout import episode_time_to_order, run_episode, swarm_reward
 from swarm_marl.seeding import training_seeds
 
@@ -388,7 +388,7 @@ def static_action_episodes(
     swarms per call up to about 8x faster than stepping envs one at a time (measured at N = 100:
     about 90k env steps/s for 27-125 swarms per call, 11k for one env). For a noise-free config
     (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through the
-    envs' own episode engine (:class:`swarm_marl.envs._engine.BatchedSwarms`: the same reset draws,
+    envs' own episode engine (:class:`swarm_marl.engine.BatchedSwarms`: the same reset draws,
     rewards, bound, divergence rule and "keep the last finite state"), so every return equals the
     env's (bit for bit centralised; to rounding decentralised, where the env averages N equal
     actions). With noise, the envs' random streams depend on the setting (the per-robot env also

@@ -1,7 +1,7 @@
 """One swarm's episode for the single envs: the episode engine with B = 1.
 
 All episode rules (reset options, action checks and clipping, step, divergence, truncation) live in
-:class:`swarm_marl.envs._engine.BatchedSwarms` and the task; :class:`SwarmEpisode` holds an engine
+:class:`swarm_marl.engine.BatchedSwarms` and the task; :class:`SwarmEpisode` holds an engine
 with a single swarm, hands it the env's own generator, and turns its results into the single envs'
 infos: flat dicts of numpy scalars (float64, int64, bool), the keys of ``task.info_keys()`` at
 reset and at every step.
@@ -18,8 +18,8 @@ from gymnasium.error import ResetNeeded
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
-from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs._validation import checked_failures, checked_option, readonly, reset_options
+from swarm_marl.engine import BatchedSwarms
+from swarm_marl.engine.validation import checked_failures, checked_option, readonly, reset_options
 
 if TYPE_CHECKING:  # pygame is imported only when rendering
     from swarm_marl.envs.rendering import SwarmRenderer

@@ -226,8 +226,8 @@ from pettingzoo import ParallelEnv
 from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 
 from swarm_marl.config import AESFlockConfig
+from swarm_marl.engine.validation import NUMERIC_KINDS, action_row, check_memory
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
-from swarm_marl.envs._validation import NUMERIC_KINDS, action_row, check_memory
 
 _BOOL = np.dtype(bool)
 

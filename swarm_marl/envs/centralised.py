@@ -15,7 +15,7 @@
 The swarm of ``aes_flock_v0`` seen as one agent, as in "Learning to Flock with Policy Gradients":
 the agent sees every robot's (x, y, theta) as a 10 x 10 x 3 image and chooses one set of gains
 (k, beta, alpha) for all robots each step. Same dynamics, metrics and reward as the per-robot env
-(both are adapters over one episode engine, :mod:`swarm_marl.envs._engine`, over :mod:`swarm_marl.core`).
+(both are adapters over one episode engine, :mod:`swarm_marl.engine`, over :mod:`swarm_marl.core`).
 ``swarm_marl/AESFlock-v0`` is task v0 (the paper's reward), ``swarm_marl/AESFlock-v1`` task v1; the
 model and both tasks are specified in ``docs/tasks.md``.
 
@@ -108,8 +108,8 @@ import gymnasium as gym
 import numpy as np
 
 from swarm_marl.config import AESFlockConfig
+from swarm_marl.engine.validation import numeric_array
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
-from swarm_marl.envs._validation import numeric_array
 
 
 class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):

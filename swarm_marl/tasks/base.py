@@ -1,7 +1,7 @@
 """What a task version is: the part of an environment that is not physics and not the RL API.
 
 The simulation core (:mod:`swarm_marl.core`) moves the robots and measures the swarm; the episode
-engine (:mod:`swarm_marl.envs._engine`) applies actions, steps the core, keeps divergent states
+engine (:mod:`swarm_marl.engine`) applies actions, steps the core, keeps divergent states
 finite and counts steps; the env classes turn arrays into the Gymnasium / PettingZoo API. A
 :class:`Task` supplies everything else, once, for all of them:
 
@@ -42,7 +42,7 @@ from swarm_marl.core.observations import (
 )
 
 if TYPE_CHECKING:
-    from swarm_marl.envs._engine import BatchedSwarms
+    from swarm_marl.engine import BatchedSwarms
 
 #: The float64 step fields every task's results start with, written by the engine: the swarm
 #: summary (``_kernels.SUMMARY_COLUMNS``, on the new state at the gains just applied), the mean

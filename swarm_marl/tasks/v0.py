@@ -31,7 +31,7 @@ from swarm_marl.core.rewards import bounded_reward, local_alignment, robot_force
 from swarm_marl.tasks.base import Preset, Task
 
 if TYPE_CHECKING:
-    from swarm_marl.envs._engine import BatchedSwarms
+    from swarm_marl.engine import BatchedSwarms
 
 _JIT = _kernels._JIT
 

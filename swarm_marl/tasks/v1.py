@@ -32,7 +32,7 @@ from swarm_marl.tasks.base import Preset, Task
 from swarm_marl.tasks.v0 import end_episode
 
 if TYPE_CHECKING:
-    from swarm_marl.envs._engine import BatchedSwarms
+    from swarm_marl.engine import BatchedSwarms
 
 _JIT = _kernels._JIT
 

@@ -1,6 +1,6 @@
 """Many AES swarms as one array operation: batched core, vector environments, batched per-robot API.
 
-* :class:`BatchedSwarms` — the episode engine (:mod:`swarm_marl.envs._engine`, which the single
+* :class:`BatchedSwarms` — the episode engine (:mod:`swarm_marl.engine`, which the single
   envs run with B = 1): B swarms' state (B, N, ...) stepped in place by one kernel call, with
   per-swarm reset, step counts, divergence, bounded rewards and truncation.
 * :class:`AESFlockVectorEnv` — Gymnasium ``VectorEnv`` of the centralised task (autoreset mode
@@ -9,14 +9,14 @@
 * :class:`AESFlockRobotVecEnv` — B x N robots as one SB3 ``VecEnv`` for parameter sharing.
 
 Seeds: a vector seed s gives swarm b the seed s + b, so swarm b reproduces a single env reset with
-``seed=s + b`` (see :mod:`swarm_marl.envs._engine`).
+``seed=s + b`` (see :mod:`swarm_marl.engine`).
 """
 
 from __future__ import annotations
 
 from typing import Any
 
-from swarm_marl.envs._engine import BatchedSwarms, swarm_seeds
+from swarm_marl.engine import BatchedSwarms, swarm_seeds
 from swarm_marl.vector.centralised import AESFlockVectorEnv
 
 __all__ = ["AESFlockRobotVecEnv", "AESFlockSB3VecEnv", "AESFlockVectorEnv", "BatchedSwarms", "swarm_seeds"]

@@ -33,8 +33,8 @@ from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.envs._engine import BatchedSwarms, SeedLike, swarm_seeds
-from swarm_marl.envs._validation import numeric_array, readonly, reset_options
+from swarm_marl.engine import BatchedSwarms, SeedLike, swarm_seeds
+from swarm_marl.engine.validation import numeric_array, readonly, reset_options
 
 
 class AESFlockVectorEnv(VectorEnv):

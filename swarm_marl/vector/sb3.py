@@ -31,8 +31,8 @@ import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.envs._engine import BatchedSwarms
-from swarm_marl.envs._validation import numeric_array, reset_options
+from swarm_marl.engine import BatchedSwarms
+from swarm_marl.engine.validation import numeric_array, reset_options
 
 
 class _BatchedVecEnv(VecEnv):

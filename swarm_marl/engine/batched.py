@@ -7,7 +7,7 @@ envs (:mod:`swarm_marl.vector`) one with B swarms, and the batched static-gain s
 rules written here, once:
 
 * **reset**: the random start (``core.dynamics.initial_state``: jitter, then headings) or an exact
-  state (``positions`` (N, 2), ``headings`` (N,), validated by ``_validation`` before anything is
+  state (``positions`` (N, 2), ``headings`` (N,), validated by :mod:`swarm_marl.engine.validation` before anything is
   drawn); the gains applied last are unit (k = 1); the task then sets what its reward remembers
   (``reset_memory``);
 * **actions**: a NaN or infinite action raises ``ValueError`` naming its owner, a non-numeric one
@@ -57,7 +57,7 @@ from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.lattice import Lattice, build_lattice
 from swarm_marl.core.observations import ZSCORE_EPSILON, image_bound, sensing_noise_scale
-from swarm_marl.envs._validation import (
+from swarm_marl.engine.validation import (
     NUMERIC_KINDS,
     check_memory,
     checked_failures,
