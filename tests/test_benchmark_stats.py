@@ -83,7 +83,7 @@ def _raw_rows(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:
 
 
 def test_the_aggregate_over_scenarios_is_the_iqm_of_the_seed_by_scenario_matrix() -> None:
-    from swarm_marl.benchmark.report import aggregate_over_scenarios
+    from swarm_marl.benchmark.scores import aggregate_over_scenarios
 
     rng = np.random.default_rng(3)
     cells = {

@@ -124,3 +124,21 @@ def test_engine_between_physics_and_adapters() -> None:
     upward = sorted((name, target) for name, targets in graph.items() if (level := _layer(name)) is not None
                     for target in targets if (other := _layer(target)) is not None and other > level)
     assert upward == []
+
+
+def test_report_keeps_the_names_split_out_of_it() -> None:
+    # benchmark/report.py held these before it was split by concern; users may import them from there.
+    from swarm_marl.benchmark import collect, markdown, marl_eval, report, scores
+
+    moved = {
+        collect: ["MANIFEST_FILE", "RUNTIME_COLUMNS", "Collected", "DamagedRunsError", "collect", "read_manifest",
+                  "suite_of"],
+        scores: ["AGGREGATE_COLUMNS", "GROUP_KEYS", "SUMMARY_COLUMNS", "aggregate_over_scenarios", "seed_scores",
+                 "summarise"],
+        markdown: ["HEADLINE_METRICS", "summary_markdown"],
+        marl_eval: ["MARL_EVAL_ENVIRONMENT", "marl_eval_export", "marl_eval_left_out"],
+    }
+    for module, names in moved.items():
+        for name in names:
+            assert getattr(report, name) is getattr(module, name), f"report.{name}"
+    assert sorted(report.__all__) == sorted([*(name for names in moved.values() for name in names), "build_report"])

@@ -13,14 +13,20 @@ Modules: :mod:`~swarm_marl.benchmark.suites` (suite definitions and files),
 rules it follows are :mod:`swarm_marl.seeding`'s),
 :mod:`~swarm_marl.benchmark.runs` (one run: plan, execute, store), :mod:`~swarm_marl.benchmark.executors`
 (local processes, Ray), :mod:`~swarm_marl.benchmark.sweep` (resume, manifest),
-:mod:`~swarm_marl.benchmark.report` and :mod:`~swarm_marl.benchmark.plots` (outputs),
-:mod:`~swarm_marl.benchmark.stats` (mean CI, IQM, stratified bootstrap),
+:mod:`~swarm_marl.benchmark.report` (rebuild a folder's outputs: the tables and
+:mod:`~swarm_marl.benchmark.plots`), :mod:`~swarm_marl.benchmark.collect` (a results folder read
+back), :mod:`~swarm_marl.benchmark.scores` (scores across seeds: summary and aggregate tables),
+:mod:`~swarm_marl.benchmark.markdown` (summary.md), :mod:`~swarm_marl.benchmark.marl_eval` (the
+marl-eval export), :mod:`~swarm_marl.benchmark.stats` (mean CI, IQM, stratified bootstrap),
 :mod:`~swarm_marl.benchmark.render` (GIF / MP4), :mod:`~swarm_marl.benchmark.io` (atomic files).
 """
 
+from swarm_marl.benchmark.collect import suite_of
+from swarm_marl.benchmark.marl_eval import marl_eval_export
 from swarm_marl.benchmark.protocol import applicability, evaluate_policy, initial_states
-from swarm_marl.benchmark.report import build_report, marl_eval_export, suite_of, summarise
+from swarm_marl.benchmark.report import build_report
 from swarm_marl.benchmark.runs import CURVE_COLUMNS, RAW_COLUMNS, RunSpec, execute_run, plan_runs
+from swarm_marl.benchmark.scores import summarise
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
 from swarm_marl.benchmark.suites import (
     BUILTIN_SUITES,

@@ -251,7 +251,7 @@ def snapshot_plots(root: Path, suite: Suite, finished: Sequence[tuple[RunSpec, d
 
 
 def write_plots(root: str | Path, suite: Suite, collected: Any) -> list[Path]:
-    """Every plot of the results folder (from :func:`swarm_marl.benchmark.report.collect`'s output)."""
+    """Every plot of the results folder (from :func:`swarm_marl.benchmark.collect.collect`'s output)."""
     root = Path(root)
     written = learning_curve_plots(root, suite, collected.curves, collected.finished)
     written += evaluation_plots(root, suite, collected.finished)

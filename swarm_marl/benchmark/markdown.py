@@ -1,0 +1,272 @@
+"""``summary.md``: a results folder's tables as Markdown, from the tables already computed.
+
+:func:`summary_markdown` (headline metrics per training condition and scenario, the algorithms and
+their budgets, what was not evaluated and why, runtimes), then :func:`aggregate_markdown` (the IQM
+over scenarios) and :func:`marl_eval_markdown` (what ``marl_eval.json`` holds and leaves out).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import pandas as pd
+
+from swarm_marl.benchmark.collect import Collected
+from swarm_marl.benchmark.marl_eval import MARL_EVAL_ENVIRONMENT, marl_eval_left_out
+from swarm_marl.benchmark.runs import RunSpec
+from swarm_marl.benchmark.suites import Suite, thaw
+
+#: Headline metrics of summary.md, with their column titles.
+HEADLINE_METRICS = {
+    "last100_polarisation": "polarisation, last 100 steps",
+    "final_polarisation": "final polarisation",
+    "final_mean_force_unit": "final F at k = 1",
+    "mean_abs_strain": "mean abs strain",
+    "time_to_order": "time to order",
+    "return": "return",
+    "diverged": "diverged",
+}
+
+
+def _number(value: float) -> str:
+    if value is None or not math.isfinite(value):
+        return "–"
+    magnitude = abs(value)
+    if magnitude != 0 and (magnitude >= 1e4 or magnitude < 1e-3):
+        return f"{value:.2e}"
+    if magnitude >= 100:
+        return f"{value:.1f}"
+    return f"{value:.3f}"
+
+
+def _interval(centre: float, low: float, high: float) -> str:
+    if not math.isfinite(low) or not math.isfinite(high):
+        return _number(centre)
+    return f"{_number(centre)} [{_number(low)}, {_number(high)}]"
+
+
+def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+    lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
+    lines += ["| " + " | ".join(str(cell).replace("|", "\\|") for cell in row) + " |" for row in rows]
+    return "\n".join(lines)
+
+
+def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected, summary: pd.DataFrame) -> str:
+    """summary.md: headline metrics per training condition and scenario, budgets, skips, runtimes."""
+    lines = [f"# Benchmark suite `{suite.name}`", ""]
+    if suite.description:
+        lines += [suite.description, ""]
+    finished_ids = {spec.run_id for spec, _ in collected.finished}
+    commits = sorted(set(collected.raw["git_commit"].astype(str))) if not collected.raw.empty else []
+    versions = sorted(set(collected.raw["package_version"].astype(str))) if not collected.raw.empty else []
+    lines += [
+        f"Runs finished: **{len(finished_ids)} of {len(plan)}**"
+        + (
+            f" (pending: {', '.join(collected.pending[:12])}{' ...' if len(collected.pending) > 12 else ''})"
+            if collected.pending
+            else ""
+        )
+        + "."
+        + (
+            f" Failed at their last attempt (tracebacks in `failures/`): {', '.join(collected.failed)}."
+            if collected.failed
+            else ""
+        ),
+        f"swarm_marl {', '.join(versions) or '–'}; git commit(s) {', '.join(f'`{c}`' for c in commits) or '–'}.",
+        "",
+        (f"Protocol: each trained policy is evaluated for {suite.eval_episodes} episodes per scenario, from "
+        f"`reset(seed)` with seeds {suite.eval_seeds[0]}..{suite.eval_seeds[-1]}, disjoint from the training "
+        f"seeds {list(suite.seeds)}; every method starts from the same initial states. A seed's score is the "
+        f"mean over its episodes; tables give the mean across seeds with a {suite.confidence:.0%} t-interval, "
+        f"and the interquartile mean (IQM) with a {suite.confidence:.0%} stratified-bootstrap percentile "
+        f"interval ({suite.bootstrap_reps} resamples), as rliable does. Raw values, not normalised. "
+        f"`seeds` is how many seeds a row holds; time to order averages the episodes that reached "
+        f"polarisation 0.95 for good (`episodes` says how many of all). "
+        f"Full statistics of every metric: `summary.csv`."),
+        "",
+        "## Algorithms",
+        "",
+    ]
+    specs_by_label: dict[str, RunSpec] = {}
+    for spec in plan:
+        specs_by_label.setdefault(spec.label, spec)
+    algorithm_rows = []
+    for entry in suite.algorithms:
+        spec = specs_by_label[entry.label]
+        budget = f"{entry.episodes} episodes ({spec.total_steps})" if entry.episodes is not None else f"{entry.steps}"
+        env = ", ".join(f"{k}={v}" for k, v in thaw(entry.env).items()) or "–"
+        hyper = ", ".join(f"{k}={v}" for k, v in thaw(entry.hyperparameters).items()) or "–"
+        algorithm_rows.append([f"`{entry.label}`", f"`{entry.spec}`", spec.setting, budget, env, hyper])
+    lines += [
+        _table(
+            ["algorithm", "spec", "setting", "budget (env steps)", "env options", "hyperparameters"], algorithm_rows
+        ),
+        "",
+    ]
+    condition_rows = [
+        [c.name, ", ".join(f"{k}={v}" for k, v in {**thaw(suite.env), **thaw(c.env)}.items()) or "defaults"]
+        for c in suite.train
+    ]
+    lines += ["Training conditions:", "", _table(["train", "env options"], condition_rows), ""]
+    scenario_rows = [
+        [s.name, ", ".join(f"{k}={v}" for k, v in thaw(s.env).items()) or "the training env"] for s in suite.scenarios
+    ]
+    lines += [
+        "Evaluation scenarios (on top of the training env):",
+        "",
+        _table(["scenario", "env options"], scenario_rows),
+        "",
+    ]
+
+    for condition in suite.train:
+        for scenario in suite.scenarios:
+            part = summary[(summary["train"] == condition.name) & (summary["scenario"] == scenario.name)]
+            lines += [f"## Trained in `{condition.name}`, evaluated on `{scenario.name}`", ""]
+            if part.empty:
+                lines += ["No finished run has been evaluated here yet.", ""]
+                continue
+            metrics = [m for m in HEADLINE_METRICS if m in set(part["metric"])]
+            for title, (centre, low, high) in (
+                ("Mean across seeds [95% CI]", ("mean", "ci_low", "ci_high")),
+                ("IQM across seeds [95% stratified-bootstrap CI]", ("iqm", "iqm_low", "iqm_high")),
+            ):
+                rows = []
+                for label in [e.label for e in suite.algorithms]:
+                    mine = part[part["algorithm"] == label].set_index("metric")
+                    if mine.empty:
+                        continue
+                    first = mine.iloc[0]
+                    cells = [f"`{label}`", str(first["setting"]), str(int(mine["n_seeds"].max()))]
+                    for metric in metrics:
+                        if metric in mine.index:
+                            row = mine.loc[metric]
+                            cell = _interval(row[centre], row[low], row[high])
+                            if metric == "time_to_order":
+                                cell += f" ({int(row['n_episodes'])}/{int(row['episodes_total'])} ep.)"
+                            cells.append(cell)
+                        else:
+                            cells.append("–")
+                    rows.append(cells)
+                lines += [
+                    f"{title}:",
+                    "",
+                    _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+                    "",
+                ]
+
+    skipped = sorted(
+        {
+            (spec.label, spec.train, scenario.name, scenario.skip_reason)
+            for spec in plan
+            for scenario in spec.scenarios
+            if scenario.skip_reason
+        }
+    )
+    if skipped:
+        lines += [
+            "## Not evaluated",
+            "",
+            _table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
+            "",
+        ]
+    if not collected.runtime.empty:
+        runtime = collected.runtime.copy()
+        runtime["train_seconds"] = runtime["train_seconds"].astype(float)
+        runtime["env_steps_per_second"] = pd.to_numeric(runtime["env_steps_per_second"], errors="coerce")
+        grouped = (
+            runtime.groupby(["algorithm", "train"], sort=False)
+            .agg(
+                runs=("seed", "size"),
+                env_steps=("env_steps", "mean"),
+                train_seconds=("train_seconds", "mean"),
+                eval_seconds=("eval_seconds", "mean"),
+                steps_per_second=("env_steps_per_second", "mean"),
+            )
+            .reset_index()
+        )
+        rows = [
+            [
+                f"`{r.algorithm}`",
+                r.train,
+                str(r.runs),
+                f"{r.env_steps:.0f}",
+                f"{r.train_seconds:.1f}",
+                f"{float(r.eval_seconds):.1f}",
+                f"{r.steps_per_second:.0f}" if math.isfinite(r.steps_per_second) else "–",
+            ]
+            for r in grouped.itertuples()
+        ]
+        lines += [
+            "## Runtime (means over finished runs; see runtime.csv)",
+            "",
+            _table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
+            "",
+        ]
+        reused = runtime[runtime["training_reused_from"].fillna("").astype(str) != ""]
+        if not reused.empty:
+            folders = sorted({str(source).split("/runs/")[0] for source in reused["training_reused_from"]})
+            lines += [
+                (f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
+                f"an identically defined run in {', '.join(f'`{f}`' for f in folders)} (`training_reused_from` "
+                "in runtime.csv and run.json); only their evaluation ran here."),
+                "",
+            ]
+    return "\n".join(lines)
+
+
+def aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:
+    """summary.md's section on the IQM over scenarios (empty when no training condition has one)."""
+    if aggregate.empty:
+        return ""
+    lines = ["", "## Over scenarios: IQM of (seeds x scenarios) [95% stratified-bootstrap CI, scenarios as strata]"]
+    metrics = [m for m in HEADLINE_METRICS if m in set(aggregate["metric"])]
+    for train, part in aggregate.groupby("train", sort=False):
+        scenarios = str(part["scenarios"].iloc[0]).replace("+", ", ")
+        rows = []
+        for label in [e.label for e in suite.algorithms]:
+            mine = part[part["algorithm"] == label].set_index("metric")
+            if mine.empty:
+                continue
+            cells = [f"`{label}`", str(mine["setting"].iloc[0]), str(int(mine["n_seeds"].max()))]
+            for metric in metrics:
+                row = mine.loc[metric] if metric in mine.index else None
+                cells.append(_interval(row["iqm"], row["iqm_low"], row["iqm_high"]) if row is not None else "–")
+            rows.append(cells)
+        lines += [
+            "",
+            (f"Trained in `{train}`, over the scenarios every algorithm was evaluated on: {scenarios} "
+            "(`aggregate.csv`)."),
+            "",
+            _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+        ]
+    return "\n".join(lines) + "\n"
+
+
+def marl_eval_markdown(collected: Collected, export: Mapping[str, Any]) -> str:
+    """summary.md's closing lines on what marl_eval.json holds and leaves out."""
+    kept = export.get(MARL_EVAL_ENVIRONMENT, {})
+    left_out = marl_eval_left_out(collected, export)
+    lines = [
+        "",
+        "## marl-eval export",
+        "",
+        (f"`marl_eval.json` holds {len(kept)} task(s) with every algorithm and the seeds every algorithm "
+        "finished, the block marl-eval's `data_process_pipeline` and `create_matrices_for_rliable` accept."),
+    ]
+    if left_out:
+        by_task: dict[str, dict[str, int]] = {}
+        for task, label, _ in left_out:
+            by_task.setdefault(task, {}).setdefault(label, 0)
+            by_task[task][label] += 1
+        lines += [
+            "",
+            f"Left out ({len(left_out)} evaluated (task, algorithm, seed) cell(s), all in `raw.csv`): "
+            + "; ".join(
+                f"{task}: " + ", ".join(f"{label} ({count} seed(s))" for label, count in sorted(labels.items()))
+                for task, labels in sorted(by_task.items())
+            )
+            + "."
+        ]
+    return "\n".join(lines)
