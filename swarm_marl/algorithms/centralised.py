@@ -17,8 +17,8 @@ Choices where the paper is silent or contradicts itself (each is a field below, 
 * DDPG batch normalisation off: the image is already z-scored per channel at every step (what
   batch norm on the input buys in the DDPG paper, whose inputs had mixed units); with batches of 32
   it makes the actor's training-mode output depend on the batch and differ from its eval-mode
-  output, and it measured about 12% slower per environment step here. ``batch_norm=True`` adds BatchNorm2d
-  after both convolutions.
+  output, and it adds work to every environment step. ``batch_norm=True`` adds BatchNorm2d after
+  both convolutions.
 * DDPG exploration: Ornstein-Uhlenbeck noise with the DDPG paper's theta = 0.15, sigma = 0.2 and
   unit time step, added in SB3's [-1, 1] action scale (stationary std 0.38 there, 0.19 in [0, 1]
   units; correlation time about 7 steps) and reset at each episode; the first ``learning_starts``
@@ -231,7 +231,8 @@ class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
     batch_size: int = 512
     """Transitions per policy update, over all parallel envs (n_steps * n_envs)."""
     n_envs: int = 1
-    """Swarms stepped in parallel; must divide batch_size (8: about 1.5x faster, batches from 8 episodes)."""
+    """Swarms stepped in parallel; must divide batch_size (more is faster per env step, and each batch
+    then comes from that many episodes)."""
     value_l2: float = 1e-3
     """L2 penalty value_l2 * ||theta_v||^2 added to the value loss (Adam weight_decay = 2 * value_l2)."""
     value_learning_rate: float = 1e-3

@@ -6,7 +6,7 @@ everywhere but the (linear) output; the critic receives the action after the con
 no channel counts. For a 10 x 10 input the two convolutions leave 7 x 7 cells; ``PaperCNN``
 defaults to 8 channels in both layers: 3x10x10 -> 8x8x8 -> 8x7x7 = 392 features, about twice the
 width of the FC layer after it, and more filters than the 3 input channels. (16 channels in the
-second layer double the features to 784 and measured about 20% slower per DDPG update here.)
+second layer would double the features to 784 and slow every DDPG update.)
 
 How each piece maps onto SB3:
 

@@ -384,9 +384,9 @@ def static_action_episodes(
 ) -> StaticEpisodes:
     """Run P episodes, pair p holding action ``actions[p]`` fixed from ``reset(seed=seeds[p])``.
 
-    Why: a static-gain search evaluates hundreds of (gains, seed) episodes, and the core steps many
-    swarms per call up to about 8x faster than stepping envs one at a time (measured at N = 100:
-    about 90k env steps/s for 27-125 swarms per call, 11k for one env). For a noise-free config
+    Why: a static-gain search evaluates hundreds of (gains, seed) episodes, and stepping many
+    swarms per call costs several times less per env step than stepping envs one at a time (the
+    vector-env rows of ``results/performance/speed.md``, by swarms per call). For a noise-free config
     (``sensing_noise == heading_noise == 0``) the episodes run as a batch of swarms through the
     envs' own episode engine (:class:`swarm_marl.engine.BatchedSwarms`: the same reset draws,
     rewards, bound, divergence rule and "keep the last finite state"), so every return equals the

@@ -11,10 +11,11 @@ is element-wise, so seed s follows exactly the updates it would follow alone.
 
 Activations are *feature-major*, ``(S, features, batch)``: every layer is ``W @ x`` with the
 weight in torch's ``(out, in)`` layout, and a convolution is an index gather (im2col through a
-fixed index table) followed by one batched product. On one CPU thread this measured 1.9-2.4x
-faster per DDPG update than ``torch.func.vmap`` over ``functional_call`` and 1.6-1.7x faster than
-grouped convolutions for S = 1 to 10 (``benchmarks/training_speed.py --update-variants``;
-mkldnn's convolution costs about 100 us per call on these 10 x 10 images).
+fixed index table) followed by one batched product: on one CPU thread, faster per DDPG update
+than ``torch.func.vmap`` over ``functional_call`` and than grouped convolutions (mkldnn's per-call
+overhead is large next to the work on these 10 x 10 images), for S = 1 to 10
+(``results/performance/training_speed_update_variants.md``, from
+``benchmarks/training_speed.py --update-variants``).
 
 Parameter layouts are torch's (``Conv2d.weight`` ``(out, in, kh, kw)``, ``Linear.weight``
 ``(out, in)``) with the seed axis in front, so one seed's slice is the state dict of the
@@ -142,8 +143,8 @@ class StackedSGD:
 
     torch's first step sets the buffer to the gradient and later steps ``buf = momentum * buf +
     grad``; a zero-initialised buffer gives the same numbers. Then ``p -= lr * buf``. Written
-    with ``torch._foreach_*`` calls (``torch.optim.SGD.step`` cost about 0.3 ms per call here, this
-    about 0.04 ms); element-wise, so each seed's slice is that seed's own SGD.
+    with ``torch._foreach_*`` calls, which avoid ``torch.optim.SGD.step``'s per-call overhead;
+    element-wise, so each seed's slice is that seed's own SGD.
     """
 
     def __init__(self, params: Iterable[th.Tensor], lr: float, momentum: float) -> None:

@@ -1,9 +1,10 @@
 """Compiled (numba) loops behind the public core functions. Not a public API.
 
-Why numba: the same step written as vectorised numpy spent over 300 us per step at N = 100 in
-dispatch overhead of about 60 small array operations (measured on this project's 2-core machine);
-one compiled pass over the robots does the same arithmetic in a few microseconds, stays linear in N
-(each robot reads only its D neighbour slots) and parallelises over swarms x robots.
+Why numba: the same step written as vectorised numpy is dominated by the dispatch overhead of
+about 60 small array operations per step; one compiled pass over the robots does the same
+arithmetic without it, stays linear in N (each robot reads only its D neighbour slots) and
+parallelises over swarms x robots. ``benchmarks/speed.py`` times both (the "plain numpy" reference
+rows of ``results/performance/speed.md``).
 
 Every formula lives in one small per-robot function below (``_unit_force_on``, ``_integrate_robot``
 ...); the ``*_serial`` / ``*_parallel`` drivers only loop over (swarm, robot) pairs, serially for

@@ -1,4 +1,7 @@
-"""In-place step of B swarms, bitwise equal to :func:`swarm_marl.core.dynamics.step`, about 2x faster.
+"""In-place step of B swarms, bitwise equal to :func:`swarm_marl.core.dynamics.step` and faster.
+
+The two side by side: the "core-batched" and "one-swarm" rows of ``results/performance/speed.md``
+(``benchmarks/speed.py``).
 
 :func:`swarm_marl.core.dynamics.step` is pure (it copies the state) and evaluates every spring from
 both of its ends with four trig calls per robot. For many swarms stepped every control step this
