@@ -1,7 +1,8 @@
-"""The seed paper's claims, measured on a results folder of the `paper` suite.
+"""The seed paper's claims, measured on a results folder of the `paper` or `paper_v1` suite.
 
     swarm-marl bench paper --jobs 2            # the runs (resumable; hours on 2 cores)
     python benchmarks/paper_claims.py          # reads results/paper/, writes results/paper/claims.md
+    python benchmarks/paper_claims.py results/paper_v1    # task v1's rows and its flocking columns
 
 Reads ``summary.csv``, ``raw.csv`` and ``learning_curves.csv`` (what the sweep wrote) and writes
 ``claims.md`` (and ``claims_per_seed.csv``): the headline table of the README's "Reproducing the
@@ -19,11 +20,20 @@ Definitions (the paper gives none; these are stated so that the numbers can be c
   the next, as a fraction of the curve's range (higher: more oscillatory).
 * **seed sensitivity**: the spread of the evaluation return and polarisation across seeds
   (standard deviation over the per-seed means of the 10 held-out episodes).
+
+On task v1 (the folder's suite is ``paper_v1``), whose return ranks by flocking, two more numbers
+answer "does it learn to flock, and in how many episodes":
+
+* **ordered episodes**: of all held-out episodes of a row (seeds x 10), how many reach
+  polarisation 0.95 for good (``time_to_order`` is defined for them).
+* **flocking episode**: the first training episode at which the 10-episode running mean of the
+  training episodes' final polarisation is >= 0.95; none if it never is.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 from pathlib import Path
 
 import numpy as np
@@ -31,8 +41,8 @@ import pandas as pd
 
 ROOT = Path(__file__).resolve().parent.parent
 WINDOW = 10
-#: Rows of the headline table: (label in results, description).
-METHODS = (
+#: Rows of the headline table per suite: (label in results, description).
+METHODS_V0 = (
     ("ddpg", "DDPG, centralised (ddpg)"),
     ("td3_shared", "TD3, shared, decentralised (ddpg)"),
     ("static_search_ddpg", "best static gains, search (ddpg box)"),
@@ -42,8 +52,21 @@ METHODS = (
     ("fixed_gains", "hand-tuned gains k = 1, beta = 0.816, alpha = 0.181 (model level, ddpg weights)"),
     ("random", "random actions (ddpg)"),
 )
+METHODS_V1 = (
+    ("ddpg", "DDPG, centralised, seed-batched"),
+    ("ddpg_gamma0995", "DDPG, centralised, gamma 0.995"),
+    ("trpo", "TRPO, centralised"),
+    ("td3_shared", "TD3, shared, decentralised, seed-batched"),
+    ("ppo_shared", "PPO, shared, decentralised"),
+    ("static_search", "best static gains, search"),
+    ("fixed_gains", "hand-tuned gains k = 1, beta = 0.816, alpha = 0.181"),
+    ("random", "random actions"),
+)
+METHODS = {"paper": METHODS_V0, "paper_v1": METHODS_V1}
+#: The threshold of "ordered" (the benchmark's time-to-order threshold).
+ORDERED = 0.95
 #: The learners whose training curves the claims are about (the static search's episodes are a search).
-LEARNERS = ("ddpg", "trpo", "td3_shared", "ppo_shared")
+LEARNERS = ("ddpg", "ddpg_gamma0995", "trpo", "td3_shared", "ppo_shared")
 COLUMNS = (
     ("final_polarisation", "final polarisation", 3),
     ("last100_polarisation", "last-100-step polarisation", 3),
@@ -60,19 +83,36 @@ def cell(row: pd.Series, digits: int) -> str:
     return text
 
 
-def headline_table(summary: pd.DataFrame) -> list[str]:
+def ordered_episodes(raw: pd.DataFrame, label: str) -> str:
+    """'k/n': of a row's held-out episodes, how many reached order for good."""
+    times = raw[(raw["algorithm"] == label) & (raw["metric"] == "time_to_order")]["value"]
+    return f"{int(times.notna().sum())}/{len(times)}"
+
+
+def headline_table(summary: pd.DataFrame, methods=METHODS_V0, raw: pd.DataFrame | None = None) -> list[str]:
+    """The README's table; with ``raw`` (task v1) an ordered-episodes column after the seeds."""
+    extra = ["ordered episodes"] if raw is not None else []
+    titles = [title for _, title, _ in COLUMNS]
     lines = [
-        "| method (preset) | seeds | " + " | ".join(title for _, title, _ in COLUMNS) + " |",
-        "|---|---|" + "---|" * len(COLUMNS),
+        "| method (preset) | seeds | " + " | ".join(extra + titles) + " |",
+        "|---|---|" + "---|" * (len(COLUMNS) + len(extra)),
     ]
-    for label, description in METHODS:
+    for label, description in methods:
         rows = summary[summary["algorithm"] == label].set_index("metric")
         if rows.empty:
             continue
         seeds = int(rows.loc["return", "n_seeds"])
-        cells = [cell(rows.loc[metric], digits) for metric, _, digits in COLUMNS]
+        cells = [ordered_episodes(raw, label)] if raw is not None else []
+        cells += [cell(rows.loc[metric], digits) for metric, _, digits in COLUMNS]
         lines.append(f"| {description} | {seeds} | " + " | ".join(cells) + " |")
     return lines
+
+
+def flocking_episode(final_polarisation: np.ndarray) -> int | None:
+    """The first episode whose 10-episode running mean of final polarisation is >= 0.95."""
+    smooth = running_mean(final_polarisation)
+    reached = np.flatnonzero(smooth >= ORDERED)
+    return int(reached[0]) + WINDOW - 1 if reached.size else None
 
 
 def running_mean(values: np.ndarray) -> np.ndarray:
@@ -118,6 +158,7 @@ def per_seed(curves: pd.DataFrame, raw: pd.DataFrame) -> pd.DataFrame:
             continue
         rows.append(
             {
+                "flocking_episode": flocking_episode(run["final_polarisation"].to_numpy(float)),
                 "algorithm": label,
                 "seed": int(seed),
                 "training_episodes": len(returns),
@@ -139,11 +180,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", nargs="?", type=Path, default=ROOT / "results" / "paper")
     args = parser.parse_args()
+    suite = json.loads((args.results / "manifest.json").read_text())["suite"]["name"]
+    if suite not in METHODS:
+        parser.error(f"{args.results} holds suite {suite!r}; this script reads {sorted(METHODS)}")
+    v1 = suite == "paper_v1"
     summary = pd.read_csv(args.results / "summary.csv")
     summary = summary[summary["scenario"] == "nominal"]
     curves = pd.read_csv(args.results / "learning_curves.csv")
     raw = pd.read_csv(args.results / "raw.csv")
+    raw = raw[raw["scenario"] == "nominal"]
     seeds = per_seed(curves, raw)
+    if not v1:
+        seeds = seeds.drop(columns="flocking_episode")
     seeds.to_csv(args.results / "claims_per_seed.csv", index=False)
 
     lines = [
@@ -152,17 +200,21 @@ def main() -> None:
         ("Definitions: see the docstring of `benchmarks/paper_claims.py`. Evaluation: 10 held-out episodes per "
         "policy; mean across seeds with a 95% t-interval where there are 2 or more seeds."),
         "",
-        *headline_table(summary),
+        *headline_table(summary, METHODS[suite], raw if v1 else None),
         "",
         "## Per seed (learning curves and evaluation)",
         "",
-        ("| algorithm | seed | convergence episode | force: first, final | overshoot | roughness | std last 50 | "
-        "eval return | eval polarisation |"),
-        "|---|---:|---:|---|---:|---:|---:|---:|---:|",
+        ("| algorithm | seed | convergence episode | "
+         + ("flocking episode | " if v1 else "")
+         + "force: first, final | overshoot | roughness | std last 50 | eval return | eval polarisation |"),
+        "|---|---:|---:|" + ("---:|" if v1 else "") + "---|---:|---:|---:|---:|---:|",
     ]
     for r in seeds.itertuples():
+        flocking = ""
+        if v1:
+            flocking = "never | " if pd.isna(r.flocking_episode) else f"{int(r.flocking_episode)} | "
         lines.append(
-            f"| {r.algorithm} | {r.seed} | {r.convergence_episode} of {r.training_episodes} | "
+            f"| {r.algorithm} | {r.seed} | {r.convergence_episode} of {r.training_episodes} | {flocking}"
             f"{r.force_first:.4f}, {r.force_final:.4f} | {r.force_overshoot:.3f} | {r.force_roughness:.3f} | "
             f"{r.force_std_last50:.5f} | {r.eval_return:.1f} | {r.eval_final_polarisation:.3f} |"
         )
@@ -188,6 +240,21 @@ def main() -> None:
         ],
         "",
     ]
+    if v1:
+        flocked = seeds.groupby("algorithm")["flocking_episode"]
+        lines += [
+            "## Does it learn to flock? (task v1)",
+            "",
+            "| algorithm | seeds whose training flocks | median flocking episode of those |",
+            "|---|---:|---:|",
+            *[
+                f"| {label} | {int(episodes.notna().sum())} of {len(episodes)} | "
+                + (f"{episodes.dropna().median():.0f}" if episodes.notna().any() else "–")
+                + " |"
+                for label, episodes in flocked
+            ],
+            "",
+        ]
     text = "\n".join(lines)
     (args.results / "claims.md").write_text(text)
     print(text)

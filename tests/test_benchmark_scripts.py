@@ -35,3 +35,24 @@ def test_force_roughness_is_the_mean_step_change_over_the_range() -> None:
     assert claims.force_roughness(np.tile([0.0, 1.0], 20)) == pytest.approx(1.0)
     assert claims.force_roughness(np.linspace(0.0, 1.0, 11)) == pytest.approx(0.1)
     assert claims.force_roughness(np.ones(10)) == 0.0
+
+
+def test_flocking_episode_is_the_first_whose_running_mean_polarisation_reaches_0_95() -> None:
+    polarisation = np.r_[np.full(15, 0.1), np.ones(30)]
+    # The window ending at episode 23 holds 15..23 (nine ones) and episode 14 (0.1): mean 0.91.
+    # The window ending at episode 24 holds only ones.
+    assert claims.flocking_episode(polarisation) == 24
+    assert claims.flocking_episode(np.full(40, 0.94)) is None
+
+
+def test_ordered_episodes_counts_the_episodes_with_a_time_to_order() -> None:
+    import pandas as pd
+
+    raw = pd.DataFrame(
+        {
+            "algorithm": ["a", "a", "a", "b", "a"],
+            "metric": ["time_to_order", "time_to_order", "time_to_order", "time_to_order", "return"],
+            "value": [120.0, np.nan, 300.0, 50.0, 1.0],
+        }
+    )
+    assert claims.ordered_episodes(raw, "a") == "2/3"
