@@ -2,7 +2,7 @@
 
 Subcommands:
 
-* ``bench SUITE``: run a built-in suite (quick, paper, generalisation) or a suite file, resumably,
+* ``bench SUITE``: run a built-in suite (``bench --list``) or a suite file, resumably,
   into ``results/<suite>/``, then write its tables and plots.
 * ``eval POLICY_DIR``: evaluate a saved policy on the held-out protocol.
 * ``report TARGET``: rebuild the tables and plots of a results folder from its finished runs.
@@ -290,7 +290,7 @@ def build_parser() -> argparse.ArgumentParser:
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     bench.add_argument(
-        "suite", nargs="?", help="built-in suite (quick, paper, generalisation) or a .toml/.yaml suite file"
+        "suite", nargs="?", help="a built-in suite (see --list) or a .toml/.yaml suite file"
     )
     bench.add_argument("--list", action="store_true", help="list the built-in suites and exit")
     bench.add_argument(
