@@ -231,6 +231,30 @@ def test_bench_moves_damaged_runs_aside_and_runs_them_again(tmp_path: Path, plug
     assert len(lent) == 6 and all(RUN_DIR_NAME.fullmatch(path.name) for path in lent.values())
 
 
+def test_a_failure_scenario_beside_a_nominal_one_is_a_finished_run_not_damage(
+    tmp_path: Path, plugin_dir: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    # Failure scenarios record two more metrics (recovery_time, n_failed) than the nominal one, so
+    # a run's eval.csv has a different number of rows per scenario; that is what a finished run is.
+    data = {
+        **tiny_suite(seeds=(0,)),
+        "scenarios": [
+            {"name": "nominal"},
+            {"name": "vanish", "env": {"failure_fraction": 0.3, "failure_step": 5, "failure_mode": "vanish"}},
+        ],
+    }
+    suite_file = write_toml(tmp_path / "tiny.toml", data)
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--quiet"]) == 0
+    root = tmp_path / "tiny"
+    assert main(["report", str(root), "--quiet", "--no-plots"]) == 0
+    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run"]) == 0
+    states = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
+    assert states and set(states) == {"finished"}
+    raw = pd.read_csv(root / "raw.csv")
+    assert set(raw.loc[raw["metric"] == "recovery_time", "scenario"]) == {"vanish"}
+    assert not list(root.glob("runs/*/*/*.damaged-*"))
+
+
 # ----------------------------------------------------------------------------- a killed driver
 def _children(pid: int) -> set[int]:
     found = set()

@@ -384,10 +384,11 @@ def read_run(run_dir: Path) -> FinishedRun:
     if len(rows) and (rows[keys].isna().any().any() or not pd.api.types.is_numeric_dtype(rows["value"])):
         raise DamagedRunError(run_dir, f"{EVAL_FILE} has incomplete rows")
     names, metric_names = rows["scenario"].astype(str), rows["metric"].astype(str)
-    metrics = sorted(set(metric_names))
-    expected = {(s, e, eval_seeds[e], m) for s in scenarios for e in range(len(eval_seeds)) for m in metrics}
+    # A scenario's metrics are those of its rows: failure scenarios add recovery_time and n_failed.
+    metrics = {s: set(metric_names[names == s]) for s in scenarios}
+    expected = {(s, e, eval_seeds[e], m) for s in scenarios for e in range(len(eval_seeds)) for m in metrics[s]}
     found = set(zip(names, rows["episode"], rows["eval_seed"], metric_names, strict=True))
-    if found != expected or len(rows) != len(expected) or (scenarios and not metrics):
+    if found != expected or len(rows) != len(expected) or not all(metrics.values()):
         raise DamagedRunError(
             run_dir,
             f"{EVAL_FILE} holds {len(rows)} rows, not one per evaluated scenario ({len(scenarios)}), "
