@@ -56,3 +56,29 @@ def test_ordered_episodes_counts_the_episodes_with_a_time_to_order() -> None:
         }
     )
     assert claims.ordered_episodes(raw, "a") == "2/3"
+
+
+_failures_spec = importlib.util.spec_from_file_location(
+    "failures_table", Path(__file__).resolve().parent.parent / "benchmarks" / "failures_table.py"
+)
+assert _failures_spec is not None and _failures_spec.loader is not None
+failures_table = importlib.util.module_from_spec(_failures_spec)
+_failures_spec.loader.exec_module(failures_table)
+
+
+def test_recovered_counts_episodes_with_a_recovery_time_and_takes_their_median() -> None:
+    import pandas as pd
+
+    raw = pd.DataFrame(
+        {
+            "algorithm": ["a"] * 5,
+            "scenario": ["v"] * 4 + ["nominal"],
+            "metric": ["recovery_time"] * 5,
+            "value": [-1.0, 0.0, 40.0, 100.0, 7.0],
+        }
+    )
+    # -1 (never recovers) is counted out, not averaged in; the nominal row belongs to another scenario.
+    assert failures_table.recovered(raw, "a", "v") == "3/4 (40)"
+    assert failures_table.recovered(raw, "a", "missing") == "n/a"
+    never = raw.assign(value=-1.0)
+    assert failures_table.recovered(never, "a", "v") == "0/4"
