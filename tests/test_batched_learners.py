@@ -24,7 +24,7 @@ from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import TrainingCallback, load_policy, read_policy_metadata
 from swarm_marl.algorithms.centralised import LeanDDPG, PaperDDPG
 from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
-from swarm_marl.algorithms.sb3_common import torch_threads
+from swarm_marl.algorithms.threads import torch_threads
 
 SMALL = {"n_robots": 16, "max_cycles": 30}
 

@@ -318,7 +318,8 @@ def test_unreadable_suite_files_are_one_line_errors(tmp_path: Path, capsys: pyte
 
 def _sb3_policy(directory: Path) -> Path:
     from swarm_marl.algorithms import get_algorithm
-    from swarm_marl.algorithms.sb3_common import SB3Policy, spaces_of
+    from swarm_marl.algorithms.policy_io import spaces_of
+    from swarm_marl.algorithms.sb3_policy import SB3Policy
 
     algorithm = get_algorithm("ppo_shared")
     options = {"n_robots": 9, "max_cycles": 10}

@@ -14,8 +14,10 @@ from swarm_marl.algorithms.centralised import FisherTRPO, LeanDDPG, PaperDDPG, P
 from swarm_marl.algorithms.decentralised import LeanTD3, SharedTD3
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.references import ConstantPolicy
-from swarm_marl.algorithms.sb3_common import EpisodeRecorder, _GaussianFisher, torch_threads
+from swarm_marl.algorithms.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.sb3_trpo import _GaussianFisher
 from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.algorithms.threads import torch_threads
 from swarm_marl.rollout import run_episode
 
 SMALL = {"n_robots": 16, "max_cycles": 30}

@@ -40,9 +40,9 @@ Choices where the paper is silent or contradicts itself (each is a field below, 
   value fit never moves the policy outside the KL step.
 
 Speed (see ``benchmarks/training_speed.py``): torch runs on one thread; DDPG uses SB3's update
-with less overhead (:class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`, same
+with less overhead (:class:`~swarm_marl.algorithms.sb3_td3.LeanTD3TrainMixin`, same
 parameters) and still one gradient step per environment step; TRPO computes its Fisher-vector
-products in closed form (:class:`~swarm_marl.algorithms.sb3_common.GaussianFisherTRPOMixin`, the
+products in closed form (:class:`~swarm_marl.algorithms.sb3_trpo.GaussianFisherTRPOMixin`, the
 same matrix). ``n_envs`` > 1 steps that many swarms in parallel with ``n_steps = batch_size //
 n_envs``, so each update still uses a batch of 512 transitions, from ``n_envs`` episodes at a
 time instead of one (not needed for the paper's budget: the default, 1, already fits).
@@ -68,25 +68,22 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
-from swarm_marl.algorithms.sb3_common import (
-    EpisodeRecorder,
-    GaussianFisherTRPOMixin,
-    LeanTD3TrainMixin,
-    SB3Learner,
-    as_int_tuple,
-    check_positive,
-)
+from swarm_marl.algorithms.sb3_learner import SB3Learner
+from swarm_marl.algorithms.sb3_td3 import LeanTD3TrainMixin
+from swarm_marl.algorithms.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.sb3_trpo import GaussianFisherTRPOMixin
+from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive
 from swarm_marl.api import EnvFactory, Setting
 
 NoiseKind = Literal["ou", "normal", "none"]
 
 
 class LeanDDPG(LeanTD3TrainMixin, DDPG):
-    """SB3's DDPG with :class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`'s update."""
+    """SB3's DDPG with :class:`~swarm_marl.algorithms.sb3_td3.LeanTD3TrainMixin`'s update."""
 
 
 class FisherTRPO(GaussianFisherTRPOMixin, TRPO):
-    """sb3-contrib's TRPO with :class:`~swarm_marl.algorithms.sb3_common.GaussianFisherTRPOMixin`'s curvature."""
+    """sb3-contrib's TRPO with :class:`~swarm_marl.algorithms.sb3_trpo.GaussianFisherTRPOMixin`'s curvature."""
 
 
 def _centralised_vec_env(env_factory: EnvFactory, n_envs: int) -> EpisodeRecorder:

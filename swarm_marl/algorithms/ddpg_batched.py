@@ -32,7 +32,6 @@ from gymnasium.vector import AutoresetMode
 
 from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.sb3_common import as_int_tuple, check_positive, torch_threads
 from swarm_marl.algorithms.seed_batched import (
     Params,
     SeedEpisodes,
@@ -51,7 +50,8 @@ from swarm_marl.algorithms.seed_batched import (
     soft_update,
     stack,
 )
-from swarm_marl.algorithms.train_checks import training_env
+from swarm_marl.algorithms.threads import torch_threads
+from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive, training_env
 from swarm_marl.api import EnvFactory, Setting, TrainingCallback
 from swarm_marl.seeding import training_seeds
 from swarm_marl.vector import AESFlockVectorEnv
@@ -178,8 +178,7 @@ class BatchedDDPG:
 
     def load_policy(self, path: str | Path) -> StackedActorPolicy:
         """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
-        from swarm_marl.algorithms.policy_io import read_policy_metadata
-        from swarm_marl.algorithms.sb3_common import spaces_of
+        from swarm_marl.algorithms.policy_io import read_policy_metadata, spaces_of
 
         observation_space, _ = spaces_of(self.setting, read_policy_metadata(path).env_options)
         nets = self.nets(observation_space.shape)

@@ -31,22 +31,18 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
-from swarm_marl.algorithms.sb3_common import (
-    BatchedNormalNoise,
-    EpisodeRecorder,
-    LeanTD3TrainMixin,
-    SB3Learner,
-    as_int_tuple,
-    check_positive,
-)
+from swarm_marl.algorithms.sb3_learner import SB3Learner
+from swarm_marl.algorithms.sb3_td3 import LeanTD3TrainMixin
+from swarm_marl.algorithms.sb3_training import BatchedNormalNoise, EpisodeRecorder
 from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive
 from swarm_marl.api import EnvFactory, Setting
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
 class LeanTD3(LeanTD3TrainMixin, TD3):
-    """SB3's TD3 with :class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`'s update."""
+    """SB3's TD3 with :class:`~swarm_marl.algorithms.sb3_td3.LeanTD3TrainMixin`'s update."""
 
 
 def _shared_vec_env(env_factory: EnvFactory, n_copies: int) -> EpisodeRecorder:

@@ -40,6 +40,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from gymnasium import spaces
+
 from swarm_marl._atomic import atomic_write_text
 from swarm_marl.algorithms.registry import (
     UntrustedCodeError,
@@ -47,8 +49,11 @@ from swarm_marl.algorithms.registry import (
     check_env_overrides,
     get_algorithm,
     is_trusted_spec,
+    resolve_algorithm_class,
 )
 from swarm_marl.api import SETTINGS, Policy, Setting
+from swarm_marl.envs.aes_flock import AESFlockEnv
+from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
 #: Version of the ``policy.json`` layout; readers refuse files from a newer layout.
 FORMAT_VERSION = 1
@@ -159,6 +164,34 @@ def read_policy_metadata(path: str | Path) -> PolicyMetadata:
     if not isinstance(data["algorithm"], str) or not data["algorithm"]:
         raise ValueError(f"{file}: algorithm={data['algorithm']!r} is invalid: expected a non-empty spec string")
     return PolicyMetadata(**{key: data[key] for key in _METADATA_KEYS})
+
+
+def own_policy_metadata(path: str | Path, algorithm: Any) -> PolicyMetadata:
+    """The metadata of the policy under ``path``, which ``algorithm``'s own class must have saved in
+    ``algorithm``'s setting; ``ValueError`` naming the path otherwise (every learner's loader checks this)."""
+    metadata = read_policy_metadata(path)
+    saved_by, this_class = resolve_algorithm_class(metadata.algorithm), type(algorithm)
+    if saved_by is not this_class:
+        raise ValueError(f"policy at {path} was saved by {metadata.algorithm!r}, not by {this_class.__name__}")
+    if metadata.setting != algorithm.setting:
+        raise ValueError(f"policy at {path} is {metadata.setting}, but {algorithm.name} is {algorithm.setting}")
+    return metadata
+
+
+def spaces_of(setting: Setting, env_options: Mapping[str, Any]) -> tuple[spaces.Box, spaces.Box]:
+    """(observation space, action space) of one agent of the setting's env with these (saved) options."""
+    options: dict[str, Any] = {
+        name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()
+    }
+    if setting == "centralised":
+        centralised = AESFlockCentralisedEnv(**options)
+        observation_space, action_space = centralised.observation_space, centralised.action_space
+    else:
+        env = AESFlockEnv(**options)
+        agent = env.possible_agents[0]
+        observation_space, action_space = env.observation_space(agent), env.action_space(agent)
+    assert isinstance(observation_space, spaces.Box) and isinstance(action_space, spaces.Box)
+    return observation_space, action_space
 
 
 def load_policy(path: str | Path, *, trust_code: bool = False) -> Policy:

@@ -317,7 +317,7 @@ def load_stacked_policy(algorithm: Any, path: str | Path, forward: Callable[[Par
     ``expected`` holds a freshly initialised actor of the saved architecture (seed axis of 1): the
     saved tensors must have exactly its names and shapes.
     """
-    from swarm_marl.algorithms.sb3_common import own_policy_metadata, spaces_of
+    from swarm_marl.algorithms.policy_io import own_policy_metadata, spaces_of
 
     metadata = own_policy_metadata(path, algorithm)
     observation_space, _ = spaces_of(metadata.setting, metadata.env_options)

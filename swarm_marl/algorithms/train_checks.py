@@ -1,4 +1,4 @@
-"""What every bundled algorithm's ``train`` checks before it runs: the budget, the seed, the env.
+"""What every bundled algorithm checks: its settings when built, the budget, the seed and the env in ``train``.
 
 One copy of each rule, so that the references, the SB3 learners and the seed-batched learners refuse
 the same arguments with the same words.
@@ -15,6 +15,20 @@ from swarm_marl.api import EnvFactory, Setting
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+
+
+def as_int_tuple(instance: Any, *names: str) -> None:
+    """Frozen-dataclass fields given as lists (from JSON) become tuples of ints."""
+    for name in names:
+        object.__setattr__(instance, name, tuple(int(v) for v in getattr(instance, name)))
+
+
+def check_positive(instance: Any, *names: str) -> None:
+    """``ValueError`` naming the first field of ``names`` that is not a number > 0."""
+    for name in names:
+        value = getattr(instance, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ValueError(f"{name}={value!r} is invalid: expected a number > 0")
 
 
 def check_total_steps(total_steps: int, minimum: int = 1) -> None:
