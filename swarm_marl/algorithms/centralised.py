@@ -64,16 +64,15 @@ from stable_baselines3.common.noise import (
     OrnsteinUhlenbeckActionNoise,
     VectorizedActionNoise,
 )
-from stable_baselines3.common.vec_env import DummyVecEnv
 from torch import nn
 
 from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_learner import SB3Learner
 from swarm_marl.algorithms.sb3_td3 import LeanTD3TrainMixin
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.sb3_training import EpisodeRecorder, centralised_training_env
 from swarm_marl.algorithms.sb3_trpo import GaussianFisherTRPOMixin
 from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive
-from swarm_marl.api import EnvFactory, Setting
+from swarm_marl.api import Setting
 
 NoiseKind = Literal["ou", "normal", "none"]
 
@@ -84,11 +83,6 @@ class LeanDDPG(LeanTD3TrainMixin, DDPG):
 
 class FisherTRPO(GaussianFisherTRPOMixin, TRPO):
     """sb3-contrib's TRPO with :class:`~swarm_marl.algorithms.sb3_trpo.GaussianFisherTRPOMixin`'s curvature."""
-
-
-def _centralised_vec_env(env_factory: EnvFactory, n_envs: int) -> EpisodeRecorder:
-    """``n_envs`` envs from the factory in a DummyVecEnv (stepped in turn, in this process)."""
-    return EpisodeRecorder(DummyVecEnv([env_factory] * n_envs))
 
 
 # ------------------------------------------------------------------------------------- DDPG
@@ -181,8 +175,8 @@ class PaperDDPG(SB3Learner[PaperTD3Policy]):
             base = NormalActionNoise(zeros, sigma)
         return base if n_envs == 1 else VectorizedActionNoise(base, n_envs)
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _centralised_vec_env(env_factory, self.n_envs)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return centralised_training_env(env_options, self.n_envs)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
@@ -286,8 +280,8 @@ class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
             "optimizer_kwargs": {"weight_decay": 2.0 * self.value_l2, "foreach": True},
         }
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _centralised_vec_env(env_factory, self.n_envs)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return centralised_training_env(env_options, self.n_envs)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int

@@ -33,22 +33,15 @@ from torch import nn
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
 from swarm_marl.algorithms.sb3_learner import SB3Learner
 from swarm_marl.algorithms.sb3_td3 import LeanTD3TrainMixin
-from swarm_marl.algorithms.sb3_training import BatchedNormalNoise, EpisodeRecorder
-from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.algorithms.sb3_training import BatchedNormalNoise, EpisodeRecorder, shared_training_env
 from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive
-from swarm_marl.api import EnvFactory, Setting
+from swarm_marl.api import Setting
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
 class LeanTD3(LeanTD3TrainMixin, TD3):
     """SB3's TD3 with :class:`~swarm_marl.algorithms.sb3_td3.LeanTD3TrainMixin`'s update."""
-
-
-def _shared_vec_env(env_factory: EnvFactory, n_copies: int) -> EpisodeRecorder:
-    env = env_factory()
-    agents = len(env.possible_agents)
-    return EpisodeRecorder(make_shared_vec_env(env, n_copies), agents_per_swarm=agents)
 
 
 def _check_activation(activation: str) -> None:
@@ -121,8 +114,8 @@ class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _shared_vec_env(env_factory, self.n_copies)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return shared_training_env(env_options, self.n_copies)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
@@ -214,8 +207,8 @@ class SharedTD3(SB3Learner[PaperTD3Policy]):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _shared_vec_env(env_factory, self.n_copies)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return shared_training_env(env_options, self.n_copies)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int

@@ -25,7 +25,8 @@ class SB3Learner(Generic[PolicyT]):
     """What the four SB3 learners share: the training loop around their model, and their policies.
 
     A learner (a frozen dataclass) provides ``setting``, ``torch_threads``, ``policy_spec()``,
-    ``make_recorder(env_factory)`` (its vectorised, episode-recording training env) and
+    ``make_recorder(env_options)`` (its vectorised, episode-recording training env, built from the
+    factory env's options) and
     ``make_model(recorder, policy_class, policy_kwargs, total_steps, seed)`` (the SB3 algorithm with
     its hyperparameters); ``policy_learning_rate`` is the rate of the policy object's optimiser.
     """
@@ -40,7 +41,7 @@ class SB3Learner(Generic[PolicyT]):
     def policy_spec(self) -> tuple[type[PolicyT], dict[str, Any]]:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
     def make_model(
@@ -55,7 +56,7 @@ class SB3Learner(Generic[PolicyT]):
         checked_budget(total_steps, seed)
         env_options = training_env(env_factory, self.setting)[1]
         with torch_threads(self.torch_threads):
-            recorder = self.make_recorder(env_factory)
+            recorder = self.make_recorder(env_options)
             policy_class, policy_kwargs = self.policy_spec()
             model = self.make_model(recorder, policy_class, policy_kwargs, total_steps, int(seed))
             seed_training_envs(recorder, seed)

@@ -11,11 +11,21 @@
   does not train on it (SB3 would otherwise overshoot to a whole batch).
 * :func:`run_learner` runs ``model.learn`` with both.
 * :class:`BatchedNormalNoise`: i.i.d. Gaussian exploration noise for many sub-envs in one draw.
+* :func:`centralised_training_env` and :func:`shared_training_env`: the learners' training envs,
+  the package's own SB3 vector envs (:class:`~swarm_marl.vector.AESFlockSB3VecEnv`, one sub-env per
+  swarm, and :class:`~swarm_marl.vector.AESFlockRobotVecEnv`, one per robot) under a recorder. They
+  equal, step for step and bit for bit, SB3's ``DummyVecEnv`` over the single env and the ParallelEnv
+  through SuperSuit (:mod:`~swarm_marl.algorithms.supersuit_adapter`), on which the learners
+  trained before: same seeds (swarm b of a vector seeded s starts from s + b, later episodes continue
+  each swarm's generator), observations, float32 rewards, ``terminal_observation`` and
+  ``TimeLimit.truncated``; ``tests/test_sb3_training_envs.py`` holds every learner's trained
+  parameters and episode records to that.
 """
 
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from typing import Any
 
 import numpy as np
@@ -30,6 +40,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
 from swarm_marl.api import EpisodeRecord, TrainingCallback
 from swarm_marl.seeding import training_seeds
+from swarm_marl.vector.sb3 import AESFlockRobotVecEnv, AESFlockSB3VecEnv
 
 
 def seed_training_envs(recorder: EpisodeRecorder, seed: int) -> None:
@@ -40,16 +51,35 @@ def seed_training_envs(recorder: EpisodeRecorder, seed: int) -> None:
     recorder.seed(training_seeds(seed, 1)[0])
 
 
+def centralised_training_env(env_options: Mapping[str, Any], n_envs: int) -> EpisodeRecorder:
+    """``n_envs`` centralised swarms with these env options, one SB3 sub-env each, recorded."""
+    return EpisodeRecorder(AESFlockSB3VecEnv(int(n_envs), **_vector_options(env_options)))
+
+
+def shared_training_env(env_options: Mapping[str, Any], n_copies: int) -> EpisodeRecorder:
+    """``n_copies`` swarms of N robots with these env options, one SB3 sub-env per robot (row
+    ``copy * N + robot``), recorded per swarm."""
+    venv = AESFlockRobotVecEnv(int(n_copies), **_vector_options(env_options))
+    return EpisodeRecorder(venv, agents_per_swarm=venv.n_robots)
+
+
+def _vector_options(env_options: Mapping[str, Any]) -> dict[str, Any]:
+    """Env options as the env constructors take them (JSON lists back to tuples)."""
+    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
+
 
 class EpisodeRecorder(VecEnvWrapper):
     """Builds an :class:`EpisodeRecord` per finished episode of the swarms in an SB3 ``VecEnv``.
 
-    Env index ``j * agents_per_swarm + r`` is robot ``r`` of swarm ``j`` (SuperSuit's layout); with
-    ``agents_per_swarm=1`` every env is one centralised swarm. The episode return is the sum over
-    steps of the swarm's mean reward over its robots (the team reward itself in "team" mode, as
-    :func:`swarm_marl.rollout.run_episode` measures it). Each step's ``info`` must be the env's
-    step info (``mean_force``, ``polarisation``, ``diverged``); the final step's ``info`` must not be
-    overwritten by the next episode's reset info (see ``supersuit_adapter``).
+    Env index ``j * agents_per_swarm + r`` is robot ``r`` of swarm ``j`` (the layout of
+    :class:`~swarm_marl.vector.AESFlockRobotVecEnv` and of SuperSuit); with ``agents_per_swarm=1``
+    every env is one centralised swarm. The episode return is the sum over steps of the swarm's mean
+    reward over its robots (the team reward itself in "team" mode, as
+    :func:`swarm_marl.rollout.run_episode` measures it); a swarm's episode ends when all its rows
+    are done (a failed robot's row ends alone). The swarm metrics of each step (``mean_force``,
+    ``polarisation``, ``diverged``) are read from ``AESFlockRobotVecEnv.swarm_infos``, or else from
+    each swarm's first ``info``, which must then be the env's step info, not overwritten by the
+    next episode's reset info (see ``supersuit_adapter``).
     """
 
     def __init__(self, venv: VecEnv, agents_per_swarm: int = 1) -> None:
@@ -71,6 +101,8 @@ class EpisodeRecorder(VecEnvWrapper):
         self._force_sums = np.zeros(self.n_swarms)
         self._lengths = np.zeros(self.n_swarms, dtype=np.int64)
         self._start = time.monotonic()
+        robots = venv.unwrapped
+        self._robot_env = robots if isinstance(robots, AESFlockRobotVecEnv) else None
 
     def reset(self) -> Any:
         self._returns[:] = 0.0
@@ -89,30 +121,37 @@ class EpisodeRecorder(VecEnvWrapper):
         self.env_steps += self.n_swarms
         if per_swarm == 1:
             self._returns += rewards
-            swarm_infos = infos
-            swarm_dones = dones
+            swarm_dones = np.asarray(dones)
         else:
             self._returns += rewards.reshape(self.n_swarms, per_swarm).mean(axis=1)
-            swarm_infos = infos[::per_swarm]
-            swarm_dones = dones[::per_swarm]
-        self._force_sums += [info["mean_force"] for info in swarm_infos]
+            swarm_dones = np.asarray(np.asarray(dones).reshape(self.n_swarms, per_swarm).all(axis=1))
+        swarm_infos = infos[::per_swarm]
+        if self._robot_env is not None:
+            columns = self._robot_env.swarm_infos
+            forces, polarisations, diverged = columns["mean_force"], columns["polarisation"], columns["diverged"]
+        else:
+            forces = np.array([info["mean_force"] for info in swarm_infos])
+            polarisations = np.array([info["polarisation"] for info in swarm_infos])
+            diverged = np.array([bool(info.get("diverged", False)) for info in swarm_infos])
+        self._force_sums += forces
         self._lengths += 1
         for swarm in np.flatnonzero(swarm_dones):
-            info = swarm_infos[swarm]
             length = int(self._lengths[swarm])
             record = EpisodeRecord(
                 episode=self.episodes,
                 env_steps=self.env_steps,
                 episode_return=float(self._returns[swarm]),
                 mean_force=float(self._force_sums[swarm] / length),
-                final_polarisation=float(info["polarisation"]),
+                final_polarisation=float(polarisations[swarm]),
                 length=length,
-                diverged=bool(info.get("diverged", False)),
+                diverged=bool(diverged[swarm]),
             )
             self.records.append(record)
             self.episodes += 1
             # SB3's logger (ep_rew_mean) reads this key, once per swarm episode.
-            info["episode"] = {"r": record.episode_return, "l": length, "t": round(time.monotonic() - self._start, 6)}
+            swarm_infos[swarm]["episode"] = {
+                "r": record.episode_return, "l": length, "t": round(time.monotonic() - self._start, 6)
+            }
             self._returns[swarm] = self._force_sums[swarm] = 0.0
             self._lengths[swarm] = 0
         return observations, rewards, dones, infos

@@ -51,7 +51,10 @@ def checked_budget(total_steps: int, seed: int, minimum: int = 1) -> None:
 
 
 def training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
-    """The config and env options of the factory's env; ``TypeError`` unless it is the setting's env class."""
+    """The config and env options of the factory's env; ``TypeError`` unless it is the setting's env class.
+
+    The bundled algorithms build their training envs (vectorised) from these options, so a wrapper
+    around the factory's env would be ignored: a wrapped env is refused rather than dropped."""
     env = env_factory()
     try:
         base = getattr(env, "unwrapped", env)
@@ -59,6 +62,12 @@ def training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockCon
         if not isinstance(base, expected):
             raise TypeError(
                 f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}"
+            )
+        if base is not env:
+            raise TypeError(
+                f"the env factory returned a wrapped {expected.__name__} ({type(env).__name__}); the bundled "
+                "algorithms build their training envs from its options and would ignore the wrapper: return the "
+                "env itself"
             )
         return base.config, env_options_of(env)
     finally:
