@@ -9,13 +9,11 @@ step's infos), and these tests hold it to that.
 from __future__ import annotations
 
 import numpy as np
-import pytest
 import torch as th
 from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from swarm_marl import aes_flock_v0
-from swarm_marl.algorithms.decentralised import SharedPPO, SharedTD3
 from swarm_marl.algorithms.networks import SigmoidGaussianPolicy
 from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
 
@@ -119,21 +117,3 @@ def test_sb3_ppo_bootstraps_from_the_terminal_value_at_the_time_limit() -> None:
     np.testing.assert_allclose(buffered[end], raw[end] + model.gamma * values, rtol=1e-5)
     np.testing.assert_array_equal(np.delete(buffered, end, axis=0), np.delete(raw, end, axis=0))
     assert model.rollout_buffer.episode_starts[end + 1].all()
-
-
-def _parameters(policy) -> dict[str, th.Tensor]:
-    return {name: tensor.clone() for name, tensor in policy.policy.state_dict().items()}
-
-
-@pytest.mark.parametrize(
-    ("algorithm", "budget"),
-    [(SharedPPO(n_steps=16, hidden=(16, 16)), 48), (SharedTD3(learning_starts=5, hidden=(32, 32), batch_size=64), 25)],
-)
-def test_same_seed_gives_identical_learned_parameters(algorithm, budget: int) -> None:
-    factory = lambda: aes_flock_v0.parallel_env(n_robots=N, max_cycles=20)
-    first = _parameters(algorithm.train(factory, budget, seed=5))
-    again = _parameters(algorithm.train(factory, budget, seed=5))
-    other = _parameters(algorithm.train(factory, budget, seed=6))
-    assert first.keys() == again.keys()
-    assert all(th.equal(first[name], again[name]) for name in first)
-    assert any(not th.equal(first[name], other[name]) for name in first)

@@ -129,3 +129,21 @@ def test_shared_training_env_records_a_swarm_episode_only_when_every_robot_row_e
     assert ended_rows[2] == 1 and ended_rows[-1] == N  # the failure, then the swarm's end
     records = recorder.pop_records()
     assert [(record.episode, record.length, record.env_steps) for record in records] == [(0, 8, 8)]
+
+
+def _parameters(policy) -> dict[str, th.Tensor]:
+    return {name: tensor.clone() for name, tensor in policy.policy.state_dict().items()}
+
+
+@pytest.mark.parametrize(
+    ("algorithm", "budget"),
+    [(SharedPPO(n_steps=16, hidden=(16, 16)), 48), (SharedTD3(learning_starts=5, hidden=(32, 32), batch_size=64), 25)],
+)
+def test_same_seed_gives_identical_learned_parameters(algorithm, budget: int) -> None:
+    factory = lambda: AESFlockEnv(n_robots=N, max_cycles=20)
+    first = _parameters(algorithm.train(factory, budget, seed=5))
+    again = _parameters(algorithm.train(factory, budget, seed=5))
+    other = _parameters(algorithm.train(factory, budget, seed=6))
+    assert first.keys() == again.keys()
+    assert all(th.equal(first[name], again[name]) for name in first)
+    assert any(not th.equal(first[name], other[name]) for name in first)

@@ -1,9 +1,10 @@
 """Decentralised, parameter-shared learners on the per-robot ParallelEnv ``aes_flock_v0``.
 
 Every robot acts from its own (obs_dim,) observation with one shared network, and every robot's
-transition is a training sample: the ParallelEnv goes through SuperSuit into an SB3 ``VecEnv``
-with one sub-env per robot (:mod:`swarm_marl.algorithms.supersuit_adapter`, which fixes SuperSuit
-3.11's seeding, time-limit and final-info gaps). A policy learned on N robots applies to any N.
+transition is a training sample: the learners train on :class:`~swarm_marl.vector.AESFlockRobotVecEnv`,
+an SB3 ``VecEnv`` with one sub-env per robot, equal to the ParallelEnv through SuperSuit
+(:mod:`swarm_marl.algorithms.supersuit_adapter`) on which they trained before (see
+:mod:`swarm_marl.algorithms.sb3_training`). A policy learned on N robots applies to any N.
 
 * :class:`SharedPPO`: SB3 PPO with a sigmoid-bounded Gaussian head (the same reasoning as the
   centralised TRPO: the box is [0, 1], and SB3's linear mean with log-std 0 sends most samples to
@@ -52,7 +53,7 @@ def _check_activation(activation: str) -> None:
 # -------------------------------------------------------------------------------------- PPO
 @dataclass(frozen=True)
 class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
-    """Parameter-shared PPO (SB3) on per-robot observations, through SuperSuit."""
+    """Parameter-shared PPO (SB3) on per-robot observations."""
 
     name: ClassVar[str] = "ppo_shared"
     setting: ClassVar[Setting] = "decentralised"
