@@ -225,27 +225,59 @@ def main() -> None:
     args.out.mkdir(parents=True, exist_ok=True)
     frame.to_csv(args.out / "sb3_onpolicy_profile.csv", index=False)
     # each part: the mean over repeats of CPU ms per env step
-    table = frame.groupby(["learner", "part", "path"], sort=False)["cpu_ms_per_step"].mean().unstack("path")
-    header = "| learner | part | previous (ms/step) | vector (ms/step) | vector share of total |"
-    body = [header, "|---|---|---:|---:|---:|"]
-    for (learner, part), row in table.iterrows():
-        share = 100 * row["vector"] / table.loc[(learner, "total"), "vector"]
-        body.append(f"| {learner} | {part} | {row['previous']:.3f} | {row['vector']:.3f} | {share:.1f}% |")
+    mean = frame.groupby(["learner", "part", "path"])["cpu_ms_per_step"].mean()
+    order = list(dict.fromkeys(zip(frame.learner, frame.part)))
+    outer = ("env step", "recorder", "rollout: ", "update: ")
+
+    def ms(learner: str, part: str, path: str = "vector") -> float:
+        return float(mean[(learner, part, path)])
+
+    body = ["| learner | part | previous (ms/step) | vector (ms/step) | vector share of total |",
+            "|---|---|---:|---:|---:|"]
+    for learner, part in sorted(order, key=lambda key: (args.learners.index(key[0]), not key[1].startswith(outer))):
+        share = 100 * ms(learner, part) / ms(learner, "total")
+        body.append(f"| {learner} | {part} | {ms(learner, part, 'previous'):.3f} | {ms(learner, part):.3f} | "
+                    f"{share:.1f}% |")
+    # Seed batching shares per-call overhead between S seeds; the work that grows with the data does not
+    # shrink. Upper bound on the gain: the rollout's per-step overhead (the policy's forward pass for
+    # one swarm, SB3's loop, buffer, recorder) vanishes; the env step and the whole update stay.
+    shared = ("rollout: policy forward", "rollout: SB3 loop rest", "rollout: SB3 buffer + conversion", "recorder")
+    bound = [("| learner | now (ms/step) | floor if seed-batched (ms/step) | best speed-up | 5 seeds x 270k steps now "
+             "(CPU min) | at the floor (CPU min) |"), "|---|---:|---:|---:|---:|---:|"]
+    minutes_now = minutes_floor = 0.0
+    for learner in args.learners:
+        total = ms(learner, "total")
+        floor = total - sum(ms(learner, part) for part in shared)
+        now, at_floor = 5 * 270_000 * total / 60_000, 5 * 270_000 * floor / 60_000
+        minutes_now, minutes_floor = minutes_now + now, minutes_floor + at_floor
+        bound.append(f"| {learner} | {total:.3f} | {floor:.3f} | {total / floor:.2f}x | {now:.0f} | {at_floor:.0f} |")
     lines = [
         "# Where centralised TRPO's and shared PPO's training time goes",
         "",
-        (f"`python benchmarks/sb3_onpolicy_profile.py --steps {args.steps} --learners {' '.join(args.learners)}`: "
-        f"{args.steps} env steps per run, N = 100, 1000-step episodes, \"trpo\" preset, paper hyperparameters, "
-        "torch on 1 thread; ms of process CPU time per env step (wall-clock in the CSV). \"previous\": "
-        "DummyVecEnv / SuperSuit; \"vector\": the package's vector envs (bit-identical training). "
-        f"Rows without a prefix are the outer categories; `(total)` rows sum their group; the mean of "
-        f"{args.repeats} interleaved runs per path."),
+        (f"`python benchmarks/sb3_onpolicy_profile.py --steps {args.steps} --repeats {args.repeats} --learners "
+         f"{' '.join(args.learners)}`: {args.steps} env steps per run, N = 100, 1000-step episodes, \"trpo\" preset, "
+         "paper hyperparameters, torch on 1 thread; ms of process CPU time per env step (wall-clock in the CSV). "
+         "\"previous\": DummyVecEnv / SuperSuit; \"vector\": the package's vector envs (bit-identical training). "
+         f"Prefixed rows split the `(total)` rows; the mean of {args.repeats} interleaved runs per path."),
         "",
         f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"torch {torch.__version__}; load averages (1, 5, 15 min) before and after each run: "
         + ", ".join(f"({a:.2f}, {b:.2f}, {c:.2f})" for a, b, c in loads) + ".",
         "",
         *body,
+        "",
+        "## What seed batching could buy",
+        "",
+        ("Seed batching shares per-call overhead between S seeds; the work that grows with the data (the env "
+         "step, every gradient, conjugate-gradient and value-fit pass over a batch) does not shrink. Floor: the "
+         "vector path with the rollout's per-step overhead (policy forward, SB3 loop, buffer and recorder) "
+         "gone entirely, an upper bound on what any S buys per seed. Sweep minutes: paper_v1's 5 seeds x "
+         "270 episodes, CPU time; `--jobs 2` on 2 idle cores halves the wall-clock at best."),
+        "",
+        *bound,
+        "",
+        (f"TRPO and PPO together: {minutes_now:.0f} CPU minutes now ({minutes_now / 2:.0f} min of wall-clock on 2 "
+         f"idle cores), {minutes_floor:.0f} ({minutes_floor / 2:.0f}) at the seed-batching floor."),
         "",
     ]
     (args.out / "sb3_onpolicy_profile.md").write_text("\n".join(lines))

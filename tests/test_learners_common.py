@@ -183,3 +183,20 @@ def test_torch_threads_restores_the_thread_count() -> None:
     with torch_threads(1):
         assert th.get_num_threads() == 1
     assert th.get_num_threads() == before
+
+
+def test_sb3_common_still_exports_the_names_it_held_before_its_split() -> None:
+    import swarm_marl.algorithms.sb3_common as old_path
+
+    before_split = {
+        "WEIGHTS_FILE", "BatchedNormalNoise", "BudgetCallback", "EpisodeRecorder", "GaussianFisherTRPOMixin",
+        "LeanTD3TrainMixin", "PolicyT", "SB3Learner", "SB3Policy", "as_int_tuple", "check_positive",
+        "constant_schedule", "load_sb3_policy", "own_policy_metadata", "run_learner", "seed_training_envs",
+        "spaces_of", "torch_threads",
+    }
+    assert set(old_path.__all__) == before_split
+    from swarm_marl.algorithms import sb3_learner, sb3_policy, sb3_training
+
+    assert old_path.SB3Learner is sb3_learner.SB3Learner and old_path.SB3Policy is sb3_policy.SB3Policy
+    assert old_path.EpisodeRecorder is sb3_training.EpisodeRecorder
+    assert all(hasattr(old_path, name) for name in before_split)
