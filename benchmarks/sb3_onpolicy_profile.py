@@ -202,6 +202,7 @@ def main() -> None:
     parser.add_argument("--learners", nargs="+", default=["trpo", "ppo_shared"], choices=["trpo", "ppo_shared"])
     parser.add_argument("--repeats", type=int, default=2, help="runs per (learner, path), interleaved; the CSV keeps all")
     parser.add_argument("--out", type=Path, default=Path("results/performance"))
+    parser.add_argument("--note", default="", help="a sentence on the machine's state for the report (e.g. its load)")
     args = parser.parse_args()
     torch.set_num_threads(1)
     learners = {"trpo": PaperTRPO(), "ppo_shared": SharedPPO()}
@@ -245,10 +246,12 @@ def main() -> None:
     bound = [("| learner | now (ms/step) | floor if seed-batched (ms/step) | best speed-up | 5 seeds x 270k steps now "
              "(CPU min) | at the floor (CPU min) |"), "|---|---:|---:|---:|---:|---:|"]
     minutes_now = minutes_floor = 0.0
+    gains = {}
     for learner in args.learners:
         total = ms(learner, "total")
         floor = total - sum(ms(learner, part) for part in shared)
         now, at_floor = 5 * 270_000 * total / 60_000, 5 * 270_000 * floor / 60_000
+        gains[learner] = total / floor
         minutes_now, minutes_floor = minutes_now + now, minutes_floor + at_floor
         bound.append(f"| {learner} | {total:.3f} | {floor:.3f} | {total / floor:.2f}x | {now:.0f} | {at_floor:.0f} |")
     lines = [
@@ -262,7 +265,7 @@ def main() -> None:
         "",
         f"Machine: {platform.platform()}, {platform.processor() or platform.machine()}, {os.cpu_count()} cores, "
         f"torch {torch.__version__}; load averages (1, 5, 15 min) before and after each run: "
-        + ", ".join(f"({a:.2f}, {b:.2f}, {c:.2f})" for a, b, c in loads) + ".",
+        + ", ".join(f"({a:.2f}, {b:.2f}, {c:.2f})" for a, b, c in loads) + ". " + args.note,
         "",
         *body,
         "",
@@ -278,6 +281,17 @@ def main() -> None:
         "",
         (f"TRPO and PPO together: {minutes_now:.0f} CPU minutes now ({minutes_now / 2:.0f} min of wall-clock on 2 "
          f"idle cores), {minutes_floor:.0f} ({minutes_floor / 2:.0f}) at the seed-batching floor."),
+        "",
+        "## Recommendation",
+        "",
+        ("Seed batching pays where per-call overhead dominates (DDPG's batch-32 update after every env step). "
+         "Here much of the time is work that grows with the data: "
+         + "; ".join(f"{learner} at most {gain:.2f}x per seed, even if batching removed the rollout's overhead "
+                     "entirely" for learner, gain in gains.items())
+         + ". The update (TRPO's conjugate gradient and value fit over 512-image batches, PPO's 20 minibatch "
+         "passes over 12 800 robot transitions per rollout) stays whatever S is. A paper_v1 sweep's TRPO and PPO "
+         f"rows cannot train in under {minutes_floor / 2:.0f} min of wall-clock on 2 cores at this floor "
+         f"({minutes_now / 2:.0f} min today), before DDPG's, TD3's and the references' rows."),
         "",
     ]
     (args.out / "sb3_onpolicy_profile.md").write_text("\n".join(lines))
