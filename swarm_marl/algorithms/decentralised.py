@@ -1,9 +1,10 @@
 """Decentralised, parameter-shared learners on the per-robot ParallelEnv ``aes_flock_v0``.
 
 Every robot acts from its own (obs_dim,) observation with one shared network, and every robot's
-transition is a training sample: the ParallelEnv goes through SuperSuit into an SB3 ``VecEnv``
-with one sub-env per robot (:mod:`swarm_marl.algorithms.supersuit_adapter`, which fixes SuperSuit
-3.11's seeding, time-limit and final-info gaps). A policy learned on N robots applies to any N.
+transition is a training sample: the learners train on :class:`~swarm_marl.vector.AESFlockRobotVecEnv`,
+an SB3 ``VecEnv`` with one sub-env per robot, equal to the ParallelEnv through SuperSuit
+(:mod:`swarm_marl.algorithms.supersuit_adapter`) on which they trained before (see
+:mod:`swarm_marl.algorithms.sb3_training`). A policy learned on N robots applies to any N.
 
 * :class:`SharedPPO`: SB3 PPO with a sigmoid-bounded Gaussian head (the same reasoning as the
   centralised TRPO: the box is [0, 1], and SB3's linear mean with log-std 0 sends most samples to
@@ -31,28 +32,17 @@ from stable_baselines3.common.torch_layers import FlattenExtractor
 from torch import nn
 
 from swarm_marl.algorithms.networks import PaperTD3Policy, SigmoidGaussianPolicy
-from swarm_marl.algorithms.sb3_common import (
-    BatchedNormalNoise,
-    EpisodeRecorder,
-    LeanTD3TrainMixin,
-    SB3Learner,
-    as_int_tuple,
-    check_positive,
-)
-from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
-from swarm_marl.api import EnvFactory, Setting
+from swarm_marl.algorithms.sb3_learner import SB3Learner
+from swarm_marl.algorithms.sb3_td3 import LeanTD3TrainMixin
+from swarm_marl.algorithms.sb3_training import BatchedNormalNoise, EpisodeRecorder, shared_training_env
+from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive
+from swarm_marl.api import Setting
 
 _ACTIVATIONS: dict[str, type[nn.Module]] = {"tanh": nn.Tanh, "relu": nn.ReLU}
 
 
 class LeanTD3(LeanTD3TrainMixin, TD3):
-    """SB3's TD3 with :class:`~swarm_marl.algorithms.sb3_common.LeanTD3TrainMixin`'s update."""
-
-
-def _shared_vec_env(env_factory: EnvFactory, n_copies: int) -> EpisodeRecorder:
-    env = env_factory()
-    agents = len(env.possible_agents)
-    return EpisodeRecorder(make_shared_vec_env(env, n_copies), agents_per_swarm=agents)
+    """SB3's TD3 with :class:`~swarm_marl.algorithms.sb3_td3.LeanTD3TrainMixin`'s update."""
 
 
 def _check_activation(activation: str) -> None:
@@ -63,7 +53,7 @@ def _check_activation(activation: str) -> None:
 # -------------------------------------------------------------------------------------- PPO
 @dataclass(frozen=True)
 class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
-    """Parameter-shared PPO (SB3) on per-robot observations, through SuperSuit."""
+    """Parameter-shared PPO (SB3) on per-robot observations."""
 
     name: ClassVar[str] = "ppo_shared"
     setting: ClassVar[Setting] = "decentralised"
@@ -125,8 +115,8 @@ class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _shared_vec_env(env_factory, self.n_copies)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return shared_training_env(env_options, self.n_copies)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
@@ -218,8 +208,8 @@ class SharedTD3(SB3Learner[PaperTD3Policy]):
             "optimizer_kwargs": {"foreach": True},  # one fused Adam update, the same arithmetic
         }
 
-    def make_recorder(self, env_factory: EnvFactory) -> EpisodeRecorder:
-        return _shared_vec_env(env_factory, self.n_copies)
+    def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
+        return shared_training_env(env_options, self.n_copies)
 
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int

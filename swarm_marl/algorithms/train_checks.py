@@ -1,4 +1,4 @@
-"""What every bundled algorithm's ``train`` checks before it runs: the budget, the seed, the env.
+"""What every bundled algorithm checks: its settings when built, the budget, the seed and the env in ``train``.
 
 One copy of each rule, so that the references, the SB3 learners and the seed-batched learners refuse
 the same arguments with the same words.
@@ -15,6 +15,20 @@ from swarm_marl.api import EnvFactory, Setting
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.envs.aes_flock import AESFlockEnv
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+
+
+def as_int_tuple(instance: Any, *names: str) -> None:
+    """Frozen-dataclass fields given as lists (from JSON) become tuples of ints."""
+    for name in names:
+        object.__setattr__(instance, name, tuple(int(v) for v in getattr(instance, name)))
+
+
+def check_positive(instance: Any, *names: str) -> None:
+    """``ValueError`` naming the first field of ``names`` that is not a number > 0."""
+    for name in names:
+        value = getattr(instance, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value > 0:
+            raise ValueError(f"{name}={value!r} is invalid: expected a number > 0")
 
 
 def check_total_steps(total_steps: int, minimum: int = 1) -> None:
@@ -37,7 +51,10 @@ def checked_budget(total_steps: int, seed: int, minimum: int = 1) -> None:
 
 
 def training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockConfig, dict[str, Any]]:
-    """The config and env options of the factory's env; ``TypeError`` unless it is the setting's env class."""
+    """The config and env options of the factory's env; ``TypeError`` unless it is the setting's env class.
+
+    The bundled algorithms build their training envs (vectorised) from these options, so a wrapper
+    around the factory's env would be ignored: a wrapped env is refused rather than dropped."""
     env = env_factory()
     try:
         base = getattr(env, "unwrapped", env)
@@ -45,6 +62,12 @@ def training_env(env_factory: EnvFactory, setting: Setting) -> tuple[AESFlockCon
         if not isinstance(base, expected):
             raise TypeError(
                 f"a {setting} algorithm needs an env factory returning {expected.__name__}, got {type(base).__name__}"
+            )
+        if base is not env:
+            raise TypeError(
+                f"the env factory returned a wrapped {expected.__name__} ({type(env).__name__}); the bundled "
+                "algorithms build their training envs from its options and would ignore the wrapper: return the "
+                "env itself"
             )
         return base.config, env_options_of(env)
     finally:
