@@ -16,7 +16,8 @@ import math
 from typing import Any
 
 import numpy as np
-from numba import njit, prange
+from numba import njit, prange, types
+from numba.extending import overload
 
 #: The compile options of every kernel (numba.njit keywords).
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
@@ -204,8 +205,8 @@ def _polarisation_of(headings, b):
 
 @njit(**_JIT)
 def _weight(mask, b, i):
-    """1.0 for a robot a masked metric counts, else 0.0; ``mask`` None: 1.0, a constant the compiler
-    folds away (x * 1.0 is x exactly), so the unmasked metrics compile to their plain loops.
+    """1.0 for a robot a masked sum counts, else 0.0; ``mask`` None: 1.0, a constant the compiler
+    folds away (x * 1.0 is x exactly), so the unmasked sums compile to their plain loops.
 
     Masked sums multiply by the weight instead of branching: failed robots are scattered, and a
     branch per robot would be mispredicted; adding +-0.0 leaves a sum unchanged.
@@ -215,24 +216,66 @@ def _weight(mask, b, i):
     return 1.0 if mask[b, i] else 0.0
 
 
+def members_if(given, index, count):
+    """Members (see :func:`_member_count`) from their two arrays: (index, count), or None when ``given``
+    is None. In compiled code the None case is a separate specialisation (a jitted function
+    returning either would be typed Optional, and the metrics' ``members is None`` would no longer
+    compile away)."""
+    return None if given is None else (index, count)
+
+
+@overload(members_if)
+def _members_if_typed(given, index, count):
+    if isinstance(given, types.NoneType):
+        return lambda given, index, count: None
+    return lambda given, index, count: (index, count)
+
+
 @njit(**_JIT)
-def _polarisation_of_unit(unit_headings, b, mask):
+def members_of(index, count):
+    """:func:`members_if` given ``index``: (index, count), or None when it is None."""
+    return members_if(index, index, count)
+
+
+@njit(**_JIT)
+def _member_count(members, b, n):
+    """How many of swarm b's n robots (or bonds) a metric runs over: ``members`` None: all n; else
+    ``members`` = (index (B, M) int64, count (B,) int64), the first count[b] entries of index[b], in
+    increasing order (for robots, index[b, count[b]:] lists the others: the images clear their cells)."""
+    if members is None:
+        return n
+    return members[1][b]
+
+
+@njit(**_JIT)
+def _member(members, b, r):
+    """The r-th robot (or bond) a metric runs over (see :func:`_member_count`); None: r itself, so the
+    loop over all robots compiles to the plain one."""
+    if members is None:
+        return r
+    return members[0][b, r]
+
+
+# The metrics below run over ``members`` (None: every robot), the robots of a swarm that take part
+# (robot failures: the engine keeps their indices in increasing order). Summing over the members
+# in index order gives bitwise the sum over all robots with the others' terms left out, at the
+# members' cost (the failed robots are not visited).
+@njit(**_JIT)
+def _polarisation_of_unit(unit_headings, b, members):
     """:func:`_polarisation_of` from cached (cos, sin) of the headings (B, N, 2): bitwise the same value.
 
-    ``mask``: None (every robot), or (B, N) bool: the mean runs over the robots with ``mask[b, i]``
-    (0 when there are none). So do the other metrics' masks.
+    ``members``: see :func:`_member_count`; the mean runs over them (0 when there are none). So do
+    the other metrics'.
     """
-    n = unit_headings.shape[1]
+    count = _member_count(members, b, unit_headings.shape[1])
+    if count == 0:
+        return 0.0
     sx = 0.0
     sy = 0.0
-    count = 0.0
-    for i in range(n):
-        w = _weight(mask, b, i)
-        sx += unit_headings[b, i, 0] * w
-        sy += unit_headings[b, i, 1] * w
-        count += w
-    if count == 0.0:
-        return 0.0
+    for r in range(count):
+        i = _member(members, b, r)
+        sx += unit_headings[b, i, 0]
+        sy += unit_headings[b, i, 1]
     return math.hypot(sx / count, sy / count)
 
 
@@ -243,62 +286,57 @@ def _mean_force_of(forces, stiffness, b):
 
 
 @njit(**_JIT)
-def _mean_forces_of(forces, stiffness, b, mask):
+def _mean_forces_of(forces, stiffness, b, members):
     """((1/N) sum_i |k_i f_i|, (1/N) sum_i |f_i|): F at the gains and at unit stiffness, one |f_i| per robot."""
-    n = forces.shape[1]
+    count = _member_count(members, b, forces.shape[1])
+    if count == 0:
+        return 0.0, 0.0
     total = 0.0
     unit_total = 0.0
-    count = 0.0
-    for i in range(n):
-        w = _weight(mask, b, i)
+    for r in range(count):
+        i = _member(members, b, r)
         k = stiffness[b, i if stiffness.shape[1] > 1 else 0]
-        magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1]) * w
+        magnitude = math.hypot(forces[b, i, 0], forces[b, i, 1])
         total += abs(k) * magnitude
         unit_total += magnitude  # = |1| * |f_i| exactly
-        count += w
-    if count == 0.0:
-        return 0.0, 0.0
     return total / count, unit_total / count
 
 
 @njit(**_JIT)
-def _mean_abs_strain_of(positions, bonds, rest_lengths, b, mask):
-    """Mean over bonds of |strain|; with ``mask``, over the bonds whose two ends are in it."""
+def _mean_abs_strain_of(positions, bonds, rest_lengths, b, members):
+    """Mean over bonds of |strain|; ``members``: the bonds it runs over (None: all), see :func:`_member_count`."""
+    count = _member_count(members, b, bonds.shape[0])
+    if count == 0:
+        return 0.0
     total = 0.0
-    count = 0.0
-    for e in range(bonds.shape[0]):
+    for r in range(count):
+        e = _member(members, b, r)
         i = bonds[e, 0]
         j = bonds[e, 1]
-        w = _weight(mask, b, i) * _weight(mask, b, j)
         distance = math.hypot(positions[b, i, 0] - positions[b, j, 0], positions[b, i, 1] - positions[b, j, 1])
-        total += abs(distance - rest_lengths[e]) / rest_lengths[e] * w
-        count += w
-    if count == 0.0:
-        return 0.0
+        total += abs(distance - rest_lengths[e]) / rest_lengths[e]
     return total / count
 
 
 @njit(**_JIT)
-def _radius_of_gyration_of(positions, b, mask):
-    n = positions.shape[1]
+def _radius_of_gyration_of(positions, b, members):
+    count = _member_count(members, b, positions.shape[1])
+    if count == 0:
+        return 0.0
     cx = 0.0
     cy = 0.0
-    count = 0.0
-    for i in range(n):
-        w = _weight(mask, b, i)
-        cx += positions[b, i, 0] * w
-        cy += positions[b, i, 1] * w
-        count += w
-    if count == 0.0:
-        return 0.0
+    for r in range(count):
+        i = _member(members, b, r)
+        cx += positions[b, i, 0]
+        cy += positions[b, i, 1]
     cx /= count
     cy /= count
     total = 0.0
-    for i in range(n):
-        w = _weight(mask, b, i)
+    for r in range(count):
+        i = _member(members, b, r)
         dx = positions[b, i, 0] - cx
         dy = positions[b, i, 1] - cy
-        total += (dx * dx + dy * dy) * w
+        total += dx * dx + dy * dy
     return math.sqrt(total / count)
 
 
@@ -335,15 +373,15 @@ def radius_of_gyration(positions):
 
 
 @njit(**_JIT)
-def _divergence_of(positions, headings, b, radius_limit, mask):
+def _divergence_of(positions, headings, b, radius_limit, members):
     """(diverged, finite) for swarm b: diverged when a coordinate or heading is not finite, or when
-    the radius of gyration (of the robots in ``mask``, None: all) exceeds ``radius_limit``."""
+    the radius of gyration (of ``members``, None: all robots) exceeds ``radius_limit``."""
     finite = True
     for i in range(positions.shape[1]):
         if not (math.isfinite(positions[b, i, 0]) and math.isfinite(positions[b, i, 1]) and math.isfinite(headings[b, i])):
             finite = False
             break
-    return not (finite and _radius_of_gyration_of(positions, b, mask) <= radius_limit), finite
+    return not (finite and _radius_of_gyration_of(positions, b, members) <= radius_limit), finite
 
 
 @njit(**_JIT)
@@ -432,68 +470,76 @@ def bounded_rewards(values):
 
 # ------------------------------------------------------------------------------- observations
 @njit(**_JIT)
-def _zscore_into(values, out, channel, b, n, epsilon, bound, mask):
-    """z-scores of ``values`` (N,) into ``out[b, channel]``; with ``mask`` (B, N), mean and deviation
-    over the robots in it (weighted sums, see :func:`_weight`) and 0 in the others' cells."""
-    mean = 0.0
-    count = 0.0
-    for i in range(n):
-        w = _weight(mask, b, i)
-        mean += values[i] * w
-        count += w
-    if count == 0.0:
+def _zscore_into(values, out, channel, b, n, epsilon, bound, members):
+    """z-scores of ``values`` (N,) into ``out[b, channel]``; with ``members`` (see :func:`_member_count`),
+    mean and deviation over them and 0 in the others' cells (``members[0][b, count:]``)."""
+    count = _member_count(members, b, n)
+    if count == 0:
         for i in range(n):
             out[b, channel, i] = 0.0
         return
+    mean = 0.0
+    for r in range(count):
+        mean += values[_member(members, b, r)]
     mean /= count
     variance = 0.0
-    for i in range(n):
-        variance += (values[i] - mean) ** 2 * _weight(mask, b, i)
+    for r in range(count):
+        variance += (values[_member(members, b, r)] - mean) ** 2
     scale = 1.0 / (math.sqrt(variance / count) + epsilon)
-    for i in range(n):
+    for i in range(n):  # every cell, one vectorised loop; the non-members' are then cleared
         z = (values[i] - mean) * scale
         if not math.isfinite(z):
             z = 0.0
-        z = min(max(z, -bound), bound)
-        out[b, channel, i] = z if _weight(mask, b, i) != 0.0 else 0.0
+        out[b, channel, i] = min(max(z, -bound), bound)
+    _clear_non_members(out, channel, b, n, members)
 
 
 @njit(**_JIT)
-def centralised_image(positions, headings, channels, n_cells, epsilon, bound, mask):
+def _clear_non_members(out, channel, b, n, members):
+    """out[b, channel, i] = 0 for the robots i not in ``members`` (None: there are none)."""
+    if members is not None:
+        for r in range(members[1][b], n):
+            out[b, channel, members[0][b, r]] = 0.0
+
+
+@njit(**_JIT)
+def centralised_image(positions, headings, channels, n_cells, epsilon, bound, member_index, member_count):
     """(B, C, n_cells) float32; robot i fills flat cell i. See observations.centralised_image.
 
-    ``mask``: None, or (B, N) bool, the robots imaged (see :func:`_image_into`)."""
+    ``member_index``, ``member_count``: None, or the robots imaged as members (see
+    :func:`_member_count` and :func:`_image_into`)."""
     batch, n = headings.shape
     out = np.zeros((batch, channels, n_cells), dtype=np.float32)
     values = np.empty(n)
+    members = members_of(member_index, member_count)
     for b in range(batch):
-        _image_into(out, b, positions, headings, epsilon, bound, values, mask)
+        _image_into(out, b, positions, headings, epsilon, bound, values, members)
     return out
 
 
+
 @njit(**_JIT)
-def _image_into(out, b, positions, headings, epsilon, bound, values, mask):
+def _image_into(out, b, positions, headings, epsilon, bound, values, members):
     """Swarm b's image into ``out`` (B, C, n_cells), zeros beyond N; ``values`` is (N,) scratch.
 
-    ``mask``: None, or (B, N) bool: the robots imaged (z-scored over them); the others' cells are 0.
+    ``members``: None, or the robots imaged (see :func:`_member_count`; z-scored over them); the
+    others' cells are 0.
     """
     n = headings.shape[1]
     for c in range(2):
         for i in range(n):
             values[i] = positions[b, i, c]
-        _zscore_into(values, out, c, b, n, epsilon, bound, mask)
+        _zscore_into(values, out, c, b, n, epsilon, bound, members)
     if out.shape[1] == 3:
         for i in range(n):
             values[i] = _wrap(headings[b, i])
-        _zscore_into(values, out, 2, b, n, epsilon, bound, mask)
+        _zscore_into(values, out, 2, b, n, epsilon, bound, members)
     else:
         for i in range(n):
-            if mask is not None and not mask[b, i]:
-                out[b, 2, i] = 0.0
-                out[b, 3, i] = 0.0
-            else:
-                out[b, 2, i] = math.cos(headings[b, i])
-                out[b, 3, i] = math.sin(headings[b, i])
+            out[b, 2, i] = math.cos(headings[b, i])
+            out[b, 3, i] = math.sin(headings[b, i])
+        _clear_non_members(out, 2, b, n, members)
+        _clear_non_members(out, 3, b, n, members)
 
 
 @njit(**_JIT)

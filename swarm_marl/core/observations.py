@@ -136,5 +136,5 @@ def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Latt
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
     flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n),
-                                      None)
+                                      None, None)
     return flat.reshape(batch, channels, lattice.side, lattice.side)

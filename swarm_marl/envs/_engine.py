@@ -165,7 +165,7 @@ def _prepare_step(actions, bounds, active, positions, headings, unit_headings, u
 
 @njit(**_kernels._JIT)
 def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, moving, present):
+                 rest_lengths, radius_limit, results, images, bound, robots, present, present_bonds):
     """The engine's rules after the driver has stepped the active swarms.
 
     Per active swarm: divergence (``_kernels._divergence_of``) into the results' ``diverged``; a
@@ -175,10 +175,11 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
     but meaningless to callers. The task's rewards and episode flags follow (``Task.finish_step``).
     ``images``: None, or a zeroed (B, C, side**2) float32 array that receives every swarm's core
     image (``_kernels.centralised_image``, clipped to +-``bound``), for tasks that observe it.
-    Failed robots (None: there are none): ``moving`` (B, N) bool, the robots that took part in the
-    step (psi and the image are over them); ``present`` (B, N) bool, the robots in the bond graph
-    (F, strain, R_g and divergence are over them: with vanishing, the moving robots; with freezing,
-    all).
+    Failed robots (None: there are none): ``robots``, the robots that took part in the step as
+    members (``_kernels._member_count``: their indices and counts; psi and the image are over
+    them); ``present``, the members of the bond graph (F, R_g and divergence are over them), and
+    ``present_bonds``, the bonds between them (strain): with vanishing, the moving robots; with
+    freezing, None: all.
     """
     batch, n = headings.shape
     values = np.empty(n)
@@ -203,15 +204,15 @@ def _finish_step(active, positions, headings, unit_headings, unit_forces, backup
         row["too_few_active"] = False  # (with failed robots, _after_failures follows)
         # A metric that overflowed (a state near the float limit) is reported as METRIC_BOUND, as in
         # the core's summary, so infos and the rewards built from these fields stay finite.
-        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b, moving))
+        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b, robots))
         force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b, present)
         row["mean_force"] = _kernels._finite_metric(force)
         row["mean_force_unit"] = _kernels._finite_metric(force_unit)
         row["mean_abs_strain"] = _kernels._finite_metric(
-            _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b, present))
+            _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b, present_bonds))
         row["radius_of_gyration"] = _kernels._finite_metric(_kernels._radius_of_gyration_of(positions, b, present))
         if images is not None:
-            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values, moving)
+            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values, robots)
 
 
 @njit(**_kernels._JIT)
@@ -230,59 +231,91 @@ def _advance_serial(actions, bounds, active, positions, headings, unit_headings,
     numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
                                      params, substeps, offsets, weight, rest, None)
     _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, None, None)
+                 rest_lengths, radius_limit, results, images, bound, None, None, None)
     return -1
 
 
 @njit(**_kernels._JIT)
 def _advance_serial_failing(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                            robot_mean_action, backup, params, substeps, offsets, rest, stiffness, steps, bonds,
-                            rest_lengths, radius_limit, images, bound, failure_steps, masks, events, weights, base,
-                            vanish, action_mask):
+                            robot_mean_action, backup, param_array, substeps, offsets, rest, stiffness, steps, bonds,
+                            rest_lengths, radius_limit, images, bound, failure_steps, masks, events, weights,
+                            member_index, base, action_mask):
     """:func:`_advance_serial` for swarms with failed robots (a separate kernel: the failure-free one
     keeps its arguments and cost); the failure state is :meth:`BatchedSwarms._set_failure_views`'s.
-    ``action_mask``: the ``alive`` mask with per-robot gains (failed robots' actions are ignored), else None."""
-    moving = masks[0]
-    present = masks[1]
+
+    At B = 1 calling a kernel costs about as much as its work, and every argument adds to it (a
+    tuple most), so the failure state comes in few arrays: ``param_array`` is ``params`` as a
+    float64 array, ``events`` also holds the members' counts, ``member_index`` (B, N + E) the
+    member robots' then bonds' indices; ``base`` (the stencil's bond weights) is None with freezing,
+    which compiles the vanishing steps away. ``action_mask``: the ``alive`` mask with per-robot gains
+    (failed robots' actions are ignored), else None."""
+    n = headings.shape[1]
+    params = (param_array[0], param_array[1], param_array[2], param_array[3], param_array[4], param_array[5],
+              param_array[6])
+    moving = masks[MOVING]
+    robots = (member_index[:, :n], events[MEMBERS])
+    present = _kernels.members_if(base, member_index[:, :n], events[MEMBERS])  # None with freezing
+    present_bonds = _kernels.members_if(base, member_index[:, n:], events[BONDS])
     bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
                         robot_mean_action, backup, action_mask)
     if bad >= 0:
         return bad
-    _apply_failures(active, masks, events, weights, base, offsets, rest, vanish, positions, unit_forces, backup)
+    _apply_failures(active, masks, events, weights, base, offsets, rest, positions, unit_forces, backup, robots,
+                    present_bonds, bonds)
     numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
                                      params, substeps, offsets, weights, rest, moving)
     _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, moving, present)
+                 rest_lengths, radius_limit, results, images, bound, robots, present, present_bonds)
     _after_failures(results, active, failure_steps, steps, masks, events)
     return -1
 
 
 # The failure state of B swarms (BatchedSwarms._set_failure_views), kept event-driven so that a
-# step without a failure due costs O(1) per swarm: masks (3, B, N) bool and events (4, B) int64.
+# step without a failure due costs O(1) per swarm: masks (3, B, N) bool and events (6, B) int64.
 MOVING, PRESENT, ALIVE = 0, 1, 2
 """masks rows: robots that take part in the coming (or the last) step; robots in the bond graph
 (vanish: the moving ones; freeze: all); robots not failed (failure step > step count)."""
-NEXT, PENDING, COUNT, NEWLY = 0, 1, 2, 3
+NEXT, PENDING, COUNT, NEWLY, MEMBERS, BONDS = 0, 1, 2, 3, 4, 5
 """events rows: the next step in which robots fail; 1 when ``alive`` changed since the last step's
-physics; the number of robots alive; the number that failed in the last step."""
+physics; the number of robots alive; the number that failed in the last step; the number of robots
+that take part in the coming step and (vanishing) of bonds between them (``member_index``'s counts)."""
 
 
 @njit(**_kernels._JIT)
-def _apply_failures(active, masks, events, weights, base, offsets, rest, vanish, positions, unit_forces, backup):
+def _apply_failures(active, masks, events, weights, base, offsets, rest, positions, unit_forces, backup, robots,
+                    present_bonds, bonds):
     """Before a step's physics: the robots that failed in the previous step leave it.
 
-    They stop moving (``moving`` := ``alive``); with ``vanish`` their bonds are cut in ``weights[b]``
-    (``present`` = ``moving``) and swarm b's forces recomputed, so no one feels them; frozen robots
-    stay bonded (``present`` stays all True: F, strain and R_g keep them).
+    They stop moving (``moving`` := ``alive``, and ``robots`` = (index, count) lists the others in
+    increasing order, then the failed ones); with vanishing (``present_bonds`` = (index, count), not None) their bonds are
+    cut in ``weights[b]`` (``present`` = ``moving``), the bonds left are listed in
+    ``present_bonds`` and swarm b's forces recomputed, so no one feels them; frozen robots stay
+    bonded (``present`` stays all True: F, strain and R_g keep them).
     """
     n = masks.shape[2]
     for b in range(masks.shape[1]):
         if not active[b] or events[PENDING, b] == 0:
             continue
         events[PENDING, b] = 0
+        count = 0
         for i in range(n):
-            masks[MOVING, b, i] = masks[ALIVE, b, i]
-        if vanish:
+            alive = masks[ALIVE, b, i]
+            masks[MOVING, b, i] = alive
+            if alive:
+                robots[0][b, count] = i
+                count += 1
+        robots[1][b] = count
+        for i in range(n):  # then the failed ones (whose image cells are cleared)
+            if not masks[ALIVE, b, i]:
+                robots[0][b, count] = i
+                count += 1
+        if present_bonds is not None:  # vanish (None: compiled away)
+            count = 0
+            for e in range(bonds.shape[0]):
+                if masks[ALIVE, b, bonds[e, 0]] and masks[ALIVE, b, bonds[e, 1]]:
+                    present_bonds[0][b, count] = e
+                    count += 1
+            present_bonds[1][b] = count
             for i in range(n):
                 masks[PRESENT, b, i] = masks[MOVING, b, i]
             numba_batched.cut_bonds_into(b, base, offsets, masks[PRESENT], weights)
@@ -410,7 +443,15 @@ class BatchedSwarms:
         self._failing = False
         self._masks = np.ones((3, b, n), dtype=bool)  # moving, present, alive (see MOVING ...)
         self._moving, self._present, self._alive = self._masks
-        self._events = np.zeros((4, b), dtype=np.int64)  # next failure step, pending, alive count, newly failed
+        self._events = np.zeros((6, b), dtype=np.int64)  # see NEXT ... BONDS
+        # The robots (and, with vanishing, the bonds) that take part, as members (``_kernels._member_count``:
+        # indices, with counts in events): the metrics visit only them, so a failed swarm's step costs
+        # less than an intact one's. Columns: N robots (members, then the failed), then E bonds (vanish).
+        self._all_members = np.concatenate([np.arange(n), np.arange(len(self.lattice.bonds) if self._vanish else 0)])
+        self._member_index = np.tile(self._all_members, (b, 1))
+        self._robots = (self._member_index[:, :n], self._events[MEMBERS])
+        self._present_bonds = (self._member_index[:, n:], self._events[BONDS]) if self._vanish else None
+        self._param_array = np.array(self.params, dtype=np.float64)
         # Vanishing cuts bonds per swarm; freezing keeps the shared weights (a writable copy: one kernel types both).
         self._weights = np.repeat(self.stencil.weights, b if self._vanish else 1, axis=0)
         self._set_failure_views()
@@ -487,6 +528,9 @@ class BatchedSwarms:
         self._events[:, index] = 0
         self._events[NEXT, index] = schedules.min(axis=1)
         self._events[COUNT, index] = n
+        self._events[MEMBERS, index] = n
+        self._events[BONDS, index] = self._member_index.shape[1] - n
+        self._member_index[index] = self._all_members
         if self._vanish:
             self._weights[index] = self.stencil.weight
         self._failing = bool((self.failure_steps <= self.config.max_cycles).any())
@@ -527,8 +571,13 @@ class BatchedSwarms:
         self.moving_mask = self._moving if failing else None
         #: (B, N) bool, the robots in the bond graph (``vanish``: the moving ones); None: all of them.
         self.present_mask = self._present if failing and self._vanish else None
-        self._failures: tuple[Any, ...] | None = ((self.failure_steps, self._masks, self._events, self._weights, self.stencil.weight,
-                           self._vanish, self._alive if self.per_robot_gains else None) if failing else None)
+        #: The moving robots as members (``_kernels._member_count``): (index (B, N), count (B,)) int64,
+        #: or (None, None) without failures.
+        self.moving_members: tuple[np.ndarray, np.ndarray] | tuple[None, None] = self._robots if failing else (None, None)
+        self._failures: tuple[Any, ...] | None = (
+            (self.failure_steps, self._masks, self._events, self._weights, self._member_index,
+             self.stencil.weight if self._vanish else None, self._alive if self.per_robot_gains else None)
+            if failing else None)
 
     # ------------------------------------------------------------------------------- step
     def check_can_step(self, active: np.ndarray | None = None) -> None:
@@ -585,14 +634,14 @@ class BatchedSwarms:
             bad = _advance_serial_failing(
                 actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
                 self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
-                self.params, config.substeps, self.stencil.offsets, self.stencil.rest, self.stiffness, self.steps,
-                lattice.bonds, lattice.rest_lengths, self._divergence_radius, kernel_images, self._image_bound,
-                *failures,
+                self._param_array, config.substeps, self.stencil.offsets, self.stencil.rest, self.stiffness,
+                self.steps, lattice.bonds, lattice.rest_lengths, self._divergence_radius, kernel_images,
+                self._image_bound, *failures,
             )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
         else:
-            moving = present = None
+            moving = robots = present = present_bonds = None
             action_mask = self._alive if failures is not None and self.per_robot_gains else None
             bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
                                 self.headings, self.unit_headings, self.unit_forces, gains, results,
@@ -601,9 +650,10 @@ class BatchedSwarms:
                 raise self._non_finite_action(actions, bad)
             if failures is not None:
                 _apply_failures(active, self._masks, self._events, self._weights, self.stencil.weight,
-                                self.stencil.offsets, self.stencil.rest, self._vanish, self.positions,
-                                self.unit_forces, self._backup)
-                moving, present = self._moving, self._present
+                                self.stencil.offsets, self.stencil.rest, self.positions, self.unit_forces,
+                                self._backup, self._robots, self._present_bonds, lattice.bonds)
+                moving, robots, present_bonds = self._moving, self._robots, self._present_bonds
+                present = robots if self._vanish else None
             angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
             numba_batched.step_in_place(
                 self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
@@ -612,7 +662,8 @@ class BatchedSwarms:
             )
             _finish_step(active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup,
                          gains, self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths,
-                         self._divergence_radius, results, kernel_images, self._image_bound, moving, present)
+                         self._divergence_radius, results, kernel_images, self._image_bound, robots, present,
+                         present_bonds)
             if failures is not None:
                 _after_failures(results, active, self.failure_steps, self.steps, self._masks, self._events)
         self._unready += self.task.finish_step(results, active, self)

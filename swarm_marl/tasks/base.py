@@ -166,7 +166,7 @@ class Task(abc.ABC):
         """(B, C, side, side) float32 centralised images of every swarm."""
         config, lattice = engine.config, engine.lattice
         flat = _kernels.centralised_image(engine.positions, engine.headings, config.image_channels, lattice.side**2,
-                                          ZSCORE_EPSILON, image_bound(config.n_robots), engine.moving_mask)
+                                          ZSCORE_EPSILON, image_bound(config.n_robots), *engine.moving_members)
         return flat.reshape(engine.num_swarms, config.image_channels, lattice.side, lattice.side)
 
     def __repr__(self) -> str:

@@ -132,7 +132,8 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
                          self.config.task_spec.action_space())
         self.swarm_infos: dict[str, np.ndarray] = {}
         self._failed = np.zeros(self.num_envs, dtype=bool)
-        self._failed_rows: list[int] = []
+        self._failed_index = np.zeros(0, dtype=np.intp)
+        self._info_template: list[dict[str, Any]] = []
 
     def reset(self) -> np.ndarray:
         self._reset_all()
@@ -158,25 +159,27 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         self.swarm_infos = swarms.info_columns(results)
         done = terminated | truncated
         robot_done = np.repeat(done, n)
-        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        newly_failed = False
         if failing:
             # A robot that failed before this step: zero observation (the engine's), reward 0, done
             # False and info["active"] False until its swarm's episode ends. (The failed rows change
-            # only when robots fail or swarms reset, so they are kept between steps.)
-            inactive = np.False_
-            for k in self._failed_rows:
-                infos[k] = {"active": inactive}
-            rewards[self._failed] = 0.0
-            if swarms.newly_failed.any():
+            # only when robots fail or swarms reset, so their infos' template is kept between steps;
+            # each row still gets its own dict.)
+            infos = list(map(dict.copy, self._info_template))
+            rewards[self._failed_index] = 0.0
+            newly_failed = bool(swarms.newly_failed.any())
+            if newly_failed:
                 # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
                 newly = np.flatnonzero(~self._failed & ~swarms.alive.reshape(-1) & ~robot_done)
                 flat = observations.reshape(-1, observations.shape[-1])
                 for k in newly.tolist():
                     infos[k]["terminal_observation"] = flat[k].copy()
                     infos[k]["TimeLimit.truncated"] = False
-                    infos[k]["active"] = inactive
+                    infos[k]["active"] = np.False_
                 flat[newly] = 0.0
                 robot_done[newly] = True
+        else:
+            infos = [{} for _ in range(self.num_envs)]
         if done.any():
             index = np.flatnonzero(done)
             cut = truncated & ~terminated
@@ -188,14 +191,16 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             swarms.reset(done)
             fresh = swarms.local_observations(index)
             observations[index] = fresh[index]
-        if failing and (done.any() or swarms.newly_failed.any()):
+        if failing and (newly_failed or done.any()):
             self._note_failed()
         return self._flat(observations), rewards, robot_done, infos
 
     def _note_failed(self) -> None:
         """The rows of robots failed so far in their swarms' episodes (from the engine's alive mask)."""
         self._failed = ~self.swarms.alive.reshape(-1)
-        self._failed_rows = np.flatnonzero(self._failed).tolist()
+        self._failed_index = np.flatnonzero(self._failed)
+        inactive = {"active": np.False_}
+        self._info_template = [inactive if failed else {} for failed in self._failed.tolist()]
 
     @staticmethod
     def _flat(observations: np.ndarray) -> np.ndarray:
