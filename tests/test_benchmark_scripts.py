@@ -35,3 +35,50 @@ def test_force_roughness_is_the_mean_step_change_over_the_range() -> None:
     assert claims.force_roughness(np.tile([0.0, 1.0], 20)) == pytest.approx(1.0)
     assert claims.force_roughness(np.linspace(0.0, 1.0, 11)) == pytest.approx(0.1)
     assert claims.force_roughness(np.ones(10)) == 0.0
+
+
+def test_flocking_episode_is_the_first_whose_running_mean_polarisation_reaches_0_95() -> None:
+    polarisation = np.r_[np.full(15, 0.1), np.ones(30)]
+    # The window ending at episode 23 holds 15..23 (nine ones) and episode 14 (0.1): mean 0.91.
+    # The window ending at episode 24 holds only ones.
+    assert claims.flocking_episode(polarisation) == 24
+    assert claims.flocking_episode(np.full(40, 0.94)) is None
+
+
+def test_ordered_episodes_counts_the_episodes_with_a_time_to_order() -> None:
+    import pandas as pd
+
+    raw = pd.DataFrame(
+        {
+            "algorithm": ["a", "a", "a", "b", "a"],
+            "metric": ["time_to_order", "time_to_order", "time_to_order", "time_to_order", "return"],
+            "value": [120.0, np.nan, 300.0, 50.0, 1.0],
+        }
+    )
+    assert claims.ordered_episodes(raw, "a") == "2/3"
+
+
+_failures_spec = importlib.util.spec_from_file_location(
+    "failures_table", Path(__file__).resolve().parent.parent / "benchmarks" / "failures_table.py"
+)
+assert _failures_spec is not None and _failures_spec.loader is not None
+failures_table = importlib.util.module_from_spec(_failures_spec)
+_failures_spec.loader.exec_module(failures_table)
+
+
+def test_recovered_counts_episodes_with_a_recovery_time_and_takes_their_median() -> None:
+    import pandas as pd
+
+    raw = pd.DataFrame(
+        {
+            "algorithm": ["a"] * 5,
+            "scenario": ["v"] * 4 + ["nominal"],
+            "metric": ["recovery_time"] * 5,
+            "value": [-1.0, 0.0, 40.0, 100.0, 7.0],
+        }
+    )
+    # -1 (never recovers) is counted out, not averaged in; the nominal row belongs to another scenario.
+    assert failures_table.recovered(raw, "a", "v") == "3/4 (40)"
+    assert failures_table.recovered(raw, "a", "missing") == "n/a"
+    never = raw.assign(value=-1.0)
+    assert failures_table.recovered(never, "a", "v") == "0/4"
