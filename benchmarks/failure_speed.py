@@ -191,8 +191,8 @@ def write(rows: list[dict[str, Any]], meta: dict[str, str], out: Path, note: str
         return f"{value:,.1f}" if isinstance(value, float) else str(value)
 
     lines = ["# Robot failures: step cost with 30% of the robots failed, and with failures off", "",
-             f"Command: `{meta['command']}` (from the repository root; `benchmarks/failure_speed.py` says what "
-             "is timed).", "", "| machine | |", "|---|---|"]
+             (f"Command: `{meta['command']}` (from the repository root; `benchmarks/failure_speed.py` says "
+              "what is timed)."), "", "| machine | |", "|---|---|"]
     lines += [f"| {key} | {value} |" for key, value in meta.items() if key != "command"]
     lines += ["", note, "", "N = 100; microseconds of thread CPU time per step (median over the rounds).", "",
               "## Failed vs intact (one process, alternating blocks)", "",
@@ -205,8 +205,8 @@ def write(rows: list[dict[str, Any]], meta: dict[str, str], out: Path, note: str
     off = [row for row in rows if row["measurement"] == "failures off vs baseline"]
     if off:
         lines += ["", "## Failures off: this tree vs the baseline tree (worker processes, alternating)", "",
-                  "| env form | this us/step | baseline us/step | ratio (median of rounds) | ratios per round | "
-                  "target | met |", "|---|---:|---:|---:|---|---|---|"]
+                  ("| env form | this us/step | baseline us/step | ratio (median of rounds) | ratios per round | "
+                   "target | met |"), "|---|---:|---:|---:|---|---|---|"]
         for row in off:
             lines.append(f"| {row['form']} | {us(row['cpu_us'])} | {us(row['baseline_cpu_us'])} | {row['ratio']:.3f} | "
                          f"{row['ratios']} | {row['target']} | {row['met']} |")
