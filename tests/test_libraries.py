@@ -1,4 +1,5 @@
-"""The README's "Use it from your library" snippets run as written and do what the README says."""
+"""The README's "Use it from your library" snippets (and docs/integrations.md's CleanRL-style loop) run as written
+and do what the documents say."""
 
 from __future__ import annotations
 
@@ -9,7 +10,7 @@ import pytest
 import supersuit as ss
 import torch
 from gymnasium.error import ResetNeeded
-from readme_snippets import README, readme_snippet, run_snippet
+from readme_snippets import DOCS, README, readme_snippet, run_snippet
 
 from swarm_marl import aes_flock_v0
 
@@ -25,7 +26,10 @@ def one_thread():
 def test_every_library_named_in_the_section_has_a_snippet_or_a_test_of_its_own():
     section = README.read_text().split("## Use it from your library")[1].split("\n## ")[0]
     names = re.findall(r"<!-- snippet: (\w+) -->", section)
-    assert names == ["sb3", "supersuit", "torchrl", "benchmarl", "cleanrl", "rllib", "agilerl"]
+    assert names == ["sb3", "supersuit", "torchrl", "benchmarl", "rllib", "agilerl"]
+    # The CleanRL-style loop is a whole training step, so it lives in the integrations notes, and the README points there.
+    assert "docs/integrations.md#cleanrl-style-loops" in section
+    assert re.findall(r"<!-- snippet: (\w+) -->", (DOCS / "integrations.md").read_text()) == ["cleanrl"]
 
 
 def test_sb3_snippet_trains_both_tasks():
@@ -62,7 +66,7 @@ def test_torchrl_snippet_rolls_out_both_envs_with_the_shapes_it_states():
 
 def test_cleanrl_snippet_masks_the_reset_steps_and_takes_a_gradient_step():
     torch.manual_seed(0)
-    namespace = run_snippet("cleanrl")
+    namespace = run_snippet("cleanrl", DOCS / "integrations.md")
     mask = namespace["mask"]
     # 120 steps of 50-step episodes: steps 50 and 101 (0-based) only reset the swarms.
     assert mask.shape == (120, 8)
