@@ -117,3 +117,24 @@ def test_the_layout_section_has_one_line_per_package_and_names_only_what_exists(
     assert packages <= set(named), f"packages missing from the README's layout: {sorted(packages - set(named))}"
     folders = {"baselines/", "benchmarks/", "constraints/", "docs/", "examples/", "results/", "scripts/", "tests/"}
     assert folders <= set(named), f"folders missing from the README's layout: {sorted(folders - set(named))}"
+
+
+def markdown_table(text: str, header: str) -> list[str]:
+    """The rows of the one table whose header line starts with ``header``."""
+    lines = text.splitlines()
+    starts = [i for i, line in enumerate(lines) if line.startswith(header)]
+    assert len(starts) == 1, f"expected one table starting {header!r}, found {len(starts)}"
+    rows = []
+    for line in lines[starts[0]:]:
+        if not line.startswith("|"):
+            break
+        rows.append(line)
+    return rows
+
+
+@pytest.mark.parametrize(("header", "written_by_script"), [
+    ("| method (preset) |", "results/paper/claims.md"),  # python benchmarks/paper_claims.py
+    ("| algorithm | setting | trained in |", "results/generalisation/matrix_final_polarisation.md"),  # scenario_matrix.py
+])
+def test_the_readme_result_tables_are_the_committed_script_output(header: str, written_by_script: str):
+    assert markdown_table(README.read_text(), header) == markdown_table((ROOT / written_by_script).read_text(), header)
