@@ -132,9 +132,16 @@ def markdown_table(text: str, header: str) -> list[str]:
     return rows
 
 
-@pytest.mark.parametrize(("header", "written_by_script"), [
-    ("| method (preset) |", "results/paper/claims.md"),  # python benchmarks/paper_claims.py
-    ("| algorithm | setting | trained in |", "results/generalisation/matrix_final_polarisation.md"),  # scenario_matrix.py
+def readme_subsection(heading: str) -> str:
+    """The text of the README's ``### heading...`` subsection, up to the next heading."""
+    return re.split(r"\n##+ ", README.read_text().split(f"\n### {heading}")[1])[0]
+
+
+@pytest.mark.parametrize(("subsection", "header", "written_by_script"), [
+    ("Reproducing the paper", "| method (preset) |", "results/paper/claims.md"),  # benchmarks/paper_claims.py
+    ("Generalisation", "| algorithm | setting | trained in |",
+     "results/generalisation/matrix_final_polarisation.md"),  # benchmarks/scenario_matrix.py
 ])
-def test_the_readme_result_tables_are_the_committed_script_output(header: str, written_by_script: str):
-    assert markdown_table(README.read_text(), header) == markdown_table((ROOT / written_by_script).read_text(), header)
+def test_the_readme_result_tables_are_the_committed_script_output(subsection: str, header: str, written_by_script: str):
+    source = (ROOT / written_by_script).read_text()
+    assert markdown_table(readme_subsection(subsection), header) == markdown_table(source, header)
