@@ -4,7 +4,7 @@
     python benchmarks/failures_table.py            # reads results/failures_v1/, writes failures.md there
 
 Reads ``raw.csv`` and ``manifest.json`` (what ``swarm-marl bench`` / ``swarm-marl report`` wrote) and
-writes ``failures.md``: one table per failure mode, a row per algorithm, and for the nominal swarm
+writes ``failures.md``: one table, a row per failure mode and algorithm, and for the nominal swarm
 and each failure fraction
 
 * **psi**: final polarisation of the active robots, mean over seeds of each seed's mean over its
@@ -56,20 +56,25 @@ def failure_scenarios(suite: dict) -> dict[str, list[tuple[float, str]]]:
     return modes
 
 
-def mode_table(raw: pd.DataFrame, labels: list[str], scenarios: list[tuple[float, str]]) -> list[str]:
-    header = ["algorithm", "nominal psi"]
-    for fraction, _ in scenarios:
+def failure_table(raw: pd.DataFrame, labels: list[str], modes: dict[str, list[tuple[float, str]]]) -> list[str]:
+    """One row per (mode, algorithm); the columns of each failure fraction side by side."""
+    fractions = [fraction for fraction, _ in next(iter(modes.values()))]
+    if any([fraction for fraction, _ in scenarios] != fractions for scenarios in modes.values()):
+        raise ValueError(f"every failure mode needs the same fractions: {modes}")
+    header = ["algorithm", "mode", "nominal psi"]
+    for fraction in fractions:
         header += [f"{fraction:.0%}: psi", "recovered (median steps)", "comp."]
-    lines = ["| " + " | ".join(header) + " |", "|---|" + "---:|" * (len(header) - 1)]
-    for label in labels:
-        cells = [label, f"{seed_mean(raw, label, 'nominal', 'final_polarisation'):.3f}"]
-        for _, name in scenarios:
-            cells += [
-                f"{seed_mean(raw, label, name, 'final_polarisation'):.3f}",
-                recovered(raw, label, name),
-                f"{seed_mean(raw, label, name, 'largest_component_fraction'):.3f}",
-            ]
-        lines.append("| " + " | ".join(cells) + " |")
+    lines = ["| " + " | ".join(header) + " |", "|---|---|" + "---:|" * (len(header) - 2)]
+    for mode, scenarios in modes.items():
+        for label in labels:
+            cells = [label, mode, f"{seed_mean(raw, label, 'nominal', 'final_polarisation'):.3f}"]
+            for _, name in scenarios:
+                cells += [
+                    f"{seed_mean(raw, label, name, 'final_polarisation'):.3f}",
+                    recovered(raw, label, name),
+                    f"{seed_mean(raw, label, name, 'largest_component_fraction'):.3f}",
+                ]
+            lines.append("| " + " | ".join(cells) + " |")
     return lines
 
 
@@ -94,8 +99,7 @@ def main() -> None:
          + ", ".join(f"{label}: {seeds[label]} seeds x {episodes[label]} episodes" for label in labels) + "."),
         "",
     ]
-    for mode, scenarios in failure_scenarios(suite).items():
-        lines += [f"## {mode}", "", *mode_table(raw, labels, scenarios), ""]
+    lines += [*failure_table(raw, labels, failure_scenarios(suite)), ""]
     text = "\n".join(lines)
     (args.results / "failures.md").write_text(text)
     print(text)
