@@ -88,11 +88,10 @@ def test_the_stored_mean_is_the_mean_over_episodes_of_the_full_trace(tmp_path: P
     # The evaluation's own per-episode traces (NaN after an early end) give the stored means.
     from swarm_marl.algorithms import load_policy
     from swarm_marl.benchmark.protocol import evaluate_policy
-    from swarm_marl.benchmark.suites import thaw
 
     scenario = spec.scenarios[0]
     evaluation = evaluate_policy(
-        lambda: load_policy(run_dir / "policy", trust_code=True), thaw(scenario.options), spec.eval_seeds
+        lambda: load_policy(run_dir / "policy", trust_code=True), scenario.options, spec.eval_seeds
     )
     for key in TRACE_KEYS:
         np.testing.assert_array_equal(stored[f"{scenario.name}/{key}_mean"], column_means(evaluation.traces[key]))

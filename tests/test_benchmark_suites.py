@@ -11,6 +11,8 @@ import pytest
 from swarm_marl import seeding
 from swarm_marl.benchmark.suites import (
     BUILTIN_SUITES,
+    AlgorithmEntry,
+    FrozenMap,
     apply_overrides,
     builtin_suite,
     freeze,
@@ -66,7 +68,7 @@ def test_a_toml_suite_loads_with_its_options_in_order(tmp_path: Path) -> None:
     assert train == {"n_robots": 9, "max_cycles": 20, "preset": "trpo"}
     assert entry.budget(train) == 60
     assert suite.eval_options(entry, suite.train[0], suite.scenarios[1])["sensing_noise"] == 0.1
-    assert thaw(entry.hyperparameters) == {"setting": "decentralised", "action": [0.1, 0.2, 0.3]}
+    assert entry.hyperparameters == {"setting": "decentralised", "action": [0.1, 0.2, 0.3]}
     assert suite.eval_seeds == (1_000_000, 1_000_001)
     assert suite_from_mapping(suite.to_mapping()) == suite
 
@@ -116,8 +118,79 @@ def test_suites_are_frozen_and_hashable() -> None:
         suite.seeds = (1,)  # type: ignore[misc]
     assert hash(suite) == hash(suite_from_mapping(_mapping()))
     nested = freeze({"a": [1, {"b": 2}], "c": {"d": [3]}})
-    assert thaw(nested) == {"a": [1, {"b": 2}], "c": {"d": [3]}}
+    assert isinstance(nested, FrozenMap) and thaw(nested) == {"a": [1, {"b": 2}], "c": {"d": [3]}}
 
+
+def test_option_maps_are_read_only_copies_on_read_and_equal_by_content() -> None:
+    import json
+    import pickle
+
+    options = FrozenMap({"b": (1, {"z": 2, "y": [3]}), "a": 0.5})
+    assert list(options) == ["a", "b"]  # sorted, as the JSON files list them
+    assert options["b"] == [1, {"y": [3], "z": 2}]  # what a TOML file writes: lists and tables
+    with pytest.raises(TypeError):
+        options["a"] = 1.0  # type: ignore[index]
+    read = options["b"]
+    read.append(4)
+    read[1]["y"].append(5)
+    assert options["b"] == [1, {"y": [3], "z": 2}]  # a consumer's edit never reaches the map
+    as_dict = dict(options)
+    as_dict["b"].append(6)
+    assert options["b"] == [1, {"y": [3], "z": 2}]
+    assert json.dumps(dict(options)) == '{"a": 0.5, "b": [1, {"y": [3], "z": 2}]}'
+    same = FrozenMap({"a": 0.5, "b": [1, {"y": (3,), "z": 2}]})
+    assert same == options and hash(same) == hash(options) and options == {"a": 0.5, "b": [1, {"z": 2, "y": [3]}]}
+    assert options != FrozenMap({"a": 0.5, "b": [1, {"y": [3], "z": 3}]})
+    restored = pickle.loads(pickle.dumps(options))
+    assert type(restored) is FrozenMap and restored == options and hash(restored) == hash(options)
+    assert options | {"a": 1, "c": 2} == {"a": 1, "b": [1, {"y": [3], "z": 2}], "c": 2} and options["a"] == 0.5
+
+
+def test_entries_built_by_hand_hold_the_same_types_as_entries_read_from_a_file() -> None:
+    entry = AlgorithmEntry("const", "constant", hyperparameters={"action": [0.1]}, steps=0, env={"preset": "trpo"})
+    assert isinstance(entry.hyperparameters, FrozenMap) and isinstance(entry.env, FrozenMap)
+    read = suite_from_mapping(
+        _mapping(algorithms=[{"label": "const", "spec": "constant", "steps": 0, "env": {"preset": "trpo"},
+                              "hyperparameters": {"action": [0.1]}}])
+    ).algorithms[0]
+    assert entry == read and hash(entry) == hash(read)
+
+
+
+def test_a_run_spec_is_frozen_typed_and_travels_by_pickle(tmp_path: Path) -> None:
+    import pickle
+    import typing
+
+    from swarm_marl.benchmark.runs import RunSpec, ScenarioPlan, plan_runs
+
+    file = tmp_path / "tiny.toml"
+    file.write_text(TOML)
+    plan = plan_runs(load_suite(str(file)))
+    hints = typing.get_type_hints(RunSpec)
+    assert hints["hyperparameters"] is FrozenMap and hints["train_options"] is FrozenMap
+    assert typing.get_type_hints(ScenarioPlan)["options"] is FrozenMap
+    for spec in plan:  # what the plan holds is what the annotations say, read directly
+        assert isinstance(spec.hyperparameters, FrozenMap) and isinstance(spec.train_options, FrozenMap)
+        assert all(isinstance(scenario.options, FrozenMap) for scenario in spec.scenarios)
+    spec = plan[0]
+    assert spec.train_options == {"max_cycles": 20, "n_robots": 9, "preset": "trpo"}
+    assert spec.scenarios[1].options == {"max_cycles": 20, "n_robots": 9, "preset": "trpo", "sensing_noise": 0.1}
+    assert spec.hyperparameters["action"] == [0.1, 0.2, 0.3]
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        spec.seed = 5  # type: ignore[misc]
+    with pytest.raises(TypeError):
+        spec.train_options["n_robots"] = 16  # type: ignore[index]
+    spec.hyperparameters["action"].append(0.4)  # a copy: the spec, and so its fingerprint, stay as planned
+    assert dataclasses.replace(spec).describe()["hyperparameters"] == {"action": [0.1, 0.2, 0.3], "setting": "decentralised"}
+    # The fingerprints the thaw-based plan of the same suite gave: committed run folders stay finished.
+    assert [(s.run_id, s.fingerprint, s.training_key) for s in plan] == [
+        ("const/default/seed_0", "ed3470fe9565dc3e", "95c0a45e7003d13f"),
+        ("const/default/seed_1", "1c569a5da2dcf713", "953cf4c7bc31a56d"),
+    ]
+    restored = pickle.loads(pickle.dumps(plan))  # as it travels to a pool worker
+    assert restored == plan and [hash(s) for s in restored] == [hash(s) for s in plan]
+    assert [s.fingerprint for s in restored] == [s.fingerprint for s in plan]
+    assert plan_runs(load_suite(str(file))) == plan and len(set(plan)) == len(plan)
 
 def test_overrides_edit_nested_keys_and_list_entries_by_label() -> None:
     data = _mapping(scenarios=[{"name": "nominal"}, {"name": "noisy", "env": {"heading_noise": 0.1}}])
@@ -132,9 +205,9 @@ def test_overrides_edit_nested_keys_and_list_entries_by_label() -> None:
         ],
     )
     suite = suite_from_mapping(edited)
-    assert suite.eval_episodes == 3 and thaw(suite.env)["max_cycles"] == 50
+    assert suite.eval_episodes == 3 and suite.env["max_cycles"] == 50
     assert suite.algorithm("const").steps == 7
-    assert thaw(suite.scenarios[1].env) == {"heading_noise": 0.2}
+    assert suite.scenarios[1].env == {"heading_noise": 0.2}
     assert suite.description == "two words"
     assert data["env"]["max_cycles"] == 20  # the original is untouched
     with pytest.raises(ValueError, match="no entry 'nope'"):
@@ -162,7 +235,7 @@ def test_builtin_suites_are_valid(name: str) -> None:
 def test_the_paper_suite_has_the_papers_budgets() -> None:
     suite = builtin_suite("paper")
     steps = {e.label: e.budget(suite.train_options(e, suite.train[0])) for e in suite.algorithms}
-    assert thaw(suite.env)["n_robots"] == 100
+    assert suite.env["n_robots"] == 100
     assert steps["ddpg"] == 100 * 1000 and steps["trpo"] == 270 * 1000
     assert steps["td3_shared"] == steps["ddpg"] and steps["ppo_shared"] == steps["trpo"]
 
@@ -185,18 +258,18 @@ def test_the_v1_suites_are_the_paper_and_generalisation_suites_on_task_v1() -> N
     from swarm_marl.benchmark.runs import plan_runs
 
     paper, paper_v1 = builtin_suite("paper"), builtin_suite("paper_v1")
-    assert thaw(paper_v1.env)["task"] == "v1" and thaw(paper_v1.env)["n_robots"] == 100
+    assert paper_v1.env["task"] == "v1" and paper_v1.env["n_robots"] == 100
     assert len(paper_v1.seeds) == 5 and paper_v1.eval_episodes == paper.eval_episodes == 10
     plan = plan_runs(paper_v1)
-    assert all(thaw(spec.train_options)["task"] == "v1" and thaw(spec.train_options)["preset"] == "v1" for spec in plan)
+    assert all(spec.train_options["task"] == "v1" and spec.train_options["preset"] == "v1" for spec in plan)
     steps = {e.label: e.budget(paper_v1.train_options(e, paper_v1.train[0])) for e in paper_v1.algorithms}
     assert steps == {"ddpg": 100_000, "trpo": 270_000, "td3_shared": 100_000, "ppo_shared": 270_000, "fixed_gains": 0,
                      "static_search": 600_000, "random": 0, "ddpg_gamma0995": 100_000}
     entries = {e.label: e for e in paper_v1.algorithms}
-    assert thaw(entries["ddpg_gamma0995"].hyperparameters) == {"gamma": 0.995}
-    assert thaw(entries["fixed_gains"].hyperparameters)["model_level"] is False
+    assert entries["ddpg_gamma0995"].hyperparameters == {"gamma": 0.995}
+    assert entries["fixed_gains"].hyperparameters["model_level"] is False
     for label in ("ddpg", "trpo", "td3_shared", "ppo_shared"):  # the paper's hyperparameters, unchanged
-        assert thaw(entries[label].hyperparameters) == thaw({e.label: e for e in paper.algorithms}[label].hyperparameters)
+        assert entries[label].hyperparameters == {e.label: e for e in paper.algorithms}[label].hyperparameters
     # DDPG and TD3 as their seed-batched implementations (one group per row); the v0 suites keep SB3's
     assert {label: entries[label].spec for label in ("ddpg", "td3_shared", "ddpg_gamma0995")} == {
         "ddpg": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG",

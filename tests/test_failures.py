@@ -417,13 +417,13 @@ def test_every_method_meets_the_same_failures_in_the_held_out_episodes():
 
 
 def test_the_failures_v1_suite_evaluates_paper_v1s_training_under_both_modes():
-    from swarm_marl.benchmark.suites import builtin_suite, thaw
+    from swarm_marl.benchmark.suites import builtin_suite
 
     suite, paper = builtin_suite("failures_v1"), builtin_suite("paper_v1")
     assert suite.reuse_training_from == ("paper_v1",) and suite.seeds == paper.seeds and suite.eval_episodes == 10
     assert suite.train == paper.train and suite.env == paper.env
     assert {entry.label for entry in suite.algorithms} <= {entry.label for entry in paper.algorithms}
-    scenarios = {scenario.name: thaw(scenario.env) for scenario in suite.scenarios}
+    scenarios = {scenario.name: dict(scenario.env) for scenario in suite.scenarios}
     failing = {name: env for name, env in scenarios.items() if name != "nominal"}
     assert sorted((env["failure_mode"], env["failure_fraction"]) for env in failing.values()) == sorted(
         (mode, fraction) for mode in ("vanish", "freeze") for fraction in (0.1, 0.3, 0.5))

@@ -158,7 +158,7 @@ def _eval(args: argparse.Namespace) -> int:
     from swarm_marl.benchmark.protocol import EVAL_EPISODES, applicability, evaluate_policy
     from swarm_marl.benchmark.runs import RUN_FILE, episode_rows, read_run_file
     from swarm_marl.benchmark.stats import mean_ci
-    from swarm_marl.benchmark.suites import load_suite, thaw
+    from swarm_marl.benchmark.suites import load_suite
     from swarm_marl.rollout import EPISODE_METRICS
     from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 
@@ -171,7 +171,7 @@ def _eval(args: argparse.Namespace) -> int:
     episodes, base = args.episodes, args.eval_seed_base
     if args.suite is not None:
         suite = load_suite(args.suite)
-        scenarios = [(s.name, {**train_options, **thaw(s.env)}) for s in suite.scenarios]
+        scenarios = [(s.name, {**train_options, **s.env}) for s in suite.scenarios]
         episodes = suite.eval_episodes if episodes is None else episodes
         base = suite.eval_seed_base if base is None else base
     else:

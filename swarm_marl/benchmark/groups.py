@@ -40,7 +40,6 @@ from swarm_marl.benchmark.runs import (
     single_thread,
     write_missing_metadata,
 )
-from swarm_marl.benchmark.suites import thaw
 from swarm_marl.rollout import make_env
 
 
@@ -98,11 +97,11 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
     outcomes = [RunOutcome(run_id=spec.run_id, started=_now(), host=host, group_size=len(specs)) for spec in specs]
     with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_group_") as folder:
         try:
-            algorithm = get_algorithm(first.spec, **thaw(first.hyperparameters))
+            algorithm = get_algorithm(first.spec, **first.hyperparameters)
             if algorithm.setting != first.setting:
                 raise RuntimeError(f"{first.spec} builds a {algorithm.setting} algorithm, planned as {first.setting}")
             callbacks = [RecordingCallback(spec.run_id, sink) for spec in specs]
-            factory = functools.partial(make_env, first.setting, thaw(first.train_options))
+            factory = functools.partial(make_env, first.setting, first.train_options)
             start = time.perf_counter()
             policies = algorithm.train_seeds(factory, first.total_steps, [spec.seed for spec in specs], callbacks)  # type: ignore[attr-defined]
             seconds = time.perf_counter() - start

@@ -24,7 +24,7 @@ import pandas as pd
 from swarm_marl.benchmark.io import atomic_writer
 from swarm_marl.benchmark.runs import TRACES_FILE, RunSpec, mean_trace
 from swarm_marl.benchmark.stats import column_means
-from swarm_marl.benchmark.suites import Suite, thaw
+from swarm_marl.benchmark.suites import Suite
 from swarm_marl.config import CONFIG_DEFAULTS
 
 PLOTS_DIR = "plots"
@@ -72,7 +72,7 @@ def learning_curve_plots(
     if curves.empty:
         return written
     presets = {
-        (spec.label, spec.train): thaw(spec.train_options).get("preset", CONFIG_DEFAULTS["preset"])
+        (spec.label, spec.train): spec.train_options.get("preset", CONFIG_DEFAULTS["preset"])
         for spec, _ in finished
     }
     labels = [entry.label for entry in suite.algorithms]
@@ -222,7 +222,7 @@ def snapshot_plots(root: Path, suite: Suite, finished: Sequence[tuple[RunSpec, d
             steps = max((tuple(a[f"{scenario.name}/snapshot_steps"]) for _, a, _ in chosen), key=len)
             figure, axes = _figure(len(chosen), len(steps), 2.6, 2.6)
             for r, (label, arrays, spec) in enumerate(chosen):
-                options = thaw(next(s.options for s in spec.scenarios if s.name == scenario.name))
+                options = next(s.options for s in spec.scenarios if s.name == scenario.name)
                 bonds = build_lattice(AESFlockConfig.from_kwargs(**options).physics).bonds
                 own = list(arrays[f"{scenario.name}/snapshot_steps"])
                 for c, step in enumerate(steps):

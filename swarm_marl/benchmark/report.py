@@ -52,7 +52,7 @@ from swarm_marl.benchmark.runs import (
     read_run,
 )
 from swarm_marl.benchmark.stats import iqm, mean_ci, stratified_bootstrap_ci
-from swarm_marl.benchmark.suites import Suite, suite_from_mapping, thaw
+from swarm_marl.benchmark.suites import Suite, suite_from_mapping
 from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS
 
 GROUP_KEYS = ["algorithm", "setting", "train", "scenario"]
@@ -363,8 +363,8 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
     for entry in suite.algorithms:
         spec = specs_by_label[entry.label]
         budget = f"{entry.episodes} episodes ({spec.total_steps})" if entry.episodes is not None else f"{entry.steps}"
-        env = ", ".join(f"{k}={v}" for k, v in thaw(entry.env).items()) or "–"
-        hyper = ", ".join(f"{k}={v}" for k, v in thaw(entry.hyperparameters).items()) or "–"
+        env = ", ".join(f"{k}={v}" for k, v in entry.env.items()) or "–"
+        hyper = ", ".join(f"{k}={v}" for k, v in entry.hyperparameters.items()) or "–"
         algorithm_rows.append([f"`{entry.label}`", f"`{entry.spec}`", spec.setting, budget, env, hyper])
     lines += [
         _table(
@@ -373,12 +373,12 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         "",
     ]
     condition_rows = [
-        [c.name, ", ".join(f"{k}={v}" for k, v in {**thaw(suite.env), **thaw(c.env)}.items()) or "defaults"]
+        [c.name, ", ".join(f"{k}={v}" for k, v in {**suite.env, **c.env}.items()) or "defaults"]
         for c in suite.train
     ]
     lines += ["Training conditions:", "", _table(["train", "env options"], condition_rows), ""]
     scenario_rows = [
-        [s.name, ", ".join(f"{k}={v}" for k, v in thaw(s.env).items()) or "the training env"] for s in suite.scenarios
+        [s.name, ", ".join(f"{k}={v}" for k, v in s.env.items()) or "the training env"] for s in suite.scenarios
     ]
     lines += [
         "Evaluation scenarios (on top of the training env):",

@@ -54,7 +54,7 @@ from swarm_marl.benchmark.io import (
 from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
 from swarm_marl.benchmark.protocol import TRACE_KEYS, ScenarioEvaluation, applicability, evaluate_policy
 from swarm_marl.benchmark.stats import column_means
-from swarm_marl.benchmark.suites import Frozen, Suite, freeze, thaw
+from swarm_marl.benchmark.suites import AlgorithmEntry, Condition, FrozenMap, Suite, frozen_fields
 from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS, make_env
 
 #: Columns of the raw per-episode rows (long form: one metric value per row).
@@ -150,8 +150,12 @@ class ScenarioPlan:
     """One evaluation scenario of a run: its env options, or why the policy cannot act there."""
 
     name: str
-    options: Frozen
+    options: FrozenMap
+    """The scenario's env options (the training env's, updated by the scenario's)."""
     skip_reason: str | None = None
+
+    def __post_init__(self) -> None:
+        frozen_fields(self, "options")
 
 
 @dataclass(frozen=True)
@@ -161,10 +165,12 @@ class RunSpec:
     suite: str
     label: str
     spec: str
-    hyperparameters: Frozen
+    hyperparameters: FrozenMap
+    """Keyword arguments of the algorithm's constructor: ``get_algorithm(spec, **hyperparameters)``."""
     setting: Setting
     train: str
-    train_options: Frozen
+    train_options: FrozenMap
+    """Env options of the training env: ``make_env(setting, train_options)``."""
     seed: int
     total_steps: int
     scenarios: tuple[ScenarioPlan, ...]
@@ -173,6 +179,9 @@ class RunSpec:
     reuse: ReusedTraining | None = field(default=None, compare=False, repr=False)
     """Training lent by another results folder (set by the sweep; not part of the fingerprint, since
     the same training gives the same policy)."""
+
+    def __post_init__(self) -> None:
+        frozen_fields(self, "hyperparameters", "train_options")
 
     @property
     def run_id(self) -> str:
@@ -189,14 +198,14 @@ class RunSpec:
             "suite": self.suite,
             "label": self.label,
             "spec": self.spec,
-            "hyperparameters": thaw(self.hyperparameters),
+            "hyperparameters": dict(self.hyperparameters),
             "setting": self.setting,
             "train": self.train,
-            "train_options": thaw(self.train_options),
+            "train_options": dict(self.train_options),
             "seed": self.seed,
             "total_steps": self.total_steps,
             "scenarios": [
-                {"name": s.name, "options": thaw(s.options), "skip_reason": s.skip_reason} for s in self.scenarios
+                {"name": s.name, "options": dict(s.options), "skip_reason": s.skip_reason} for s in self.scenarios
             ],
             "eval_seeds": list(self.eval_seeds),
             "snapshot_steps": list(self.snapshot_steps),
@@ -240,17 +249,15 @@ def plan_runs(suite: Suite) -> list[RunSpec]:
     its setting, which decides which scenarios its policies apply to."""
     from swarm_marl.algorithms import get_algorithm
 
-    per_entry: list[tuple[Any, Any, dict[str, Any], Setting, tuple[ScenarioPlan, ...]]] = []
+    per_entry: list[tuple[AlgorithmEntry, Condition, FrozenMap, Setting, tuple[ScenarioPlan, ...]]] = []
     for condition in suite.train:
         for entry in suite.algorithms:
-            setting: Setting = get_algorithm(entry.spec, **thaw(entry.hyperparameters)).setting
+            setting: Setting = get_algorithm(entry.spec, **entry.hyperparameters).setting
             train_options = suite.train_options(entry, condition)
             plans: list[ScenarioPlan] = []
             for scenario in suite.scenarios:
                 options = suite.eval_options(entry, condition, scenario)
-                plans.append(
-                    ScenarioPlan(scenario.name, freeze(options), applicability(setting, train_options, options))
-                )
+                plans.append(ScenarioPlan(scenario.name, options, applicability(setting, train_options, options)))
             per_entry.append((entry, condition, train_options, setting, tuple(plans)))
     plan = []
     for seed in suite.seeds:
@@ -263,7 +270,7 @@ def plan_runs(suite: Suite) -> list[RunSpec]:
                     hyperparameters=entry.hyperparameters,
                     setting=setting,
                     train=condition.name,
-                    train_options=freeze(train_options),
+                    train_options=train_options,
                     seed=seed,
                     total_steps=entry.budget(train_options),
                     scenarios=scenarios,
@@ -545,8 +552,8 @@ def write_missing_metadata(saved: Path, algorithm: Any, spec: RunSpec) -> None:
         saved,
         algorithm=algorithm_spec(algorithm),
         setting=spec.setting,
-        env_options=dataclasses.asdict(AESFlockConfig.from_kwargs(**thaw(spec.train_options))),
-        hyperparameters=thaw(spec.hyperparameters),
+        env_options=dataclasses.asdict(AESFlockConfig.from_kwargs(**spec.train_options)),
+        hyperparameters=spec.hyperparameters,
     )
 
 
@@ -560,11 +567,11 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
         with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_policy_") as folder:
             saved = Path(folder) / POLICY_DIR
             if spec.reuse is None:
-                algorithm = get_algorithm(spec.spec, **thaw(spec.hyperparameters))
+                algorithm = get_algorithm(spec.spec, **spec.hyperparameters)
                 if algorithm.setting != spec.setting:
                     raise RuntimeError(f"{spec.spec} builds a {algorithm.setting} algorithm, planned as {spec.setting}")
                 callback = RecordingCallback(spec.run_id, sink)
-                factory = functools.partial(make_env, spec.setting, thaw(spec.train_options))
+                factory = functools.partial(make_env, spec.setting, spec.train_options)
                 start = time.perf_counter()
                 policy = algorithm.train(factory, spec.total_steps, spec.seed, callback)
                 outcome.train_seconds = time.perf_counter() - start
@@ -605,7 +612,7 @@ def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
         if scenario.skip_reason is None:
             outcome.evaluations[scenario.name] = evaluate_policy(
                 functools.partial(load_policy, saved, trust_code=trusted),
-                thaw(scenario.options),
+                scenario.options,
                 spec.eval_seeds,
                 spec.snapshot_steps,
             )

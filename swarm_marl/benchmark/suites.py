@@ -3,7 +3,10 @@
 A suite is a frozen :class:`Suite`, built from a plain mapping (a TOML or YAML file; the built-ins,
 :data:`BUILTIN_SUITES`, are the TOML files of ``swarm_marl/benchmark/builtin_suites/``, read by the
 same :func:`read_suite_file`) by :func:`suite_from_mapping`, which rejects unknown keys at
-every level and checks every env option against :class:`swarm_marl.config.AESFlockConfig`. A suite
+every level and checks every env option against :class:`swarm_marl.config.AESFlockConfig`. Its
+option tables (env options, hyperparameters) are :class:`FrozenMap` s, read directly where they are
+used (``get_algorithm(entry.spec, **entry.hyperparameters)``) and written to JSON as ``dict(map)``;
+:func:`swarm_marl.benchmark.runs.plan_runs` carries them unchanged into each run's spec. A suite
 file looks like this (TOML; YAML with the same structure works when pyyaml is installed)::
 
     name = "my_suite"
@@ -55,8 +58,8 @@ import copy
 import dataclasses
 import re
 import tomllib
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -64,13 +67,100 @@ from swarm_marl.benchmark.protocol import EVAL_EPISODES
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
 from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 
-#: A frozen mapping: sorted (key, value) pairs, values frozen recursively (lists become tuples,
-#: nested mappings :class:`FrozenMap`). Plain tuples pickle, so suites travel to worker processes.
-Frozen = tuple[tuple[str, Any], ...]
+
+def _plain(value: Any) -> Any:
+    """``value`` as plain data in its canonical form: tables become dicts with sorted keys, lists
+    and tuples lists (what a TOML file writes and ``json`` reads back), recursively."""
+    if isinstance(value, Mapping):
+        return {str(key): _plain(value[key]) for key in sorted(value, key=str)}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    return value
 
 
-class FrozenMap(tuple):
-    """A nested mapping inside a :data:`Frozen` value (told apart from a list of pairs by its type)."""
+def _hashable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return ("__table__", tuple((key, _hashable(item)) for key, item in value.items()))
+    if isinstance(value, list):
+        return tuple(_hashable(item) for item in value)
+    return value
+
+
+class FrozenMap(Mapping[str, Any]):
+    """A read-only mapping of options: a suite's or a run's env options or hyperparameters.
+
+    Keys are sorted; values are the plain data a suite file holds (numbers, strings, lists,
+    tables as dicts), and every read returns a copy of a list or table, so an algorithm's
+    constructor or an env built with ``**options`` gets exactly what the suite said and nothing it
+    does reaches the spec. Equal to a mapping with the same content, hashable, and picklable
+    (run specs travel to worker processes). ``dict(options)`` is its plain-JSON form.
+    """
+
+    __slots__ = ("_data", "_hash")
+
+    def __init__(self, mapping: Mapping[str, Any] | Iterable[tuple[str, Any]] = ()) -> None:
+        self._data: dict[str, Any] = _plain(dict(mapping))
+        self._hash: int | None = None
+
+    def __getitem__(self, key: str) -> Any:
+        value = self._data[key]
+        return copy.deepcopy(value) if isinstance(value, (list, dict)) else value
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self._data)
+
+    def __len__(self) -> int:
+        return len(self._data)
+
+    def __contains__(self, key: object) -> bool:
+        return key in self._data
+
+    def __eq__(self, other: object) -> bool:
+        if isinstance(other, FrozenMap):
+            return self._data == other._data
+        if isinstance(other, Mapping):
+            return self._data == _plain(dict(other))
+        return NotImplemented
+
+    def __hash__(self) -> int:
+        if self._hash is None:
+            self._hash = hash(_hashable(self._data))
+        return self._hash
+
+    def __or__(self, other: Mapping[str, Any]) -> FrozenMap:
+        """These options updated by ``other``'s (a new map; keys sorted again)."""
+        return FrozenMap({**self._data, **other})
+
+    def __repr__(self) -> str:
+        return f"FrozenMap({self._data!r})"
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return (FrozenMap, (self._data,))
+
+
+#: The type of a suite's and a run's option mappings.
+Frozen = FrozenMap
+
+
+def frozen_fields(instance: Any, *names: str) -> None:
+    """Make the fields ``names`` of the frozen dataclass ``instance`` :class:`FrozenMap` s where they
+    were given as other mappings (or (key, value) pairs), so a spec built by hand holds the same
+    type as one read from a file."""
+    for name in names:
+        value = getattr(instance, name)
+        if not isinstance(value, FrozenMap):
+            object.__setattr__(instance, name, FrozenMap(value))
+
+
+def freeze(mapping: Mapping[str, Any] | None) -> FrozenMap:
+    """``FrozenMap(mapping)`` (None gives the empty map)."""
+    return FrozenMap(mapping or {})
+
+
+def thaw(frozen: Mapping[str, Any] | Iterable[tuple[str, Any]]) -> dict[str, Any]:
+    """A plain dict copy of a :class:`FrozenMap` (tables as dicts, lists as lists): what JSON writes.
+    The harness reads its maps directly; this is for code that wants a mutable copy."""
+    return dict(frozen if isinstance(frozen, FrozenMap) else FrozenMap(frozen))
 
 
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
@@ -89,32 +179,6 @@ def check_folder_name(name: Any, what: str) -> str:
     return name
 
 
-def freeze(mapping: Mapping[str, Any] | None) -> Frozen:
-    """A hashable, immutable copy of a mapping of options (see :data:`Frozen`)."""
-
-    def frozen_value(value: Any) -> Any:
-        if isinstance(value, Mapping):
-            return FrozenMap(freeze(value))
-        if isinstance(value, (list, tuple)):
-            return tuple(frozen_value(item) for item in value)
-        return value
-
-    return tuple(sorted((str(key), frozen_value(value)) for key, value in (mapping or {}).items()))
-
-
-def thaw(frozen: Frozen) -> dict[str, Any]:
-    """The plain dict (tuples back to lists) of a :data:`Frozen` mapping."""
-
-    def plain(value: Any) -> Any:
-        if isinstance(value, FrozenMap):
-            return {key: plain(item) for key, item in value}
-        if isinstance(value, tuple):
-            return [plain(item) for item in value]
-        return value
-
-    return {key: plain(value) for key, value in frozen}
-
-
 @dataclass(frozen=True)
 class AlgorithmEntry:
     """One algorithm of a suite, with its hyperparameters and training budget."""
@@ -123,14 +187,17 @@ class AlgorithmEntry:
     """Name in tables, plots and result folders; unique in the suite."""
     spec: str
     """What :func:`swarm_marl.algorithms.get_algorithm` resolves: entry-point name or "module:Name"."""
-    hyperparameters: Frozen = ()
+    hyperparameters: FrozenMap = field(default_factory=FrozenMap)
     """Keyword arguments of the algorithm's constructor."""
     episodes: int | None = None
     """Training budget in episodes of the training env (times its ``max_cycles`` env steps)."""
     steps: int | None = None
     """Training budget in env steps (one control step of one swarm). Exactly one of the two is set."""
-    env: Frozen = ()
+    env: FrozenMap = field(default_factory=FrozenMap)
     """Env options of this algorithm's training and evaluation envs (for example its reward preset)."""
+
+    def __post_init__(self) -> None:
+        frozen_fields(self, "hyperparameters", "env")
 
     def budget(self, train_options: Mapping[str, Any]) -> int:
         """Env steps of training in an env with these options."""
@@ -145,7 +212,10 @@ class Condition:
     """A named set of env options: a training condition or an evaluation scenario."""
 
     name: str
-    env: Frozen = ()
+    env: FrozenMap = field(default_factory=FrozenMap)
+
+    def __post_init__(self) -> None:
+        frozen_fields(self, "env")
 
 
 @dataclass(frozen=True)
@@ -158,7 +228,7 @@ class Suite:
     seeds: tuple[int, ...]
     """Training seeds; each run's seed. Evaluation seeds are disjoint from them (checked)."""
     description: str = ""
-    env: Frozen = ()
+    env: FrozenMap = field(default_factory=FrozenMap)
     """Base env options of every env of the suite."""
     train: tuple[Condition, ...] = (Condition("default"),)
     """Training conditions: env options on top of ``env``; every algorithm is trained in each."""
@@ -185,6 +255,7 @@ class Suite:
         def fail(message: str) -> None:
             raise ValueError(f"suite {self.name!r}: {message}")
 
+        frozen_fields(self, "env")
         check_folder_name(self.name, "suite name")
         if not self.algorithms:
             fail("algorithms is empty: expected at least one [[algorithms]] table")
@@ -259,14 +330,14 @@ class Suite:
                         )
 
     # ------------------------------------------------------------------------- options
-    def train_options(self, entry: AlgorithmEntry, condition: Condition) -> dict[str, Any]:
+    def train_options(self, entry: AlgorithmEntry, condition: Condition) -> FrozenMap:
         """Env options of ``entry``'s training env in ``condition``: suite env, then condition, then algorithm."""
-        return {**thaw(self.env), **thaw(condition.env), **thaw(entry.env)}
+        return self.env | condition.env | entry.env
 
-    def eval_options(self, entry: AlgorithmEntry, condition: Condition, scenario: Condition) -> dict[str, Any]:
+    def eval_options(self, entry: AlgorithmEntry, condition: Condition, scenario: Condition) -> FrozenMap:
         """Env options of evaluating ``entry`` trained in ``condition`` on ``scenario`` (before the
         policy's own ``env_overrides``)."""
-        return {**self.train_options(entry, condition), **thaw(scenario.env)}
+        return self.train_options(entry, condition) | scenario.env
 
     @property
     def eval_seeds(self) -> tuple[int, ...]:
@@ -290,16 +361,16 @@ class Suite:
                     {
                         "label": entry.label,
                         "spec": entry.spec,
-                        "hyperparameters": thaw(entry.hyperparameters),
+                        "hyperparameters": dict(entry.hyperparameters),
                         **({"episodes": entry.episodes} if entry.episodes is not None else {"steps": entry.steps}),
-                        "env": thaw(entry.env),
+                        "env": dict(entry.env),
                     }
                     for entry in value
                 ]
             elif item.name in ("train", "scenarios"):
-                data[item.name] = [{"name": condition.name, "env": thaw(condition.env)} for condition in value]
+                data[item.name] = [{"name": condition.name, "env": dict(condition.env)} for condition in value]
             elif item.name == "env":
-                data["env"] = thaw(value)
+                data["env"] = dict(value)
             elif isinstance(value, tuple):
                 data[item.name] = list(value)
             else:
@@ -324,16 +395,16 @@ def _check_keys(mapping: Any, accepted: set[str], where: str, required: Sequence
         raise ValueError(f"{where} lacks the required key(s) {missing}")
 
 
-def _options(value: Any, where: str) -> Frozen:
+def _options(value: Any, where: str) -> FrozenMap:
     if value is None:
-        return ()
+        return FrozenMap()
     if not isinstance(value, Mapping):
         raise ValueError(f"{where} must be a table of options, got {type(value).__name__}")
     known = set(CONFIG_DEFAULTS)
     unknown = sorted(set(value) - known)
     if unknown:
         raise ValueError(f"unknown env option(s) {unknown} in {where}; accepted options are {sorted(known)}")
-    return freeze(value)
+    return FrozenMap(value)
 
 
 def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
@@ -355,7 +426,7 @@ def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
             AlgorithmEntry(
                 label=item["label"],
                 spec=item.get("spec", item["label"]),
-                hyperparameters=freeze(hyperparameters),
+                hyperparameters=FrozenMap(hyperparameters),
                 episodes=item.get("episodes"),
                 steps=item.get("steps"),
                 env=_options(item.get("env"), f"{at}.env"),
@@ -534,6 +605,7 @@ __all__ = [
     "builtin_suite_file",
     "check_folder_name",
     "freeze",
+    "frozen_fields",
     "load_suite",
     "parse_assignment",
     "parse_value",
