@@ -191,6 +191,8 @@ def test_a_run_spec_is_frozen_typed_and_travels_by_pickle(tmp_path: Path) -> Non
     assert restored == plan and [hash(s) for s in restored] == [hash(s) for s in plan]
     assert [s.fingerprint for s in restored] == [s.fingerprint for s in plan]
     assert plan_runs(load_suite(str(file))) == plan and len(set(plan)) == len(plan)
+    by_hand = dataclasses.replace(spec, hyperparameters=dict(spec.hyperparameters), train_options=spec.train_options)
+    assert isinstance(by_hand.hyperparameters, FrozenMap) and by_hand == spec and hash(by_hand) == hash(spec)
 
 def test_overrides_edit_nested_keys_and_list_entries_by_label() -> None:
     data = _mapping(scenarios=[{"name": "nominal"}, {"name": "noisy", "env": {"heading_noise": 0.1}}])
