@@ -16,7 +16,7 @@ import pandas as pd
 import pytest
 
 from swarm_marl.benchmark import run_sweep, suite_from_mapping
-from swarm_marl.benchmark.groups import seed_groups
+from swarm_marl.benchmark.groups import group_key, seed_groups
 from swarm_marl.benchmark.runs import plan_runs
 
 PLUGIN = '''
@@ -188,6 +188,10 @@ def test_group_seeds_false_and_the_grouping_rule(tmp_path, plugin_log) -> None:
         ["plain/default/seed_1"],
     ]
     assert [len(unit) for unit in seed_groups(plan, enabled=False)] == [1] * 6
+    by_id = {spec.run_id: spec for spec in plan}
+    same = [group_key(by_id[f"grouped/default/seed_{seed}"]) for seed in (0, 1)]
+    assert same[0] == same[1] and hash(same[0]) == hash(same[1])
+    assert group_key(by_id["grouped_long/default/seed_0"]) != same[0]  # another budget: another group
 
 
 def test_a_grouped_ddpg_batched_sweep_stores_what_one_seed_at_a_time_stores(tmp_path) -> None:

@@ -2,8 +2,8 @@
 
 An algorithm opts in by defining ``train_seeds(env_factory, total_steps, seeds, callbacks)``
 (see :mod:`swarm_marl.api`). The executors then hand each *group* of pending runs of
-one suite entry, training condition and budget (everything of :meth:`RunSpec.describe` but the
-seed) to :func:`execute_group`, which trains the seeds together and evaluates each seed's saved
+one suite entry, training condition and budget (every field of their :class:`RunSpec` but the
+seed: :func:`group_key`) to :func:`execute_group`, which trains the seeds together and evaluates each seed's saved
 policy as :func:`~swarm_marl.benchmark.runs.execute_run` does. Each seed still becomes its own
 :class:`RunOutcome` and run folder; ``group_size`` records how many were trained together, and
 ``train_seconds`` is the group's wall-clock.
@@ -18,14 +18,15 @@ the same policies. A training error fails every run of the group.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
-import json
 import socket
 import tempfile
 import time
 import traceback
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 from swarm_marl.benchmark.io import pack_dir
 from swarm_marl.benchmark.progress import ProgressSink
@@ -54,20 +55,27 @@ def trains_seed_groups(spec: str) -> bool:
         return False
 
 
+#: The fields of a :class:`RunSpec` that the runs of one seed group share: every compared one but the seed.
+GROUP_FIELDS = tuple(item.name for item in dataclasses.fields(RunSpec) if item.compare and item.name != "seed")
+
+
+def group_key(spec: RunSpec) -> tuple[Any, ...]:
+    """What ``spec`` shares with the other runs of its seed group (hashable: the spec's own typed fields)."""
+    return tuple(getattr(spec, name) for name in GROUP_FIELDS)
+
+
 def seed_groups(specs: Sequence[RunSpec], enabled: bool = True) -> list[list[RunSpec]]:
-    """``specs`` as execution units in order of first appearance: runs of one group key together
-    when their algorithm trains seed groups (and ``enabled``), every other run alone."""
+    """``specs`` as execution units in order of first appearance: runs of one :func:`group_key`
+    together when their algorithm trains seed groups (and ``enabled``), every other run alone."""
     units: list[list[RunSpec]] = []
-    by_key: dict[str, list[RunSpec]] = {}
+    by_key: dict[tuple[Any, ...], list[RunSpec]] = {}
     supported: dict[str, bool] = {}
     for spec in specs:
         if enabled and spec.reuse is None:
             if spec.spec not in supported:
                 supported[spec.spec] = trains_seed_groups(spec.spec)
             if supported[spec.spec]:
-                description = spec.describe()
-                del description["seed"]
-                key = json.dumps(description, sort_keys=True, allow_nan=False)
+                key = group_key(spec)
                 if key in by_key:
                     by_key[key].append(spec)
                     continue
