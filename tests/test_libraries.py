@@ -14,13 +14,7 @@ from readme_snippets import DOCS, README, readme_snippet, run_snippet
 
 from swarm_marl import aes_flock_v0
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_every_library_named_in_the_section_has_a_snippet_or_a_test_of_its_own():

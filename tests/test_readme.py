@@ -8,20 +8,13 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-import torch
 from pettingzoo import AECEnv
 from readme_snippets import DOCS, README, ROOT, run_snippet
 
 from swarm_marl.benchmark.suites import BUILTIN_SUITES
 from swarm_marl.vector import AESFlockVectorEnv
 
-
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 def test_quickstart_pettingzoo_snippet_plays_a_whole_episode():

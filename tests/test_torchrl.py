@@ -5,7 +5,6 @@ from __future__ import annotations
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
 from torchrl.envs import GymEnv, GymWrapper, PettingZooWrapper
 from torchrl.envs.libs.gym import default_info_dict_reader
 from torchrl.envs.utils import check_env_specs
@@ -19,12 +18,7 @@ MAX_CYCLES = 6
 OPTIONS = {"n_robots": 9, "max_cycles": MAX_CYCLES}
 
 
-@pytest.fixture(autouse=True)
-def one_thread():
-    threads = torch.get_num_threads()
-    torch.set_num_threads(1)
-    yield
-    torch.set_num_threads(threads)
+pytestmark = pytest.mark.usefixtures("one_torch_thread")
 
 
 @pytest.mark.parametrize("task", list(MODULES))
