@@ -1,6 +1,6 @@
 """The step cost of every env form with 30% of the robots failed against the intact swarm (issue 15's Speed).
 
-    python benchmarks/failure_speed.py --baseline-root /work/main --out results/performance
+    python benchmarks/failure_speed.py --baseline-root ../swarm_marl-main --out results/performance
 
 Two measurements, both at N = 100 with episodes that never end while timed (``max_cycles`` = 10^9):
 
