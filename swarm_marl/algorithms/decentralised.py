@@ -18,8 +18,9 @@ a budget of 100 000 steps of a 100-robot swarm gives the learner 10 million robo
 Options that SB3 counts in sub-env transitions (``learning_starts``, ``buffer_size``) are given
 here in environment steps and robot transitions as their docs say.
 
-Not included: a centralised-critic (MAPPO-style) variant that trains on ``state()``; see the
-README's "left undone".
+Not included: a centralised-critic (MAPPO-style) variant that trains on ``state()``: BenchMARL's
+MAPPO through ``swarm_marl.integrations.benchmarl`` is the way to one (README, "Use it from your
+library").
 """
 
 from __future__ import annotations
