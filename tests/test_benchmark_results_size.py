@@ -8,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from test_benchmark_sweep import finished_records, plugin_dir, tiny_suite
+from test_benchmark_sweep import TINY_OUTPUTS, finished_records, plugin_dir, tiny_suite
 
 from swarm_marl.benchmark import run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import main
@@ -18,28 +18,13 @@ from swarm_marl.benchmark.stats import column_means
 
 __all__ = ["plugin_dir"]
 
-OUTPUTS = (
-    "raw.csv",
-    "learning_curves.csv",
-    "runtime.csv",
-    "summary.csv",
-    "summary.md",
-    "aggregate.csv",
-    "marl_eval.json",
-    "plots/learning_curves_default.png",
-    "plots/eval_polarisation_default.png",
-    "plots/snapshots_default_nominal.png",
-    "plots/snapshots_default_n16.png",
-)
-
-
 def _arrays(run_dir: Path) -> dict[str, np.ndarray]:
     with np.load(run_dir / TRACES_FILE) as data:
         return {key: data[key] for key in data.files}
 
 
 def _outputs(root: Path) -> dict[str, bytes]:
-    return {name: (root / name).read_bytes() for name in OUTPUTS}
+    return {name: (root / name).read_bytes() for name in TINY_OUTPUTS}
 
 
 def test_old_folders_compact_to_what_a_new_run_stores_and_report_the_same(
@@ -73,7 +58,7 @@ def test_old_folders_compact_to_what_a_new_run_stores_and_report_the_same(
     # Only the traces' digest changed in run.json; the report rebuilds the same bytes, plots included.
     after = finished_records(old)
     assert after.keys() == records.keys() and all(after[k] != records[k] for k in records)
-    for name in OUTPUTS:
+    for name in TINY_OUTPUTS:
         (old / name).unlink()
     assert main(["report", str(old), "--quiet"]) == 0
     assert _outputs(old) == reported

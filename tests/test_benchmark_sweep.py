@@ -108,6 +108,22 @@ def plugin_dir(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
     return folder
 
 
+#: The tables and plots a sweep of :func:`tiny_suite` writes (besides manifest.json).
+TINY_OUTPUTS = (
+    "raw.csv",
+    "learning_curves.csv",
+    "runtime.csv",
+    "summary.csv",
+    "summary.md",
+    "aggregate.csv",
+    "marl_eval.json",
+    "plots/learning_curves_default.png",
+    "plots/eval_polarisation_default.png",
+    "plots/snapshots_default_nominal.png",
+    "plots/snapshots_default_n16.png",
+)
+
+
 def tiny_suite(
     name: str = "tiny", delay: float = 0.0, seeds: tuple[int, ...] = (0, 1), levels: int = 1
 ) -> dict[str, Any]:
@@ -200,20 +216,7 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
     results = tmp_path / "results"
     assert main(["bench", str(suite_file), "--results", str(results), "--quiet"]) == 0
     root = results / "tiny"
-    for name in (
-        "raw.csv",
-        "learning_curves.csv",
-        "runtime.csv",
-        "summary.csv",
-        "summary.md",
-        "aggregate.csv",
-        "marl_eval.json",
-        "manifest.json",
-        "plots/learning_curves_default.png",
-        "plots/eval_polarisation_default.png",
-        "plots/snapshots_default_nominal.png",
-        "plots/snapshots_default_n16.png",
-    ):
+    for name in (*TINY_OUTPUTS, "manifest.json"):
         assert (root / name).is_file(), name
 
     raw = pd.read_csv(root / "raw.csv")
