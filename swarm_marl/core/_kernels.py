@@ -552,10 +552,12 @@ def _clip_finite(value, low, high):
 
 @njit(**_JIT)
 def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
     """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call.
 
     ``observed`` (None or (B, N) bool): a robot outside it observes all zeros (failed robots).
+    ``present`` (None or (B, N) bool): a slot whose neighbour is outside it is padding (the
+    neighbour vanished). None compiles both checks away, so the intact swarm's loop is unchanged.
     """
     if observed is not None and not observed[b, i]:
         for f in range(out.shape[2]):
@@ -568,7 +570,7 @@ def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot
     for s in range(neighbours.shape[1]):
         base = 6 * s
         j = neighbours[i, s]
-        if not slot_mask[i, s]:
+        if not slot_mask[i, s] or (present is not None and not present[b, j]):
             for f in range(6):
                 out[b, i, base + f] = 0.0
             continue
@@ -607,41 +609,20 @@ def unit_headings(headings):
 
 @njit(**_JIT)
 def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
+                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
     """All robots' observations given the (B, N, 2) cos/sin of the headings (e.g. the batched driver's cache)."""
     n = positions.shape[1]
     for index in range(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed)
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed,
+                       present)
 
 
 @njit(parallel=True, **_JIT)
 def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed):
+                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
     n = positions.shape[1]
     for index in prange(positions.shape[0] * n):
         _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed)
-
-
-@njit(**_JIT)
-def clear_absent_slots(out, present, observed, neighbours, slot_mask, reverse_slots):
-    """Make padding of every observed robot's slot whose neighbour is not ``present`` (it vanished).
-
-    Visits only the absent robots' own bonds: absent robot j's slot s holds neighbour i, in whose
-    list j sits at slot ``reverse_slots[j, s]``; so the cost is (absent robots x D), and the
-    observation kernel itself keeps its unmasked slot loop.
-    """
-    for b in range(present.shape[0]):
-        for j in range(present.shape[1]):
-            if present[b, j]:
-                continue
-            for s in range(neighbours.shape[1]):
-                if not slot_mask[j, s]:
-                    continue
-                i = neighbours[j, s]
-                if observed is not None and not observed[b, i]:
-                    continue
-                base = 6 * reverse_slots[j, s]
-                for f in range(6):
-                    out[b, i, base + f] = 0.0
+                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed,
+                       present)

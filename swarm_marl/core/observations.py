@@ -6,8 +6,6 @@ inside its space, even for a swarm that has come apart.
 
 from __future__ import annotations
 
-import functools
-
 import numpy as np
 
 from swarm_marl.core import _kernels
@@ -98,23 +96,8 @@ def local_observations_with_noise(
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
     kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
            lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
-           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out, observed)
-    if present is not None:
-        _kernels.clear_absent_slots(out, present, observed, lattice.neighbours, lattice.slot_mask,
-                                    reverse_slots(lattice))
+           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out, observed, present)
     return out
-
-
-@functools.lru_cache(maxsize=32)
-def reverse_slots(lattice: Lattice) -> np.ndarray:
-    """(N, D) int64: for robot j's slot s holding neighbour i, the slot at which i lists j (0 in padding)."""
-    neighbours, mask = lattice.neighbours, lattice.slot_mask
-    reverse = np.zeros(neighbours.shape, dtype=np.int64)
-    rows, slots = np.nonzero(mask)
-    targets = neighbours[rows, slots]
-    reverse[rows, slots] = np.argmax((neighbours[targets] == rows[:, None]) & mask[targets], axis=1)
-    reverse.setflags(write=False)
-    return reverse
 
 
 def image_bound(n_robots: int) -> float:

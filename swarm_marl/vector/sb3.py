@@ -159,6 +159,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
         self.swarm_infos = swarms.info_columns(results)
         done = terminated | truncated
         robot_done = np.repeat(done, n)
+        any_done = np.count_nonzero(done) > 0
         newly_failed = False
         if failing:
             # A robot that failed before this step: zero observation (the engine's), reward 0, done
@@ -167,7 +168,8 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             # each row still gets its own dict.)
             infos = list(map(dict.copy, self._info_template))
             rewards[self._failed_index] = 0.0
-            newly_failed = bool(swarms.newly_failed.any())
+            # (count_nonzero: ndarray.any() costs several times more on these small arrays)
+            newly_failed = np.count_nonzero(swarms.newly_failed) > 0
             if newly_failed:
                 # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
                 newly = np.flatnonzero(~self._failed & ~swarms.alive.reshape(-1) & ~robot_done)
@@ -180,7 +182,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
                 robot_done[newly] = True
         else:
             infos = [{} for _ in range(self.num_envs)]
-        if done.any():
+        if any_done:
             index = np.flatnonzero(done)
             cut = truncated & ~terminated
             for b in index:
@@ -191,7 +193,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             swarms.reset(done)
             fresh = swarms.local_observations(index)
             observations[index] = fresh[index]
-        if failing and (newly_failed or done.any()):
+        if failing and (newly_failed or any_done):
             self._note_failed()
         return self._flat(observations), rewards, robot_done, infos
 
