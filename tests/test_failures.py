@@ -82,6 +82,27 @@ def test_the_vector_envs_take_one_schedule_per_swarm_and_refuse_others():
         vector.reset(seed=0, options={"failures": [None, {99: 2}]})
 
 
+@pytest.mark.parametrize("noise", [0.0, 0.05], ids=["fused kernel", "noisy driver"])
+def test_the_engine_counts_the_robots_failed_in_each_step_through_partial_resets(noise):
+    from swarm_marl.engine import BatchedSwarms
+
+    engine = BatchedSwarms(AESFlockConfig.from_kwargs(n_robots=16, max_cycles=20, heading_noise=noise), 2)
+    engine.reset(seeds=[0, 1], failures=[{1: 2, 4: 2, 9: 3}, {0: 3}])
+    actions = np.full((2, 3), 0.5)
+    counts = []
+    for _ in range(3):
+        engine.step(actions)
+        counts.append(engine.failed_in_last_step)
+        assert counts[-1] == engine.newly_failed.sum()
+    assert counts == [0, 2, 2]  # step 2: robots 1 and 4 of swarm 0; step 3: robot 9 and swarm 1's robot 0
+    engine.reset(np.array([True, False]), failures=[{2: 1, 3: 1}, None])
+    assert engine.failed_in_last_step == 1  # swarm 1 keeps its last step's count
+    engine.step(actions)
+    assert engine.failed_in_last_step == engine.newly_failed.sum() == 2
+    engine.step(actions)
+    assert engine.failed_in_last_step == 0
+
+
 # ------------------------------------------------------------------------------ streams
 def test_failures_off_or_beyond_the_episode_leave_every_stream_bit_identical():
     """The draw comes after the initial state; a schedule after max_cycles changes nothing at all."""

@@ -248,7 +248,8 @@ def _advance_serial_failing(actions, bounds, active, positions, headings, unit_h
     float64 array, ``events`` also holds the members' counts, ``member_index`` (B, N + E) the
     member robots' then bonds' indices; ``base`` (the stencil's bond weights) is None with freezing,
     which compiles the vanishing steps away. ``action_mask``: the ``alive`` mask with per-robot gains
-    (failed robots' actions are ignored), else None."""
+    (failed robots' actions are ignored), else None. Returns (the bad action index or -1, the
+    robots that failed in the step)."""
     n = headings.shape[1]
     params = (param_array[0], param_array[1], param_array[2], param_array[3], param_array[4], param_array[5],
               param_array[6])
@@ -259,15 +260,14 @@ def _advance_serial_failing(actions, bounds, active, positions, headings, unit_h
     bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
                         robot_mean_action, backup, action_mask)
     if bad >= 0:
-        return bad
+        return bad, 0
     _apply_failures(active, masks, events, weights, base, offsets, rest, positions, unit_forces, backup, robots,
                     present_bonds, bonds)
     numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
                                      params, substeps, offsets, weights, rest, moving)
     _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
                  rest_lengths, radius_limit, results, images, bound, robots, present, present_bonds)
-    _after_failures(results, active, failure_steps, steps, masks, events)
-    return -1
+    return -1, _after_failures(results, active, failure_steps, steps, masks, events)
 
 
 # The failure state of B swarms (BatchedSwarms._set_failure_views), kept event-driven so that a
@@ -328,8 +328,10 @@ def _apply_failures(active, masks, events, weights, base, offsets, rest, positio
 @njit(**_kernels._JIT)
 def _after_failures(results, active, failure_steps, steps, masks, events):
     """After a step: the robots whose failure step it was are no longer ``alive``; ``too_few_active``
-    when fewer than 2 robots are left alive (the task's episode rule then terminates)."""
+    when fewer than 2 robots are left alive (the task's episode rule then terminates). Returns how
+    many robots failed in the step, over all swarms."""
     n = failure_steps.shape[1]
+    total = 0
     for b in range(failure_steps.shape[0]):
         events[NEWLY, b] = 0
         if active[b] and steps[b] == events[NEXT, b]:
@@ -346,7 +348,9 @@ def _after_failures(results, active, failure_steps, steps, masks, events):
             events[COUNT, b] = count
             events[NEXT, b] = upcoming
             events[PENDING, b] = 1
+            total += events[NEWLY, b]
         results[b]["too_few_active"] = active[b] and events[COUNT, b] < 2
+    return total
 
 
 class StepOutcome(NamedTuple):
@@ -444,6 +448,9 @@ class BatchedSwarms:
         self._masks = np.ones((3, b, n), dtype=bool)  # moving, present, alive (see MOVING ...)
         self._moving, self._present, self._alive = self._masks
         self._events = np.zeros((6, b), dtype=np.int64)  # see NEXT ... BONDS
+        #: Robots that failed in the last step, over all swarms (``newly_failed.sum()`` as a Python int,
+        #: so that a check per step costs no array operation).
+        self.failed_in_last_step = 0
         # The robots (and, with vanishing, the bonds) that take part, as members (``_kernels._member_count``:
         # indices, with counts in events): the metrics visit only them, so a failed swarm's step costs
         # less than an intact one's. Columns: N robots (members, then the failed), then E bonds (vanish).
@@ -530,6 +537,7 @@ class BatchedSwarms:
         self._events[COUNT, index] = n
         self._events[MEMBERS, index] = n
         self._events[BONDS, index] = self._member_index.shape[1] - n
+        self.failed_in_last_step = int(self._events[NEWLY].sum())  # the swarms not reset keep theirs
         self._member_index[index] = self._all_members
         if self._vanish:
             self._weights[index] = self.stencil.weight
@@ -631,7 +639,7 @@ class BatchedSwarms:
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
         elif self._fused and failures is not None:
-            bad = _advance_serial_failing(
+            bad, newly = _advance_serial_failing(
                 actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
                 self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
                 self._param_array, config.substeps, self.stencil.offsets, self.stencil.rest, self.stiffness,
@@ -640,6 +648,7 @@ class BatchedSwarms:
             )
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
+            self.failed_in_last_step = newly
         else:
             moving = robots = present = present_bonds = None
             action_mask = self._alive if failures is not None and self.per_robot_gains else None
@@ -665,7 +674,8 @@ class BatchedSwarms:
                          self._divergence_radius, results, kernel_images, self._image_bound, robots, present,
                          present_bonds)
             if failures is not None:
-                _after_failures(results, active, self.failure_steps, self.steps, self._masks, self._events)
+                self.failed_in_last_step = _after_failures(results, active, self.failure_steps, self.steps,
+                                                           self._masks, self._events)
         self._unready += self.task.finish_step(results, active, self)
         local = self.task.local_rewards(self, active) if want_local_reward else None
         if local is not None and failures is not None:

@@ -189,7 +189,7 @@ class SwarmEpisode:
     @property
     def newly_failed(self) -> int:
         """Robots that failed in the last step."""
-        return int(self.engine.newly_failed[0])
+        return self.engine.failed_in_last_step
 
     @property
     def failing(self) -> bool:

@@ -168,8 +168,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             # each row still gets its own dict.)
             infos = list(map(dict.copy, self._info_template))
             rewards[self._failed_index] = 0.0
-            # (count_nonzero: ndarray.any() costs several times more on these small arrays)
-            newly_failed = np.count_nonzero(swarms.newly_failed) > 0
+            newly_failed = swarms.failed_in_last_step > 0
             if newly_failed:
                 # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
                 newly = np.flatnonzero(~self._failed & ~swarms.alive.reshape(-1) & ~robot_done)
