@@ -136,6 +136,8 @@ def readme_subsection(heading: str) -> str:
      "results/generalisation/matrix_final_polarisation.md"),  # benchmarks/scenario_matrix.py
     ("Task v1 reproduction", "| method (preset) |", "results/paper_v1/claims.md"),  # paper_claims.py
     ("Task v1 reproduction", "| algorithm | seeds whose training flocks |", "results/paper_v1/claims.md"),
+    ("Generalisation on v1", "| algorithm | setting | trained in |",
+     "results/generalisation_v1/matrix_final_polarisation.md"),  # benchmarks/scenario_matrix.py
     ("Robot failures: what", "| algorithm | mode |", "results/failures_v1/failures.md"),  # failures_table.py
 ])
 def test_the_readme_result_tables_are_the_committed_script_output(subsection: str, header: str, written_by_script: str):
