@@ -111,7 +111,9 @@ def test_actions_are_batched_deterministic_and_in_the_box(trained, name: str) ->
     assert actions.shape == (7, 3) and actions.dtype == np.float32
     assert ((actions >= 0) & (actions <= 1)).all()
     np.testing.assert_array_equal(policy.act(observations), actions)
-    np.testing.assert_array_equal(policy.act(observations[2:3])[0], actions[2])
+    # A row alone and the same row in a batch of 7 go through different CPU matrix kernels (on an
+    # AVX2-only AMD EPYC they differ by one float32 ulp, 3e-8), so they agree to rounding, not bitwise.
+    np.testing.assert_allclose(policy.act(observations[2:3])[0], actions[2], rtol=1e-6, atol=1e-7)
     with pytest.raises(ValueError, match="shape"):
         policy.act(observations[0])
 
