@@ -4,14 +4,14 @@ Each replay loads a saved policy, runs the benchmark's own held-out protocol
 (``benchmark.protocol.evaluate_policy``, seeds from the run record) and compares every episode
 metric with the run's committed ``eval.csv`` (the CSV holds float64 reprs).
 
-The physics, the protocol and a policy without a network replay bit for bit on both CPUs the
-project has run on, an Intel Xeon and an AMD EPYC (numba compiles without fast-math). A torch network's forward pass does not:
-its CPU matrix kernels are chosen by instruction set, so the committed runs (written on an Intel
-Xeon) and a replay on an AVX2-only AMD EPYC differ in an action's last bits, and the episode's
-float metrics by up to 6e-9 relative (measured on ddpg and trpo seed 0; trpo's final force at
-the applied k, about 5e-5, by 2e-10 absolute). So a learned policy's replay is held to its counts
-exactly and to its floats within 1e-6 relative or 1e-9 absolute: far below any difference between
-methods, far above what the CPUs disagree on.
+The physics, the protocol and a policy without a network replay bit for bit on both CPUs the project
+has run on, an Intel Xeon and an AMD EPYC (numba compiles without fast-math). A torch network's
+forward pass does not: its CPU matrix kernels are chosen by instruction set, so the committed runs
+(written on an Intel Xeon) and a replay on an AVX2-only AMD EPYC differ in an action's last bits,
+and the episode's float metrics by up to 6e-9 relative (measured on ddpg and trpo seed 0; trpo's
+final force at the applied k, about 5e-5, by 2e-10 absolute). So a learned policy's replay is held
+to its counts exactly and to its floats within 1e-6 relative or 1e-9 absolute: far below any
+difference between methods, far above what the CPUs disagree on.
 """
 
 from __future__ import annotations
