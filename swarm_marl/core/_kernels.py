@@ -551,49 +551,55 @@ def _clip_finite(value, low, high):
 
 
 @njit(**_JIT)
-def _observe_robot(b, i, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
+def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
                    noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    """Robot i's observation; unit_headings[b, j] = (cos theta_j, sin theta_j), computed once per call.
+    """The observations of robots lo..hi-1 of the flattened (swarm, robot) index into ``out``, which
+    holds zeros: padding is left as it is; unit_headings[b, j] = (cos theta_j, sin theta_j).
+
+    One call covers a range, not a robot: a call with these 17 arguments (their reference counts
+    included) cost about as much as one robot's work, so per-robot calls made a failed robot's
+    empty row cost almost what a live robot's row did.
 
     ``observed`` (None or (B, N) bool): a robot outside it observes all zeros (failed robots).
     ``present`` (None or (B, N) bool): a slot whose neighbour is outside it is padding (the
     neighbour vanished). None compiles both checks away, so the intact swarm's loop is unchanged.
     """
-    if observed is not None and not observed[b, i]:
-        for f in range(out.shape[2]):
-            out[b, i, f] = 0.0
-        return
-    cos = unit_headings[b, i, 0]
-    sin = unit_headings[b, i, 1]
-    xi = positions[b, i, 0]
-    yi = positions[b, i, 1]
-    for s in range(neighbours.shape[1]):
-        base = 6 * s
-        j = neighbours[i, s]
-        if not slot_mask[i, s] or (present is not None and not present[b, j]):
-            for f in range(6):
-                out[b, i, base + f] = 0.0
-            continue
-        dx = positions[b, j, 0] - xi
-        dy = positions[b, j, 1] - yi
-        cos_j = unit_headings[b, j, 0]
-        sin_j = unit_headings[b, j, 1]
-        distance = math.sqrt(dx * dx + dy * dy)
-        out[b, i, base] = 1.0
-        out[b, i, base + 1] = _clip_finite(cos * dx + sin * dy, -position_bound, position_bound)
-        out[b, i, base + 2] = _clip_finite(-sin * dx + cos * dy, -position_bound, position_bound)
-        # cos and sin of (theta_j - theta_i) by the angle-difference identities: no trig per slot.
-        out[b, i, base + 3] = _clip_finite(cos_j * cos + sin_j * sin, -1.0, 1.0)
-        out[b, i, base + 4] = _clip_finite(sin_j * cos - cos_j * sin, -1.0, 1.0)
-        out[b, i, base + 5] = _clip_finite((distance - slot_rest[i, s]) / slot_rest[i, s], strain_low, strain_high)
-    fx = unit_forces[b, i, 0]
-    fy = unit_forces[b, i, 1]
-    if noise_angles is not None:
-        fx += noise_scale * math.cos(noise_angles[b, i])
-        fy += noise_scale * math.sin(noise_angles[b, i])
+    n = positions.shape[1]
     last = 6 * neighbours.shape[1]
-    out[b, i, last] = _clip_finite(cos * fx + sin * fy, -force_bound, force_bound)
-    out[b, i, last + 1] = _clip_finite(-sin * fx + cos * fy, -force_bound, force_bound)
+    for index in range(lo, hi):
+        b = index // n
+        i = index % n
+        if observed is not None and not observed[b, i]:
+            continue
+        cos = unit_headings[b, i, 0]
+        sin = unit_headings[b, i, 1]
+        xi = positions[b, i, 0]
+        yi = positions[b, i, 1]
+        for s in range(neighbours.shape[1]):
+            j = neighbours[i, s]
+            if not slot_mask[i, s] or (present is not None and not present[b, j]):
+                continue
+            base = 6 * s
+            dx = positions[b, j, 0] - xi
+            dy = positions[b, j, 1] - yi
+            cos_j = unit_headings[b, j, 0]
+            sin_j = unit_headings[b, j, 1]
+            distance = math.sqrt(dx * dx + dy * dy)
+            out[b, i, base] = 1.0
+            out[b, i, base + 1] = _clip_finite(cos * dx + sin * dy, -position_bound, position_bound)
+            out[b, i, base + 2] = _clip_finite(-sin * dx + cos * dy, -position_bound, position_bound)
+            # cos and sin of (theta_j - theta_i) by the angle-difference identities: no trig per slot.
+            out[b, i, base + 3] = _clip_finite(cos_j * cos + sin_j * sin, -1.0, 1.0)
+            out[b, i, base + 4] = _clip_finite(sin_j * cos - cos_j * sin, -1.0, 1.0)
+            out[b, i, base + 5] = _clip_finite((distance - slot_rest[i, s]) / slot_rest[i, s], strain_low,
+                                               strain_high)
+        fx = unit_forces[b, i, 0]
+        fy = unit_forces[b, i, 1]
+        if noise_angles is not None:
+            fx += noise_scale * math.cos(noise_angles[b, i])
+            fy += noise_scale * math.sin(noise_angles[b, i])
+        out[b, i, last] = _clip_finite(cos * fx + sin * fy, -force_bound, force_bound)
+        out[b, i, last + 1] = _clip_finite(-sin * fx + cos * fy, -force_bound, force_bound)
 
 
 @njit(**_JIT)
@@ -610,19 +616,23 @@ def unit_headings(headings):
 @njit(**_JIT)
 def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
                    noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    """All robots' observations given the (B, N, 2) cos/sin of the headings (e.g. the batched driver's cache)."""
-    n = positions.shape[1]
-    for index in range(positions.shape[0] * n):
-        _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed,
-                       present)
+    """All robots' observations into ``out`` (B, N, obs), zeros on entry, given the (B, N, 2) cos/sin of
+    the headings (e.g. the batched driver's cache)."""
+    _observe_range(0, positions.shape[0] * positions.shape[1], positions, unit_forces, unit_headings, neighbours,
+                   slot_rest, slot_mask, noise_angles, noise_scale, position_bound, strain_low, strain_high,
+                   force_bound, out, observed, present)
+
+
+#: Robots per task of :func:`observe_parallel` (enough to amortise a call, many tasks per thread).
+OBSERVE_CHUNK = 256
 
 
 @njit(parallel=True, **_JIT)
 def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
                      noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    n = positions.shape[1]
-    for index in prange(positions.shape[0] * n):
-        _observe_robot(index // n, index % n, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask,
-                       noise_angles, noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed,
-                       present)
+    total = positions.shape[0] * positions.shape[1]
+    for chunk in prange((total + OBSERVE_CHUNK - 1) // OBSERVE_CHUNK):
+        lo = chunk * OBSERVE_CHUNK
+        _observe_range(lo, min(lo + OBSERVE_CHUNK, total), positions, unit_forces, unit_headings, neighbours,
+                       slot_rest, slot_mask, noise_angles, noise_scale, position_bound, strain_low, strain_high,
+                       force_bound, out, observed, present)

@@ -270,6 +270,11 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self._episode = SwarmEpisode(self.config, per_robot_gains=True, action_names=self.possible_agents)
         self.agents: list[AgentID] = []
         self._agent_index = {agent: i for i, agent in enumerate(self.possible_agents)}
+        # What depends only on which robots are alive, kept between steps (see _note_alive).
+        self._failed_list: list[int] = []
+        self._alive_rows: np.ndarray | None = None
+        self._action_rows = np.zeros((self.config.n_robots, 3))
+        self._live_keys: dict[AgentID, Any] = self._agent_index
         task = self.config.task_spec
         observation_space = task.local_observation_space(self._episode.lattice)
         action_space = task.action_space()
@@ -305,6 +310,8 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         common = self._episode.reset(self._np_random, exact)
         common["active"] = np.True_
         self.agents = list(self.possible_agents)
+        self._failed_list = []
+        self._note_alive()
         return self._observations(), {agent: dict(common) for agent in self.agents}
 
     def step(self, actions: Mapping[AgentID, Any]) -> tuple[
@@ -349,60 +356,79 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         """A step of an episode with failures (see the module docstring's Robot failures).
 
         ``agents`` are the robots alive before the step with ``failed_agents="remove"``, every robot
-        with "mask"; the engine ignores the actions of robots failed before the step.
+        with "mask"; the engine ignores the actions of robots failed before the step. What depends
+        only on which robots are alive is kept between steps (:meth:`_note_alive`), as robots fail
+        in few steps.
         """
         episode, names = self._episode, self.possible_agents
         agents = self.agents
         remove = self.failed_agents == "remove"
-        before = episode.alive.copy()
-        if remove and len(agents) < len(names):
-            full = np.zeros((self.config.n_robots, 3))
-            full[before] = self._stack_actions(actions)  # agents are the alive robots, in index order
+        rows = self._alive_rows  # robots alive before the step; None: all of them
+        if remove and rows is not None:
+            full = self._action_rows  # failed robots' rows hold zeros
+            full[rows] = self._stack_actions(actions)  # agents are the alive robots, in index order
         else:
             full = self._stack_actions(actions)
         local = self.config.reward_mode == "local"
         outcome = episode.step(full[None], self._np_random, want_local_reward=local)
-        alive = episode.alive
-        newly = np.flatnonzero(before & ~alive).tolist() if episode.newly_failed else []  # failed in this step
         observed = episode.observations(self._np_random)  # rows of robots failed before the step are zero
-        if len(agents) == len(names):
-            observations = dict(zip(names, observed))
+        if remove and rows is not None:
+            observations = dict(zip(agents, observed[rows]))
         else:
-            observations = dict(zip(agents, observed[before]))
+            observations = dict(zip(names, observed))
         if outcome.local_reward is not None:
-            rewards = dict(zip(agents, outcome.local_reward[before if remove else slice(None)].tolist()))
+            local_reward = outcome.local_reward if not remove or rows is None else outcome.local_reward[rows]
+            rewards = dict(zip(agents, local_reward.tolist()))  # (failed robots' local rewards are 0)
         else:
             rewards = dict.fromkeys(agents, float(outcome.reward))
             if not remove:
-                for i in np.flatnonzero(~before).tolist():
+                for i in self._failed_list:
                     rewards[names[i]] = 0.0
         terminations = dict.fromkeys(agents, outcome.terminated)
         truncations = dict.fromkeys(agents, outcome.truncated)
         info = outcome.info
         info["active"] = np.True_
         infos = {agent: info.copy() for agent in agents}
+        newly = self._note_alive() if episode.newly_failed else ()  # robots failed in this step
         if remove:
             # PettingZoo's agent death: True in the failure step's return, then gone from agents.
             for i in newly:
                 infos[names[i]]["active"] = np.False_
                 terminations[names[i]] = True
         else:
-            for i in np.flatnonzero(~alive).tolist():
+            for i in self._failed_list:
                 infos[names[i]]["active"] = np.False_
         if outcome.terminated or outcome.truncated:
             self.agents = []
         elif remove and newly:
-            self.agents = [names[i] for i in np.flatnonzero(alive).tolist()]
+            assert self._alive_rows is not None  # robots failed
+            self.agents = [names[i] for i in self._alive_rows.tolist()]
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
+
+    def _note_alive(self) -> list[int]:
+        """Keep what depends only on which robots are alive (at reset, and after a step in which
+        robots failed); returns the robots failed since the last call, in index order."""
+        alive = self._episode.alive
+        failed = np.flatnonzero(~alive).tolist()
+        known = set(self._failed_list)
+        newly = [i for i in failed if i not in known]
+        self._failed_list = failed
+        rows = np.flatnonzero(alive)
+        self._alive_rows = rows if failed else None
+        self._action_rows = np.zeros((self.config.n_robots, 3))
+        remove = self.failed_agents == "remove"
+        self._live_keys = (dict.fromkeys([self.possible_agents[i] for i in rows.tolist()])
+                           if remove and failed else self._agent_index)
+        return newly
 
     def _stack_actions(self, actions: Mapping[AgentID, Any]) -> np.ndarray:
         """(len(agents), 3) float64 actions in agent order; ValueError on wrong keys, shapes or non-finite
         values (the engine finds those), TypeError on non-numeric ones (bool, complex, strings, objects)."""
         if not isinstance(actions, Mapping):
             raise ValueError(f"actions must be a dict from agent name to a (3,) array, got {type(actions).__name__}")
-        live = self._agent_index if len(self.agents) == len(self.possible_agents) else dict.fromkeys(self.agents)
+        live = self._live_keys if len(self._live_keys) == len(self.agents) else dict.fromkeys(self.agents)
         if len(actions) != len(self.agents) or actions.keys() != live.keys():
             missing = [agent for agent in self.agents if agent not in actions]
             unknown = [key for key in actions if key not in live]
