@@ -25,6 +25,7 @@ instance of it, registered in :data:`swarm_marl.tasks.TASKS`.
 from __future__ import annotations
 
 import abc
+import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, ClassVar
@@ -64,6 +65,18 @@ ENGINE_FLAG_FIELDS: tuple[tuple[str, Any], ...] = (
     ("truncated", np.bool_),
 )
 
+
+
+@functools.cache
+def _results_dtype(float_fields: tuple[str, ...]) -> np.dtype:
+    """The results dtype with these float fields, one object per field list.
+
+    Numba's dispatcher types a structured array quickly only for a dtype object it has already
+    seen; an equal but new dtype object cost each kernel call that takes the results about 1.4 us
+    more on the 2-core VM (``benchmarks/failure_speed.py``'s note), so every engine but the first
+    in a process paid it several times a step.
+    """
+    return np.dtype([*((name, np.float64) for name in float_fields), *ENGINE_FLAG_FIELDS], align=True)
 
 @dataclass(frozen=True)
 class Preset:
@@ -114,9 +127,10 @@ class Task(abc.ABC):
         """The structured dtype of one swarm's step results (see the module docstring).
 
         Aligned, float fields first: they are one contiguous float64 block (the single envs read
-        their infos through a float64 view of it).
+        their infos through a float64 view of it). One dtype object per task, shared by every
+        engine (:func:`_results_dtype`).
         """
-        return np.dtype([*((name, np.float64) for name in self.float_fields()), *ENGINE_FLAG_FIELDS], align=True)
+        return _results_dtype(self.float_fields())
 
     def info_keys(self) -> tuple[str, ...]:
         """The keys of every env info, reset and step alike, in order (documented in the env manuals)."""
