@@ -310,7 +310,6 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         common = self._episode.reset(self._np_random, exact)
         common["active"] = np.True_
         self.agents = list(self.possible_agents)
-        self._failed_list = []
         self._note_alive()
         return self._observations(), {agent: dict(common) for agent in self.agents}
 

@@ -167,7 +167,8 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
             # only when robots fail or swarms reset, so their infos' template is kept between steps;
             # each row still gets its own dict.)
             infos = list(map(dict.copy, self._info_template))
-            rewards[self._failed_index] = 0.0
+            if self._failed_index.size:
+                rewards[self._failed_index] = 0.0
             newly_failed = swarms.failed_in_last_step > 0
             if newly_failed:
                 # Failed in this step: the robot's sub-episode ends, with its terminal_observation.
