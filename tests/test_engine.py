@@ -153,6 +153,22 @@ def test_single_envs_hold_a_one_swarm_engine_that_pickles() -> None:
         np.testing.assert_array_equal(a, b)
 
 
+def test_every_engine_of_a_task_shares_one_results_dtype_object_even_after_pickling() -> None:
+    """Numba's dispatcher types a structured array fast only for a dtype object it has seen: an
+    equal but new dtype object made every kernel call of a second env slower (see Task.results_dtype)."""
+    v0 = [AESFlockCentralisedEnv(n_robots=9), aes_flock_v0.parallel_env(n_robots=9).unwrapped,
+          AESFlockVectorEnv(2, n_robots=9)]
+    engines = [env._episode.engine for env in v0[:2]] + [v0[2].swarms]
+    clone = pickle.loads(pickle.dumps(v0[0]))
+    engines.append(clone._episode.engine)
+    assert all(engine.results_dtype is engines[0].results_dtype for engine in engines)
+    assert clone._episode._results.dtype is engines[0].results_dtype
+    v1 = AESFlockCentralisedEnv(n_robots=9, task="v1")._episode.engine.results_dtype
+    assert v1 is not engines[0].results_dtype and v1.names != engines[0].results_dtype.names
+    clone.reset(seed=0)
+    assert np.isfinite(clone.step(np.full(3, 0.5))[1])  # the re-typed results still fill the infos
+
+
 @pytest.mark.parametrize("per_robot_gains", [False, True])
 def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> None:
     """Small noise-free batches step in one compiled call; the general path (threads) must agree bit for bit."""

@@ -588,6 +588,10 @@ class BatchedSwarms:
             if failing else None)
 
     # ------------------------------------------------------------------------------- step
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
+
     def check_can_step(self, active: np.ndarray | None = None) -> None:
         """Raise ``ResetNeeded`` if a swarm of ``active`` (default all) has no state or has ended."""
         if self._unready == 0:

@@ -76,6 +76,8 @@ class SwarmEpisode:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
+        # The shared results dtype (Task.results_dtype), not the equal copy pickling made.
+        self._results = self._results.astype(self.engine.task.results_dtype())
         self._bind_views()
 
     @property
