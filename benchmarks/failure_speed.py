@@ -4,12 +4,15 @@
 
 Two measurements, both at N = 100 with episodes that never end while timed (``max_cycles`` = 10^9):
 
-* **failed vs intact**, in one process: for each env form (``aes_flock_v0`` ParallelEnv,
-  ``AESFlockCentralisedEnv``, ``AESFlockVectorEnv`` and ``AESFlockRobotVecEnv`` at B = 1 and 64)
-  three envs are built, intact, 30% vanished and 30% frozen (``failure_step=1``, so the robots
-  fail in the first step and every timed step is a failed swarm's), and their steps are timed in
-  alternating blocks, ``--repeats`` rounds; the figure is the median over the rounds. Target: a
-  failed swarm's step costs no more than the intact one's (ratio <= 1).
+* **failed vs intact**, in ``--processes`` fresh worker processes one after another: in each, for
+  each env form (``aes_flock_v0`` ParallelEnv, ``AESFlockCentralisedEnv``, ``AESFlockVectorEnv``
+  and ``AESFlockRobotVecEnv`` at B = 1 and 64) three envs are built, intact, 30% vanished and 30%
+  frozen (``failure_step=1``, so the robots fail in the first step and every timed step is a
+  failed swarm's), and their steps are timed in alternating blocks, ``--repeats`` rounds; a
+  process's figure is the median over its rounds, and the table gives the median over the
+  processes (each process's ratio is listed: they differ by a few percent at B = 1, more than
+  the rounds within one process do). Target: a failed swarm's step costs no more than the intact
+  one's (ratio <= 1).
 * **failures off vs a baseline tree** (``--baseline-root``, e.g. the main branch's checkout): the
   intact rows are timed by worker processes that import the package from this tree or from the
   baseline, alternately, ``--rounds`` times each; the figure is the median ratio over the rounds.
@@ -100,18 +103,36 @@ def alternate(steps: dict[str, Callable[[], Any]], repeats: int, block_s: float)
                   "wall_us": statistics.median(wall[key]), "calls_per_block": calls} for key in steps}
 
 
-def failed_vs_intact(repeats: int, block_s: float) -> list[dict[str, Any]]:
+def failed_vs_intact_here(repeats: int, block_s: float) -> dict[str, dict[str, dict[str, float]]]:
+    """This process's figures: form -> case -> :func:`alternate`'s figures."""
+    return {form: alternate({case: make_step(form, failures) for case, failures in CASES.items()}, repeats, block_s)
+            for form in FORMS}
+
+
+def failed_vs_intact(processes: int, repeats: int, block_s: float) -> list[dict[str, Any]]:
+    """Failed against intact steps, measured in ``processes`` fresh worker processes of this tree."""
+    runs = []
+    for process in range(processes):
+        done = subprocess.run([sys.executable, str(HERE), "--worker-failed", "--repeats", str(repeats),
+                               "--block-seconds", str(block_s)], env={**os.environ, "PYTHONPATH": str(ROOT)},
+                              cwd=ROOT, capture_output=True, text=True, check=True)
+        runs.append(json.loads(done.stdout.split("RESULT ", 1)[1]))
+        print(f"  process {process + 1}/{processes}: " + ", ".join(
+            f"{form} {runs[-1][form][case]['cpu_us'] / runs[-1][form]['intact']['cpu_us']:.3f}"
+            for form in FORMS for case in CASES if case != "intact"), flush=True)
     rows = []
     for form in FORMS:
-        timed = alternate({case: make_step(form, failures) for case, failures in CASES.items()}, repeats, block_s)
-        intact = timed["intact"]["cpu_us"]
-        for case, figures in timed.items():
-            ratio = figures["cpu_us"] / intact
-            rows.append({"measurement": "failed vs intact", "form": form, "case": case, **figures,
-                         "ratio": ratio, "target": "<= 1 (intact)" if case != "intact" else "",
+        for case in CASES:
+            ratios = [run[form][case]["cpu_us"] / run[form]["intact"]["cpu_us"] for run in runs]
+            ratio = statistics.median(ratios)
+            rows.append({"measurement": "failed vs intact", "form": form, "case": case,
+                         **{key: statistics.median(run[form][case][key] for run in runs)
+                            for key in ("cpu_us", "cpu_min_us", "wall_us", "calls_per_block")},
+                         "ratio": ratio, "ratios": " ".join(f"{r:.3f}" for r in ratios),
+                         "target": "<= 1 (intact)" if case != "intact" else "",
                          "met": ("yes" if ratio <= 1.0 else "no") if case != "intact" else ""})
-            print(f"  {form:26s} {case:12s} {figures['cpu_us']:10.1f} us cpu  {figures['wall_us']:10.1f} us wall"
-                  f"  {ratio:6.3f}x", flush=True)
+            print(f"  {form:26s} {case:12s} {rows[-1]['cpu_us']:10.1f} us cpu  {ratio:6.3f}x (median of "
+                  f"{processes})", flush=True)
     return rows
 
 
@@ -194,14 +215,15 @@ def write(rows: list[dict[str, Any]], meta: dict[str, str], out: Path, note: str
              (f"Command: `{meta['command']}` (from the repository root; `benchmarks/failure_speed.py` says "
               "what is timed)."), "", "| machine | |", "|---|---|"]
     lines += [f"| {key} | {value} |" for key, value in meta.items() if key != "command"]
-    lines += ["", note, "", "N = 100; microseconds of thread CPU time per step (median over the rounds).", "",
-              "## Failed vs intact (one process, alternating blocks)", "",
-              "| env form | case | us/step (cpu) | us/step (wall) | ratio to intact | target | met |",
-              "|---|---|---:|---:|---:|---|---|"]
+    lines += ["", note, "", ("N = 100; microseconds of thread CPU time per step: the median over a process's rounds, then "
+               "over the processes."), "",
+              "## Failed vs intact (worker processes, alternating blocks in each)", "",
+              ("| env form | case | us/step (cpu) | us/step (wall) | ratio to intact (median of processes) | "
+               "ratios per process | target | met |"), "|---|---|---:|---:|---:|---|---|---|"]
     for row in rows:
         if row["measurement"] == "failed vs intact":
             lines.append(f"| {row['form']} | {row['case']} | {us(row['cpu_us'])} | {us(row['wall_us'])} | "
-                         f"{row['ratio']:.3f} | {row['target']} | {row['met']} |")
+                         f"{row['ratio']:.3f} | {row['ratios']} | {row['target']} | {row['met']} |")
     off = [row for row in rows if row["measurement"] == "failures off vs baseline"]
     if off:
         lines += ["", "## Failures off: this tree vs the baseline tree (worker processes, alternating)", "",
@@ -221,10 +243,12 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--block-seconds", type=float, default=0.02, help="CPU seconds of one timed block")
     parser.add_argument("--baseline-root", type=Path, default=None,
                         help="a checkout to compare the failure-free steps with (e.g. the main branch's)")
+    parser.add_argument("--processes", type=int, default=3, help="worker processes for failed vs intact")
     parser.add_argument("--rounds", type=int, default=3, help="worker runs per side for --baseline-root")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "performance")
     parser.add_argument("--note", default="", help="a line about the machine's state (e.g. what else ran on it)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
+    parser.add_argument("--worker-failed", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     try:
         import torch
@@ -235,10 +259,13 @@ def main(argv: list[str] | None = None) -> None:
     if args.worker:
         worker(args.repeats, args.block_seconds)
         return
+    if args.worker_failed:
+        print("RESULT " + json.dumps(failed_vs_intact_here(args.repeats, args.block_seconds)), flush=True)
+        return
     sys.path.insert(0, str(ROOT))
     meta = machine(argv)
     print("failed vs intact", flush=True)
-    rows = failed_vs_intact(args.repeats, args.block_seconds)
+    rows = failed_vs_intact(args.processes, args.repeats, args.block_seconds)
     if args.baseline_root is not None:
         print(f"failures off: this tree vs {args.baseline_root}", flush=True)
         rows += off_vs_baseline(args.baseline_root.resolve(), args.rounds, args.repeats, args.block_seconds)

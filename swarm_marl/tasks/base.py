@@ -73,8 +73,8 @@ def _results_dtype(float_fields: tuple[str, ...]) -> np.dtype:
 
     Numba's dispatcher types a structured array quickly only for a dtype object it has already
     seen; an equal but new dtype object cost each kernel call that takes the results about 1.4 us
-    more on the 2-core VM (``benchmarks/failure_speed.py``'s note), so every engine but the first
-    in a process paid it several times a step.
+    more on the 2-core VM, so every engine but the first in a process paid it several times a step
+    (``results/performance/README.md``, Robot failures).
     """
     return np.dtype([*((name, np.float64) for name in float_fields), *ENGINE_FLAG_FIELDS], align=True)
 
