@@ -3,6 +3,7 @@ built-in suites, and every relative link and anchor of the Markdown documents.""
 
 from __future__ import annotations
 
+import csv
 import re
 from pathlib import Path
 
@@ -143,3 +144,19 @@ def readme_subsection(heading: str) -> str:
 def test_the_readme_result_tables_are_the_committed_script_output(subsection: str, header: str, written_by_script: str):
     source = (ROOT / written_by_script).read_text()
     assert markdown_table(readme_subsection(subsection), header) == markdown_table(source, header)
+
+
+def test_the_performance_readme_failure_ratios_are_the_committed_run():
+    """The ratio table of results/performance/README.md's Robot failures section is failure_speed.csv's."""
+    readme = (ROOT / "results" / "performance" / "README.md").read_text()
+    section = readme.split("\n## Robot failures\n")[1].split("\n## ")[0]
+    with open(ROOT / "results" / "performance" / "failure_speed.csv", newline="") as handle:
+        ratios = {(row["form"], row["case"]): f"{float(row['ratio']):.3f}" for row in csv.DictReader(handle)
+                  if row["measurement"] == "failed vs intact"}
+    table = markdown_table(section, "| env form | vanish | freeze |")[2:]
+    written = {}
+    for line in table:
+        form, vanish, freeze = (cell.strip() for cell in line.strip("|").split("|"))
+        form = form.replace("`", "").replace(" B = ", " B=")
+        written[(form, "30% vanish")], written[(form, "30% freeze")] = vanish, freeze
+    assert written == {key: value for key, value in ratios.items() if key[1] != "intact"}
