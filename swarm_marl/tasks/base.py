@@ -66,7 +66,6 @@ ENGINE_FLAG_FIELDS: tuple[tuple[str, Any], ...] = (
 )
 
 
-
 @functools.cache
 def _results_dtype(float_fields: tuple[str, ...]) -> np.dtype:
     """The results dtype with these float fields, one object per field list.
@@ -77,6 +76,7 @@ def _results_dtype(float_fields: tuple[str, ...]) -> np.dtype:
     (``results/performance/README.md``, Robot failures).
     """
     return np.dtype([*((name, np.float64) for name in float_fields), *ENGINE_FLAG_FIELDS], align=True)
+
 
 @dataclass(frozen=True)
 class Preset:
