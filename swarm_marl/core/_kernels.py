@@ -553,12 +553,13 @@ def _clip_finite(value, low, high):
 @njit(**_JIT)
 def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
                    noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    """The observations of robots lo..hi-1 of the flattened (swarm, robot) index into ``out``, which
-    holds zeros: padding is left as it is; unit_headings[b, j] = (cos theta_j, sin theta_j).
+    """The observations of robots lo..hi-1 of the flattened (swarm, robot) index into ``out``;
+    unit_headings[b, j] = (cos theta_j, sin theta_j).
 
     One call covers a range, not a robot: a call with these 17 arguments (their reference counts
     included) cost about as much as one robot's work, so per-robot calls made a failed robot's
-    empty row cost almost what a live robot's row did.
+    all-zero row cost almost what a live robot's row did. Inside one call, writing a zero row
+    costs a few nanoseconds (less than zeroing all of a large ``out`` beforehand).
 
     ``observed`` (None or (B, N) bool): a robot outside it observes all zeros (failed robots).
     ``present`` (None or (B, N) bool): a slot whose neighbour is outside it is padding (the
@@ -570,6 +571,8 @@ def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, sl
         b = index // n
         i = index % n
         if observed is not None and not observed[b, i]:
+            for f in range(out.shape[2]):
+                out[b, i, f] = 0.0
             continue
         cos = unit_headings[b, i, 0]
         sin = unit_headings[b, i, 1]
@@ -577,9 +580,11 @@ def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, sl
         yi = positions[b, i, 1]
         for s in range(neighbours.shape[1]):
             j = neighbours[i, s]
-            if not slot_mask[i, s] or (present is not None and not present[b, j]):
-                continue
             base = 6 * s
+            if not slot_mask[i, s] or (present is not None and not present[b, j]):
+                for f in range(6):
+                    out[b, i, base + f] = 0.0
+                continue
             dx = positions[b, j, 0] - xi
             dy = positions[b, j, 1] - yi
             cos_j = unit_headings[b, j, 0]
@@ -616,8 +621,8 @@ def unit_headings(headings):
 @njit(**_JIT)
 def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
                    noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    """All robots' observations into ``out`` (B, N, obs), zeros on entry, given the (B, N, 2) cos/sin of
-    the headings (e.g. the batched driver's cache)."""
+    """All robots' observations into ``out`` (B, N, obs) given the (B, N, 2) cos/sin of the headings
+    (e.g. the batched driver's cache)."""
     _observe_range(0, positions.shape[0] * positions.shape[1], positions, unit_forces, unit_headings, neighbours,
                    slot_rest, slot_mask, noise_angles, noise_scale, position_bound, strain_low, strain_high,
                    force_bound, out, observed, present)

@@ -91,7 +91,7 @@ def local_observations_with_noise(
     batch, n = headings.shape
     if unit_headings is None:
         unit_headings = _kernels.unit_headings(headings)
-    out = np.zeros((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)  # padding stays 0
+    out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
     big = batch * n >= _kernels.PARALLEL_THRESHOLD
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
     kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
