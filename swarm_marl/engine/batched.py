@@ -463,6 +463,10 @@ class BatchedSwarms:
         self._weights = np.repeat(self.stencil.weights, b if self._vanish else 1, axis=0)
         self._set_failure_views()
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        self.__dict__.update(state)
+        self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
+
     # ------------------------------------------------------------------------------ reset
     def seed(self, seed: SeedLike) -> None:
         """Re-seed the generators (per swarm: s + b; shared: s)."""
@@ -588,10 +592,6 @@ class BatchedSwarms:
             if failing else None)
 
     # ------------------------------------------------------------------------------- step
-    def __setstate__(self, state: dict[str, Any]) -> None:
-        self.__dict__.update(state)
-        self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
-
     def check_can_step(self, active: np.ndarray | None = None) -> None:
         """Raise ``ResetNeeded`` if a swarm of ``active`` (default all) has no state or has ended."""
         if self._unready == 0:

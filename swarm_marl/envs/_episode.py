@@ -76,8 +76,8 @@ class SwarmEpisode:
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
-        # The shared results dtype (Task.results_dtype), not the equal copy pickling made.
-        self._results = self._results.astype(self.engine.task.results_dtype())
+        # The engine's shared results dtype (Task.results_dtype), not the equal copy pickling made.
+        self._results = self._results.astype(self.engine.results_dtype)
         self._bind_views()
 
     @property
