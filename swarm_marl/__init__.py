@@ -1,55 +1,60 @@
-"""swarm_marl: robot-swarm flocking (the Active Elastic Sheet model) as a MARL benchmark."""
+"""swarm_marl: robot-swarm flocking (the Active Elastic Sheet model) as a MARL benchmark.
+
+Importing it publishes every registered task (:mod:`swarm_marl.tasks.registry`): the modules
+``swarm_marl.aes_flock_v0``, ``swarm_marl.aes_flock_v1``, ... and the Gymnasium and PettingZoo ids
+(:mod:`swarm_marl._publish`).
+"""
 
 from __future__ import annotations
 
-import warnings
+from collections.abc import Iterator, Mapping
 
-import gymnasium
-import pettingzoo
-
-from swarm_marl import aes_flock_v0, aes_flock_v1
+from swarm_marl import _publish
 from swarm_marl.config import PRESETS, AESFlockConfig
 from swarm_marl.envs import AESFlockCentralisedEnv, AESFlockEnv
+from swarm_marl.tasks import TASKS, register_task
 
 __version__ = "0.1.0"
 
+
+class _IdMap(Mapping[str, str]):
+    """One id of every registered task, by task name: a live, read-only view of the registry."""
+
+    def __init__(self, field: str) -> None:
+        self._field = field
+
+    def __getitem__(self, task: str) -> str:
+        return str(getattr(TASKS[task].ids, self._field))
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(TASKS)
+
+    def __len__(self) -> int:
+        return len(TASKS)
+
+    def __repr__(self) -> str:
+        return repr(dict(self))
+
+
 #: Gymnasium ids of the centralised env (Gymnasium's registry holds single-agent envs only), by task.
-CENTRALISED_ENV_IDS = {"v0": "swarm_marl/AESFlock-v0", "v1": "swarm_marl/AESFlock-v1"}
+CENTRALISED_ENV_IDS: Mapping[str, str] = _IdMap("gymnasium")
 #: PettingZoo ids of the per-robot env, by task.
-ROBOTS_ENV_IDS = {"v0": "swarm_marl/AESFlockRobots-v0", "v1": "swarm_marl/AESFlockRobots-v1"}
+ROBOTS_ENV_IDS: Mapping[str, str] = _IdMap("pettingzoo")
+#: The Gymnasium id of the default task's (v0's) centralised env.
 CENTRALISED_ENV_ID = CENTRALISED_ENV_IDS["v0"]
-#: The per-robot v0 env's first PettingZoo id, kept working beside ``ROBOTS_ENV_IDS["v0"]``.
-PETTINGZOO_ENV_ID = CENTRALISED_ENV_ID
 
-# Gymnasium's make() warns that an id is "out of date" when a higher version is registered; here v0
-# and v1 are two maintained tasks (v0 is the paper's), so that one warning is silenced, for v0 only.
-warnings.filterwarnings("ignore", message=r".*The environment swarm_marl/AESFlock-v0 is out of date",
-                        category=DeprecationWarning)
+_publish.publish_all()
 
-for _task, _id in CENTRALISED_ENV_IDS.items():
-    if _id not in gymnasium.registry:
-        # Episode length is the env's own ``max_cycles`` option, so no TimeLimit wrapper is added.
-        gymnasium.register(id=_id, entry_point=f"swarm_marl._registration:centralised_{_task}",
-                           vector_entry_point=f"swarm_marl._registration:vector_{_task}")
-
-# PettingZoo >= 1.27 has a registry of its own: pettingzoo.make("parallel", "swarm_marl/AESFlockRobots-v1").
-if hasattr(pettingzoo, "register") and hasattr(pettingzoo, "parallel_registry"):
-    _robot_ids = [(PETTINGZOO_ENV_ID, "aes_flock_v0"), *((_id, f"aes_flock_{_task}") for _task, _id in ROBOTS_ENV_IDS.items())]
-    for _kind, _factory in (("parallel", "parallel_env"), ("aec", "env")):
-        for _id, _module in _robot_ids:
-            if _id not in getattr(pettingzoo, f"{_kind}_registry"):
-                pettingzoo.register(_kind, _id, entry_point=f"swarm_marl.{_module}:{_factory}")
 
 __all__ = [
     "CENTRALISED_ENV_ID",
     "CENTRALISED_ENV_IDS",
-    "PETTINGZOO_ENV_ID",
     "PRESETS",
     "ROBOTS_ENV_IDS",
     "AESFlockCentralisedEnv",
     "AESFlockConfig",
     "AESFlockEnv",
     "__version__",
-    "aes_flock_v0",
-    "aes_flock_v1",
+    "register_task",
 ]
+__all__.extend(task.ids.module for task in TASKS.values())  # aes_flock_v0, aes_flock_v1, ...

@@ -220,8 +220,9 @@ def test_each_id_names_one_env_with_its_task():
         vector = gym.make_vec(env_id, 3, vectorization_mode="vector_entry_point", n_robots=9)
         assert isinstance(vector, AESFlockVectorEnv) and vector.num_envs == 3
         assert vector.config.task == task and vector.config.n_robots == 9
-    robot_ids = {**swarm_marl.ROBOTS_ENV_IDS, "v0 (first id)": swarm_marl.PETTINGZOO_ENV_ID}
-    for label, env_id in robot_ids.items():
+    for task, env_id in swarm_marl.ROBOTS_ENV_IDS.items():
         env = pettingzoo.make("parallel", env_id, n_robots=9)
-        assert isinstance(env, swarm_marl.AESFlockEnv) and env.config.task == label[:2]
-        assert env.metadata["name"] == f"aes_flock_{label[:2]}"
+        assert isinstance(env, swarm_marl.AESFlockEnv) and env.config.task == task
+        assert env.metadata["name"] == f"aes_flock_{task}"
+        aec = pettingzoo.make("aec", env_id, n_robots=9)
+        assert aec.unwrapped.config.task == task

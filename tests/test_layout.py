@@ -136,7 +136,7 @@ def test_report_keeps_the_names_split_out_of_it() -> None:
         scores: ["AGGREGATE_COLUMNS", "GROUP_KEYS", "SUMMARY_COLUMNS", "aggregate_over_scenarios", "seed_scores",
                  "summarise"],
         markdown: ["HEADLINE_METRICS", "summary_markdown"],
-        marl_eval: ["MARL_EVAL_ENVIRONMENT", "marl_eval_export", "marl_eval_left_out"],
+        marl_eval: ["marl_eval_environment", "marl_eval_export", "marl_eval_left_out"],
     }
     for module, names in moved.items():
         for name in names:

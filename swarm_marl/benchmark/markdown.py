@@ -14,7 +14,7 @@ from typing import Any
 import pandas as pd
 
 from swarm_marl.benchmark.collect import Collected
-from swarm_marl.benchmark.marl_eval import MARL_EVAL_ENVIRONMENT, marl_eval_left_out
+from swarm_marl.benchmark.marl_eval import marl_eval_left_out
 from swarm_marl.benchmark.runs import RunSpec
 from swarm_marl.benchmark.suites import Suite
 
@@ -246,7 +246,7 @@ def aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:
 
 def marl_eval_markdown(collected: Collected, export: Mapping[str, Any]) -> str:
     """summary.md's closing lines on what marl_eval.json holds and leaves out."""
-    kept = export.get(MARL_EVAL_ENVIRONMENT, {})
+    kept = [task for tasks in export.values() for task in tasks]
     left_out = marl_eval_left_out(collected, export)
     lines = [
         "",
@@ -257,7 +257,9 @@ def marl_eval_markdown(collected: Collected, export: Mapping[str, Any]) -> str:
     ]
     if left_out:
         by_task: dict[str, dict[str, int]] = {}
-        for task, label, _ in left_out:
+        several = len({environment for environment, *_ in left_out}) > 1
+        for environment, task, label, _ in left_out:
+            task = f"{environment}/{task}" if several else task
             by_task.setdefault(task, {}).setdefault(label, 0)
             by_task[task][label] += 1
         lines += [

@@ -1,7 +1,9 @@
 """The evaluation episodes in marl-eval's raw-data JSON format (``marl_eval.json``).
 
 See :func:`marl_eval_export` for the mapping of runs to marl-eval's environment, task, algorithm and
-run names, and for which cells the export leaves out (:func:`marl_eval_left_out` names them).
+run names, and for which cells the export leaves out (:func:`marl_eval_left_out` names them). The
+environment is the evaluated task's marl-eval name (``task.ids.marl_eval``: ``"aes_flock_v0"``,
+``"aes_flock_v1"``, ...; :func:`marl_eval_environment`).
 """
 
 from __future__ import annotations
@@ -14,15 +16,21 @@ from typing import Any
 import numpy as np
 
 from swarm_marl.benchmark.collect import Collected
+from swarm_marl.config import CONFIG_DEFAULTS
 from swarm_marl.rollout import EPISODE_METRICS
+from swarm_marl.tasks import get_task
 
-MARL_EVAL_ENVIRONMENT = "aes_flock_v0"
+
+def marl_eval_environment(task: str) -> str:
+    """marl-eval's environment name of the task ``task`` (its ``ids.marl_eval``, e.g. ``"aes_flock_v1"``)."""
+    return get_task(task).ids.marl_eval
 
 
 def marl_eval_export(collected: Collected) -> dict[str, Any]:
     """The evaluation episodes in marl-eval's raw-data JSON layout, as a block its tools accept.
 
-    Mapping: environment ``"aes_flock_v0"``; task ``"<train>-<scenario>"`` (lower case, as marl-eval
+    Mapping: environment: the evaluated task's (:func:`marl_eval_environment`, ``"aes_flock_v0"`` on
+    task v0); task ``"<train>-<scenario>"`` (lower case, as marl-eval
     lower-cases tasks); algorithm: the suite's label; run ``"seed_<seed>"`` (as marl-eval's own
     JsonLogger names runs); one logging step ``"step_0"`` holding ``step_count`` = env steps trained,
     ``elapsed_time`` = training seconds and every metric as the list of its evaluation-episode
@@ -34,34 +42,37 @@ def marl_eval_export(collected: Collected) -> dict[str, Any]:
     non-finite values become ``null``.
 
     marl-eval's ``data_process_pipeline`` and ``create_matrices_for_rliable`` need every task of an
-    environment to hold the same algorithms, each with the same runs. So the export holds the tasks
-    evaluated for every algorithm of the results, and in them the seeds finished by every algorithm;
-    the other cells (centralised policies at another N, seeds still running) are left out here, and
-    :func:`marl_eval_left_out` names them (summary.md lists them). ``raw.csv`` holds everything.
+    environment to hold the same algorithms, each with the same runs. So each environment's block
+    holds the tasks evaluated for every algorithm evaluated there, and in them the seeds finished by
+    every one of those algorithms; the other cells (centralised policies at another N, seeds still
+    running) are left out here, and :func:`marl_eval_left_out` names them (summary.md lists them).
+    ``raw.csv`` holds everything. With no results, the default task's environment holds nothing.
     """
-    cells = _marl_eval_cells(collected)
+    environments = _marl_eval_cells(collected) or {marl_eval_environment(CONFIG_DEFAULTS["task"]): {}}
+    return {environment: _complete_block(cells) for environment, cells in environments.items()}
+
+
+def _complete_block(cells: dict[str, dict[str, dict[str, dict[str, Any]]]]) -> dict[str, Any]:
+    """The tasks of one environment that hold every algorithm, each with the seeds every algorithm finished."""
     algorithms = {label for task in cells.values() for label in task}
     complete = [task for task, by_label in cells.items() if set(by_label) == algorithms]
     seed_sets = [set(runs) for task in complete for runs in cells[task].values()]
     seeds = sorted(set.intersection(*seed_sets), key=lambda run: int(run.split("_")[1])) if seed_sets else []
-    export = {
-        task: {label: {run: cells[task][label][run] for run in seeds} for label in sorted(cells[task])}
-        for task in complete
-    }
-    return {MARL_EVAL_ENVIRONMENT: export if seeds else {}}
+    if not seeds:
+        return {}
+    return {task: {label: {run: cells[task][label][run] for run in seeds} for label in sorted(cells[task])}
+            for task in complete}
 
 
-def marl_eval_left_out(collected: Collected, export: Mapping[str, Any]) -> list[tuple[str, str, str]]:
-    """The (task, algorithm, run) cells of the results that ``export`` (:func:`marl_eval_export`) leaves out."""
-    kept = export.get(MARL_EVAL_ENVIRONMENT, {})
-    if collected.raw.empty:
-        return []
-    present = collected.raw[["train", "scenario", "algorithm", "seed"]].drop_duplicates()
+def marl_eval_left_out(collected: Collected, export: Mapping[str, Any]) -> list[tuple[str, str, str, str]]:
+    """The (environment, task, algorithm, run) cells of the results that ``export``
+    (:func:`marl_eval_export`) leaves out."""
     left_out = []
-    for row in present.itertuples():
-        task, run = _marl_eval_names(row.train, row.scenario, row.seed)
-        if run not in kept.get(task, {}).get(str(row.algorithm), {}):
-            left_out.append((task, str(row.algorithm), run))
+    for environment, cells in _marl_eval_cells(collected).items():
+        kept = export.get(environment, {})
+        for task, by_label in cells.items():
+            for label, runs in by_label.items():
+                left_out += [(environment, task, label, run) for run in runs if run not in kept.get(task, {}).get(label, {})]
     return sorted(left_out)
 
 
@@ -70,12 +81,23 @@ def _marl_eval_names(train: str, scenario: str, seed: Any) -> tuple[str, str]:
     return f"{train}-{scenario}".lower(), f"seed_{int(seed)}"
 
 
-def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict[str, Any]]]]:
-    """task -> algorithm -> run -> {"step_0": ..., "absolute_metrics": ...} for every evaluated cell."""
-    cells: dict[str, dict[str, dict[str, dict[str, Any]]]] = {}
+def _evaluated_tasks(collected: Collected) -> dict[tuple[str, str, str], str]:
+    """The task evaluated in each (algorithm, train, scenario) of the finished runs."""
+    return {
+        (spec.label, spec.train, scenario.name): str(scenario.options.get("task", CONFIG_DEFAULTS["task"]))
+        for spec, _ in collected.finished
+        for scenario in spec.scenarios
+    }
+
+
+def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict[str, dict[str, Any]]]]]:
+    """environment -> task -> algorithm -> run -> {"step_0": ..., "absolute_metrics": ...} for every
+    evaluated cell."""
+    cells: dict[str, dict[str, dict[str, dict[str, dict[str, Any]]]]] = {}
     if collected.raw.empty:
         return cells
     runtime = {(r.algorithm, r.train, int(r.seed)): r for r in collected.runtime.itertuples()}
+    tasks = _evaluated_tasks(collected)
     for (label, train, scenario, seed), group in collected.raw.groupby(
         ["algorithm", "train", "scenario", "seed"], sort=True
     ):
@@ -95,7 +117,8 @@ def _marl_eval_cells(collected: Collected) -> dict[str, dict[str, dict[str, dict
         info = runtime.get((label, train, int(seed)))
         metrics["elapsed_time"] = float(info.train_seconds) if info is not None else 0.0
         task, run = _marl_eval_names(train, scenario, seed)
-        cells.setdefault(task, {}).setdefault(str(label), {})[run] = {
+        environment = marl_eval_environment(tasks.get((str(label), str(train), str(scenario)), CONFIG_DEFAULTS["task"]))
+        cells.setdefault(environment, {}).setdefault(task, {}).setdefault(str(label), {})[run] = {
             "step_0": {"step_count": int(info.env_steps) if info is not None else 0, **metrics},
             "absolute_metrics": {key: copy.copy(values) for key, values in metrics.items()},
         }

@@ -47,7 +47,7 @@ from swarm_marl.benchmark.collect import (
 )
 from swarm_marl.benchmark.io import SweepLock, atomic_write_csv, atomic_write_json, atomic_write_text
 from swarm_marl.benchmark.markdown import HEADLINE_METRICS, aggregate_markdown, marl_eval_markdown, summary_markdown
-from swarm_marl.benchmark.marl_eval import MARL_EVAL_ENVIRONMENT, marl_eval_export, marl_eval_left_out
+from swarm_marl.benchmark.marl_eval import marl_eval_environment, marl_eval_export, marl_eval_left_out
 from swarm_marl.benchmark.runs import RunSpec, plan_runs
 from swarm_marl.benchmark.scores import (
     AGGREGATE_COLUMNS,
@@ -64,7 +64,6 @@ __all__ = [
     "GROUP_KEYS",
     "HEADLINE_METRICS",
     "MANIFEST_FILE",
-    "MARL_EVAL_ENVIRONMENT",
     "RUNTIME_COLUMNS",
     "SUMMARY_COLUMNS",
     "Collected",
@@ -72,6 +71,7 @@ __all__ = [
     "aggregate_over_scenarios",
     "build_report",
     "collect",
+    "marl_eval_environment",
     "marl_eval_export",
     "marl_eval_left_out",
     "read_manifest",

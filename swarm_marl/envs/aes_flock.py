@@ -263,7 +263,7 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
             raise ValueError(f"failed_agents={failed_agents!r} is invalid: expected one of {FAILED_AGENTS}")
         self.failed_agents = failed_agents
         self.config = AESFlockConfig.from_kwargs(**options)
-        self.metadata = {**type(self).metadata, "name": f"aes_flock_{self.config.task}"}
+        self.metadata = {**type(self).metadata, "name": self.config.task_spec.ids.module}
         check_memory(self.config, 1, per_robot_agents=True)  # before the per-agent lists below
         self.render_mode = render_mode
         self.possible_agents = [f"robot_{i}" for i in range(self.config.n_robots)]

@@ -21,9 +21,9 @@ CROSS_COLOUR = (60, 60, 60)
 
 
 class SwarmRenderer:
-    """Draws frames with pygame; opens a window only in "human" mode."""
+    """Draws frames with pygame; opens a window, titled ``caption``, only in "human" mode."""
 
-    def __init__(self, mode: str, fps: int) -> None:
+    def __init__(self, mode: str, fps: int, caption: str = "swarm_marl") -> None:
         try:
             import pygame
         except ImportError as error:  # pragma: no cover - depends on the environment
@@ -39,7 +39,7 @@ class SwarmRenderer:
         if mode == "human":
             pygame.display.init()
             self.window = pygame.display.set_mode((WINDOW_SIZE, WINDOW_SIZE))
-            pygame.display.set_caption("swarm_marl aes_flock_v0")
+            pygame.display.set_caption(caption)
             self.clock = pygame.time.Clock()
         self.surface = pygame.Surface((WINDOW_SIZE, WINDOW_SIZE))
 
@@ -96,7 +96,7 @@ def render_swarm(renderer: SwarmRenderer | None, episode: Any, mode: str, fps: i
 
     if renderer is None:
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
-        renderer = SwarmRenderer(mode, fps)
+        renderer = SwarmRenderer(mode, fps, episode.config.task_spec.ids.caption)
     state = episode.state
     if state is None:
         from gymnasium.error import ResetNeeded

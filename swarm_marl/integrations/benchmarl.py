@@ -9,8 +9,10 @@
     Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
                critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=ExperimentConfig.get_from_yaml()).run()
 
-One member of :class:`AESFlockTask` per task version (``AES_FLOCK_V1`` builds ``aes_flock_v1``,
-``AES_FLOCK_V0`` the paper's ``aes_flock_v0``).
+One member of :class:`AESFlockTask` per registered task (:data:`swarm_marl.tasks.TASKS`), named
+``task.ids.benchmarl`` (``AES_FLOCK_V1`` builds ``aes_flock_v1``, ``AES_FLOCK_V0`` the paper's
+``aes_flock_v0``), made when this module is imported: a task registered by a ``register_task`` call
+after that has no member (tasks of the ``swarm_marl.tasks`` entry points always have one).
 ``config`` holds the env's options (fields of :class:`swarm_marl.config.AESFlockConfig`; unknown
 names fail when the env is built), with one default changed: ``state_format`` is "flat" here, so
 that the global state that MAPPO's and MADDPG's centralised critics read fits BenchMARL's MLP
@@ -25,12 +27,15 @@ from __future__ import annotations
 
 import importlib
 from collections.abc import Callable
+from types import ModuleType
 from typing import Any
 
 from benchmarl.environments.common import Task
 from benchmarl.environments.pettingzoo.common import PettingZooClass
 from benchmarl.utils import DEVICE_TYPING
 from torchrl.envs import EnvBase, PettingZooWrapper
+
+from swarm_marl.tasks import TASKS
 
 #: Option defaults of the BenchMARL task that differ from the env's own.
 TASK_DEFAULTS: dict[str, Any] = {"state_format": "flat"}
@@ -42,8 +47,12 @@ class AESFlockTaskClass(PettingZooClass):
     def env_options(self) -> dict[str, Any]:
         return {**TASK_DEFAULTS, **self.config}
 
-    def _module(self):
-        return importlib.import_module(f"swarm_marl.{self.name.lower()}")
+    def _module(self) -> ModuleType:
+        task = next((task for task in TASKS.values() if task.ids.benchmarl == self.name), None)
+        if task is None:
+            raise ValueError(f"{self.name!r} names no registered task: expected one of "
+                             f"{tuple(task.ids.benchmarl for task in TASKS.values())}")
+        return importlib.import_module(f"swarm_marl.{task.ids.module}")
 
     def get_env_fun(self, num_envs: int, continuous_actions: bool, seed: int | None,
                     device: DEVICE_TYPING) -> Callable[[], EnvBase]:
@@ -75,11 +84,9 @@ class AESFlockTaskClass(PettingZooClass):
         return "swarm_marl"
 
 
-class AESFlockTask(Task):
-    """The AES flocking task versions; ``get_task(config)`` with the env's options (None: defaults)."""
-
-    AES_FLOCK_V0 = None
-    AES_FLOCK_V1 = None
+class _AESFlockTaskMembers(Task):
+    """What every member of :data:`AESFlockTask` does (an Enum with members cannot be subclassed,
+    so the members are made by Enum's functional API over this member-less base)."""
 
     @staticmethod
     def associated_class():
@@ -88,6 +95,13 @@ class AESFlockTask(Task):
     def get_task(self, config: dict[str, Any] | None = None) -> AESFlockTaskClass:
         # BenchMARL would read a YAML from its own package for config=None; the defaults live in the env.
         return self.associated_class()(name=self.name, config=dict(config or {}))
+
+
+#: The registered tasks as BenchMARL tasks; ``get_task(config)`` with the env's options (None: defaults).
+AESFlockTask = _AESFlockTaskMembers(
+    "AESFlockTask", [(task.ids.benchmarl, None) for task in TASKS.values()], module=__name__,
+    qualname="AESFlockTask",
+)
 
 
 __all__ = ["TASK_DEFAULTS", "AESFlockTask", "AESFlockTaskClass"]

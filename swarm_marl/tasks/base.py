@@ -19,7 +19,8 @@ returns) plus ``step`` (:meth:`Task.info_keys`): flat, numeric, the same keys at
 every step.
 
 Adding a task version: a module ``swarm_marl/tasks/vN.py`` with a :class:`Task` subclass and one
-instance of it, registered in :data:`swarm_marl.tasks.TASKS`.
+instance of it, ``TASK``; the registry (:mod:`swarm_marl.tasks.registry`) finds it by its file name
+and publishes it under the ids :attr:`Task.ids` derives from its name.
 """
 
 from __future__ import annotations
@@ -41,6 +42,7 @@ from swarm_marl.core.observations import (
     local_observation_bounds,
     local_observations_with_noise,
 )
+from swarm_marl.tasks.ids import TaskIds
 
 if TYPE_CHECKING:
     from swarm_marl.engine import BatchedSwarms
@@ -182,6 +184,13 @@ class Task(abc.ABC):
         flat = _kernels.centralised_image(engine.positions, engine.headings, config.image_channels, lattice.side**2,
                                           ZSCORE_EPSILON, image_bound(config.n_robots), *engine.moving_members)
         return flat.reshape(engine.num_swarms, config.image_channels, lattice.side, lattice.side)
+
+    # ------------------------------------------------------------------------ published ids
+    @property
+    def ids(self) -> TaskIds:
+        """The module, Gymnasium, PettingZoo, BenchMARL and marl-eval names this task is published
+        under, derived from ``name`` (:meth:`TaskIds.of`)."""
+        return TaskIds.of(self.name)
 
     def __repr__(self) -> str:
         return f"<task {self.name}>"
