@@ -182,3 +182,20 @@ def test_the_task_specification_names_every_task_and_preset_bounds() -> None:
         for preset in task.presets.values():
             bounds = "(" + ", ".join(f"{b:g}" for b in preset.action_bounds) + ")"
             assert f'"{preset.name}"' in text and bounds in text, (task.name, preset.name, bounds)
+
+
+def test_the_id_table_of_docs_tasks_is_the_registrys() -> None:
+    """Each package task's row in docs/tasks.md gives the names the registry publishes it under."""
+    from pathlib import Path
+
+    from swarm_marl.tasks.registry import package_task_modules
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "tasks.md").read_text()
+    rows = {cells[0]: cells[1:] for line in text.splitlines() if line.startswith("| v")
+            for cells in [[cell.strip().strip("`") for cell in line.strip("|").split("|")]]}
+    package_tasks = [module.rpartition(".")[2] for module in package_task_modules()]
+    assert list(rows) == package_tasks
+    for name in package_tasks:
+        ids = TASKS[name].ids
+        assert rows[name] == [ids.module, ids.pettingzoo, ids.gymnasium, ids.benchmarl, ids.marl_eval,
+                              f"swarm_marl/tasks/{name}.py"], name
