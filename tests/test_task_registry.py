@@ -230,6 +230,13 @@ spec = "fixed_gains"
 steps = 0
 hyperparameters = { setting = "decentralised" }
 
+[[algorithms]]
+label = "fixed_gains_v1"
+spec = "fixed_gains"
+steps = 0
+hyperparameters = { setting = "decentralised" }
+env = { task = "v1", preset = "v1" }
+
 [[scenarios]]
 name = "nominal"
 """
@@ -250,8 +257,13 @@ def test_swarm_marl_bench_and_eval_run_on_an_installed_third_party_task(installe
     assert bench.returncode == 0, bench.stderr[-3000:]
     root = results / "example_tiny"
     raw = pd.read_csv(root / "raw.csv")
-    assert set(raw["suite"]) == {"example_tiny"} and len(raw[raw.metric == "return"]) == 2
-    assert list(json.loads((root / "marl_eval.json").read_text())) == ["example_v0"]  # the task's marl-eval name
+    assert set(raw["suite"]) == {"example_tiny"} and len(raw[raw.metric == "return"]) == 4
+    # marl-eval: one environment per task (its marl-eval name), each complete with its own algorithms
+    export = json.loads((root / "marl_eval.json").read_text())
+    assert {environment: {task: list(by_label) for task, by_label in tasks.items()}
+            for environment, tasks in export.items()} == {"aes_flock_v1": {"default-nominal": ["fixed_gains_v1"]},
+                                                          "example_v0": {"default-nominal": ["fixed_gains"]}}
+    assert "`marl_eval.json` holds 2 task(s)" in (root / "summary.md").read_text()
     policy = root / "runs" / "fixed_gains" / "default" / "seed_0" / "policy"
     recorded = json.loads((policy / "policy.json").read_text())["env_options"]
     assert recorded["task"] == "example_v0" and recorded["preset"] == "example"
@@ -263,12 +275,14 @@ def test_swarm_marl_bench_and_eval_run_on_an_installed_third_party_task(installe
         assert done.returncode == 0, done.stderr[-3000:]
         rows[label] = pd.read_csv(out).set_index(["eval_seed", "metric"])["value"]
     # eval replays the bench's episodes on the task it recorded ...
-    bench_rows = raw.set_index(["eval_seed", "metric"])["value"]
+    bench_rows = raw[raw.algorithm == "fixed_gains"].set_index(["eval_seed", "metric"])["value"]
     assert rows["example_v0"].xs("return", level="metric").tolist() == bench_rows.xs("return", level="metric").tolist()
     # ... whose rewards are its own: on v1 (same dynamics and action box) the state is the same, the return not
     for metric in ("final_polarisation", "final_mean_force_unit", "length"):
         assert rows["v1"].xs(metric, level="metric").tolist() == rows["example_v0"].xs(metric, level="metric").tolist()
     assert (rows["v1"].xs("return", level="metric") != rows["example_v0"].xs("return", level="metric")).all()
+    bench_v1 = raw[raw.algorithm == "fixed_gains_v1"].set_index(["eval_seed", "metric"])["value"]
+    assert rows["v1"].xs("return", level="metric").tolist() == bench_v1.xs("return", level="metric").tolist()
 
 
 def test_a_broken_task_entry_point_is_left_out_with_a_warning(tmp_path: Path) -> None:
