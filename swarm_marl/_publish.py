@@ -4,7 +4,8 @@ For a task with ids :class:`~swarm_marl.tasks.ids.TaskIds` ``ids`` (e.g. task "v
 
 * the module ``swarm_marl.<ids.module>`` (``swarm_marl.aes_flock_v1``, also an attribute of
   :mod:`swarm_marl`): PettingZoo-style factories ``parallel_env``, ``env`` and ``raw_env`` of the
-  per-robot env on that task;
+  per-robot env on that task, and ``centralised_env`` and ``vector_env``, the Gymnasium id's entry
+  points;
 * the Gymnasium id ``ids.gymnasium`` (``swarm_marl/AESFlock-v1``): the centralised env, with the
   batched :class:`swarm_marl.vector.AESFlockVectorEnv` as its vector entry point
   (``gym.make_vec(id, n, vectorization_mode="vector_entry_point")``);
@@ -22,7 +23,6 @@ import re
 import sys
 import types
 import warnings
-from dataclasses import dataclass
 from typing import Any
 
 import gymnasium
@@ -45,28 +45,6 @@ def with_task(task: str, options: dict[str, Any], what: str) -> dict[str, Any]:
     return {**options, "task": task}
 
 
-@dataclass(frozen=True)
-class CentralisedFactory:
-    """The Gymnasium entry point of one task's id: its centralised env (picklable, unlike a closure)."""
-
-    task: str
-    env_id: str
-
-    def __call__(self, render_mode: str | None = None, **options: Any) -> AESFlockCentralisedEnv:
-        return AESFlockCentralisedEnv(render_mode=render_mode, **with_task(self.task, options, self.env_id))
-
-
-@dataclass(frozen=True)
-class VectorFactory:
-    """The Gymnasium vector entry point of one task's id: B centralised envs stepped together."""
-
-    task: str
-    env_id: str
-
-    def __call__(self, num_envs: int, **options: Any) -> AESFlockVectorEnv:
-        return AESFlockVectorEnv(num_envs, **with_task(self.task, options, self.env_id))
-
-
 def task_module(task: Task) -> types.ModuleType:
     """The module ``swarm_marl.<task.ids.module>`` of PettingZoo-style factories on ``task``."""
     name, module_name = task.name, task.ids.module
@@ -81,18 +59,29 @@ def task_module(task: Task) -> types.ModuleType:
     def env(render_mode: str | None = None, **options: Any) -> AECEnv:
         return raw_env(render_mode=render_mode, **options)
 
+    def centralised_env(render_mode: str | None = None, **options: Any) -> AESFlockCentralisedEnv:
+        return AESFlockCentralisedEnv(render_mode=render_mode, **with_task(name, options, task.ids.gymnasium))
+
+    def vector_env(num_envs: int, **options: Any) -> AESFlockVectorEnv:
+        return AESFlockVectorEnv(num_envs, **with_task(name, options, task.ids.gymnasium))
+
     parallel_env.__doc__ = (f"The per-robot ParallelEnv on task {name}; ``options`` are fields of "
                             ":class:`swarm_marl.config.AESFlockConfig`.")
     raw_env.__doc__ = ("The AEC form: :class:`AESFlockAECEnv` (``parallel_to_aec``'s wrapper, checking each action "
                        "at its agent's step) inside PettingZoo's ``OrderEnforcingWrapper``, as ``parallel_to_aec`` "
                        "builds it.")
     env.__doc__ = "The AEC form, as PettingZoo's ``env()`` factories give it."
-    for factory in (parallel_env, raw_env, env):
+    centralised_env.__doc__ = f"The centralised Gymnasium env on task {name} (the entry point of ``{task.ids.gymnasium}``)."
+    vector_env.__doc__ = (f"``num_envs`` centralised envs on task {name} stepped together (the vector entry point of "
+                          f"``{task.ids.gymnasium}``).")
+    for factory in (parallel_env, raw_env, env, centralised_env, vector_env):
         # pickle finds a function by module and qualified name: these are module-level here
         factory.__module__, factory.__qualname__ = module.__name__, factory.__name__
     module.__dict__.update(TASK=task, AESFlockAECEnv=AESFlockAECEnv, AESFlockEnv=AESFlockEnv, env=env,
-                           parallel_env=parallel_env, raw_env=raw_env,
-                           __all__=["AESFlockAECEnv", "AESFlockEnv", "TASK", "env", "parallel_env", "raw_env"])
+                           parallel_env=parallel_env, raw_env=raw_env, centralised_env=centralised_env,
+                           vector_env=vector_env,
+                           __all__=["AESFlockAECEnv", "AESFlockEnv", "TASK", "centralised_env", "env", "parallel_env",
+                                    "raw_env", "vector_env"])
     return module
 
 
@@ -104,15 +93,14 @@ def publish(task: Task) -> None:
     setattr(sys.modules["swarm_marl"], ids.module, module)
     if ids.gymnasium not in gymnasium.registry:
         # Episode length is the env's own ``max_cycles`` option, so no TimeLimit wrapper is added.
-        gymnasium.register(id=ids.gymnasium, entry_point=CentralisedFactory(task.name, ids.gymnasium),
-                           # Gymnasium's protocol types it (**kwargs); make_vec passes num_envs by keyword
-                           vector_entry_point=VectorFactory(task.name, ids.gymnasium))  # type: ignore[arg-type]
+        gymnasium.register(id=ids.gymnasium, entry_point=f"{module.__name__}:centralised_env",
+                           vector_entry_point=f"{module.__name__}:vector_env")
     warnings.filterwarnings("ignore", message=rf".*The environment {re.escape(ids.gymnasium)} is out of date",
                             category=DeprecationWarning)
     if hasattr(pettingzoo, "register") and hasattr(pettingzoo, "parallel_registry"):
-        for kind, factory in (("parallel", module.parallel_env), ("aec", module.env)):
+        for kind, factory in (("parallel", "parallel_env"), ("aec", "env")):
             if ids.pettingzoo not in getattr(pettingzoo, f"{kind}_registry"):
-                pettingzoo.register(kind, ids.pettingzoo, entry_point=factory)
+                pettingzoo.register(kind, ids.pettingzoo, entry_point=f"{module.__name__}:{factory}")
 
 
 def publish_all() -> None:

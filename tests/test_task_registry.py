@@ -86,7 +86,12 @@ def test_every_published_name_comes_from_the_registry() -> None:
         assert module.TASK is task and module.__doc__ == swarm_marl.envs.aes_flock.__doc__
         env = module.parallel_env(n_robots=9)
         assert env.config.task == name and env.metadata["name"] == ids.module
-        assert gym.spec(ids.gymnasium).entry_point(n_robots=9).config.task == name
+        spec = gym.spec(ids.gymnasium)
+        assert (spec.entry_point, spec.vector_entry_point) == (f"{module.__name__}:centralised_env",
+                                                               f"{module.__name__}:vector_env")
+        assert gym.make(ids.gymnasium, n_robots=9).unwrapped.config.task == name
+        assert gym.make_vec(ids.gymnasium, 2, vectorization_mode="vector_entry_point", n_robots=9).config.task == name
+        assert gym.envs.registration.EnvSpec.from_json(spec.to_json()) == spec
         assert pettingzoo.make("parallel", ids.pettingzoo, n_robots=9).config.task == name
         assert pettingzoo.make("aec", ids.pettingzoo, n_robots=9).unwrapped.config.task == name
         assert marl_eval_environment(name) == ids.marl_eval
