@@ -24,13 +24,13 @@ ROOT = Path(__file__).resolve().parents[1]
 EXAMPLE = ROOT / "examples" / "third_party_task"
 
 
-def run_python(code: str, pythonpath: Path | None = None, *options: str) -> subprocess.CompletedProcess[str]:
+def run_python(code: str, pythonpath: Path | None = None, *options: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
     """``code`` in a fresh interpreter (a registry of its own), with ``pythonpath`` before the rest."""
     env = {**os.environ, "SDL_VIDEODRIVER": "dummy"}
     if pythonpath is not None:
         env["PYTHONPATH"] = os.pathsep.join([str(pythonpath), *filter(None, [env.get("PYTHONPATH")])])
     return subprocess.run([sys.executable, *options, "-c", textwrap.dedent(code)], env=env, capture_output=True,
-                          text=True, check=False, cwd=ROOT)
+                          text=True, check=False, cwd=cwd)
 
 
 def test_ids_derive_from_the_task_name() -> None:
@@ -309,3 +309,42 @@ def test_a_broken_task_entry_point_is_left_out_with_a_warning(tmp_path: Path) ->
         print("left out")
     """, tmp_path)
     assert done.returncode == 0 and done.stdout.strip() == "left out", done.stderr[-3000:]
+
+
+def test_a_version_in_the_package_is_its_module_alone(tmp_path: Path) -> None:
+    """A copy of the package with one more file, ``tasks/v9.py``, publishes task v9 with nothing else edited."""
+    import shutil
+
+    copy = tmp_path / "swarm_marl"
+    shutil.copytree(ROOT / "swarm_marl", copy, ignore=shutil.ignore_patterns("__pycache__"))
+    (copy / "tasks" / "v9.py").write_text(textwrap.dedent('''
+        """Task v9: v1 with other reward weights (a test's throwaway version)."""
+
+        from types import MappingProxyType
+
+        from swarm_marl.tasks.v1 import TaskV1, V1Preset
+
+
+        class TaskV9(TaskV1):
+            name = "v9"
+            presets = MappingProxyType({"v9": V1Preset("v9", (1.0, 100.0, 2.0), w_force=1.0, w_polarisation=9.0)})
+            default_preset = "v9"
+
+
+        TASK = TaskV9()
+    '''), encoding="utf-8")
+    done = run_python(f"COPY = {str(copy)!r}\n" + textwrap.dedent("""
+        import gymnasium as gym, pettingzoo
+        import swarm_marl
+        from swarm_marl import AESFlockConfig, aes_flock_v9
+        from swarm_marl.integrations.benchmarl import AESFlockTask
+        from swarm_marl.tasks import TASKS
+
+        assert swarm_marl.__file__.startswith(COPY), swarm_marl.__file__
+        assert list(TASKS) == ["v0", "v1", "v9"] and aes_flock_v9.TASK is TASKS["v9"]
+        assert gym.spec("swarm_marl/AESFlock-v9").entry_point == "swarm_marl.aes_flock_v9:centralised_env"
+        assert "swarm_marl/AESFlockRobots-v9" in pettingzoo.parallel_registry
+        assert AESFlockConfig(task="v9").preset == "v9" and AESFlockTask.AES_FLOCK_V9.name == "AES_FLOCK_V9"
+        print("v9")
+    """), tmp_path, cwd=tmp_path)
+    assert done.returncode == 0 and done.stdout.strip() == "v9", done.stderr[-3000:]
