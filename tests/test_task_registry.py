@@ -63,6 +63,8 @@ def test_the_registry_is_read_only_and_refuses_clashing_tasks() -> None:
     v1_class = type(TASKS["v1"])
     with pytest.raises(ValueError, match="task name 'v1' is taken by <task v1>"):
         register_task(v1_class())
+    with pytest.raises(ValueError, match="task 'aes_flock_v1' would be published as 'aes_flock_v1', as task 'v1' is"):
+        register_task(type("Clash", (v1_class,), {"name": "aes_flock_v1"})())
     with pytest.raises(ValueError, match="task name 'V2' is invalid"):
         register_task(type("Bad", (v1_class,), {"name": "V2"})())
     with pytest.raises(TypeError, match="expects a swarm_marl.tasks.Task instance"):
