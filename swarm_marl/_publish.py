@@ -19,6 +19,7 @@ every published id, since every registered task is maintained.
 
 from __future__ import annotations
 
+import importlib.machinery
 import re
 import sys
 import types
@@ -49,6 +50,8 @@ def task_module(task: Task) -> types.ModuleType:
     """The module ``swarm_marl.<task.ids.module>`` of PettingZoo-style factories on ``task``."""
     name, module_name = task.name, task.ids.module
     module = types.ModuleType(f"swarm_marl.{module_name}", aes_flock.__doc__)
+    # made, not loaded from a file: a spec without a loader keeps importlib.util.find_spec answering
+    module.__spec__, module.__package__ = importlib.machinery.ModuleSpec(module.__name__, None), "swarm_marl"
 
     def parallel_env(render_mode: str | None = None, **options: Any) -> AESFlockEnv:
         return AESFlockEnv(render_mode=render_mode, **with_task(name, options, module_name))
