@@ -7,6 +7,7 @@ action box (1, 100, 2). Installed (``pip install examples/third_party_task``), t
 ``pyproject.toml`` registers it, and swarm_marl publishes it everywhere a task of its own is:
 
     import gymnasium as gym
+    import pettingzoo
     import swarm_marl
     from swarm_marl import example_v0                      # PettingZoo-style factories
     env = example_v0.parallel_env(n_robots=25)
