@@ -191,9 +191,13 @@ def test_a_task_registered_in_one_call_is_published_everywhere() -> None:
 @pytest.fixture(scope="module")
 def installed_example(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """The example package installed as a user would, into a folder of its own (the test's site)."""
-    site = tmp_path_factory.mktemp("site")
+    import shutil
+
+    site, source = tmp_path_factory.mktemp("site"), tmp_path_factory.mktemp("source") / "third_party_task"
+    # pip builds in the source folder: keep the checkout clean
+    shutil.copytree(EXAMPLE, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__"))
     subprocess.run([sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-                    "--no-index", "--target", str(site), str(EXAMPLE)], check=True, capture_output=True)
+                    "--no-index", "--target", str(site), str(source)], check=True, capture_output=True)
     assert (site / "example_task.py").is_file()
     return site
 
