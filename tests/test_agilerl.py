@@ -10,11 +10,11 @@ pytestmark = pytest.mark.agilerl
 
 def test_agilerl_snippet_trains_ippo_and_matd3(tmp_path, monkeypatch):
     import torch
-    from readme_snippets import run_snippet
+    from readme_snippets import DOCS, run_snippet
 
     monkeypatch.chdir(tmp_path)
     torch.set_num_threads(1)
-    namespace = run_snippet("agilerl")
+    namespace = run_snippet("agilerl", DOCS / "integrations.md")
     for name in ("ippo", "matd3"):
         (agent,) = namespace[name]
         assert agent.steps >= 200, name   # trained for the whole budget

@@ -1,5 +1,5 @@
-"""The README's "Use it from your library" snippets (and docs/integrations.md's CleanRL-style loop) run as written
-and do what the documents say."""
+"""The README's "Use it from your library" snippets (and docs/integrations.md's SuperSuit snippet and CleanRL-style
+loop) run as written and do what the documents say."""
 
 from __future__ import annotations
 
@@ -10,7 +10,7 @@ import pytest
 import supersuit as ss
 import torch
 from gymnasium.error import ResetNeeded
-from readme_snippets import DOCS, README, readme_snippet, run_snippet
+from readme_snippets import DOCS, README, markdown_table, readme_snippet, run_snippet
 
 from swarm_marl import aes_flock_v0
 
@@ -20,10 +20,15 @@ pytestmark = pytest.mark.usefixtures("one_torch_thread")
 def test_every_library_named_in_the_section_has_a_snippet_or_a_test_of_its_own():
     section = README.read_text().split("## Use it from your library")[1].split("\n## ")[0]
     names = re.findall(r"<!-- snippet: (\w+) -->", section)
-    assert names == ["sb3", "supersuit", "torchrl", "benchmarl", "rllib", "agilerl"]
-    # The CleanRL-style loop is a whole training step, so it lives in the integrations notes, and the README points there.
-    assert "docs/integrations.md#cleanrl-style-loops" in section
-    assert re.findall(r"<!-- snippet: (\w+) -->", (DOCS / "integrations.md").read_text()) == ["cleanrl"]
+    assert names == ["sb3", "torchrl", "benchmarl"]
+    # The CleanRL-style loop is a whole training step, and SuperSuit, RLlib and AgileRL are for fewer users (the last
+    # two in venvs of their own), so they live in the integrations notes, and the README points there.
+    assert "docs/integrations.md#cleanrl-style-loops" in section and "(docs/integrations.md)" in section
+    notes = re.findall(r"<!-- snippet: (\w+) -->", (DOCS / "integrations.md").read_text())
+    assert notes == ["supersuit", "cleanrl", "rllib", "agilerl"]
+    table = markdown_table(section, "| library | install |")
+    for library in ("SuperSuit", "RLlib", "AgileRL"):
+        assert any(library in row.split("|")[1] for row in table[2:]), library  # the README's table still names it
 
 
 def test_sb3_snippet_trains_both_tasks():
@@ -32,11 +37,11 @@ def test_sb3_snippet_trains_both_tasks():
 
 
 def test_supersuit_snippet_trains_a_shared_policy_over_both_copies():
-    namespace = run_snippet("supersuit")
+    namespace = run_snippet("supersuit", DOCS / "integrations.md")
     assert namespace["venv"].num_envs == 50
 
 
-def test_supersuit_black_death_never_ends_an_episode_as_the_readme_says():
+def test_supersuit_black_death_never_ends_an_episode_as_the_integration_notes_say():
     # SuperSuit 3.11 requires terminated AND truncated for every agent; the env sets one of them.
     env = ss.black_death_v3(aes_flock_v0.parallel_env(n_robots=4, max_cycles=3))
     env.reset(seed=0)

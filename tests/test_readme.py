@@ -1,16 +1,16 @@
 """The README's own snippets (quick start, plug-in, failures), the core example of docs/envs.md, the README's list of
-built-in suites, and every relative link and anchor of the Markdown documents."""
+built-in suites, the layout of docs/architecture.md, and every relative link and anchor of the Markdown documents.
+The findings' tables under results/ are held by tests/test_results_readmes.py."""
 
 from __future__ import annotations
 
-import csv
 import re
 from pathlib import Path
 
 import numpy as np
 import pytest
 from pettingzoo import AECEnv
-from readme_snippets import DOCS, README, ROOT, run_snippet
+from readme_snippets import DOCS, README, RESULTS, ROOT, run_snippet
 
 from swarm_marl.benchmark.suites import BUILTIN_SUITES
 from swarm_marl.vector import AESFlockVectorEnv
@@ -63,12 +63,12 @@ def test_core_snippet_of_the_env_reference_steps_64_swarms():
 
 
 def test_the_readme_lists_every_built_in_suite():
-    section = README.read_text().split("## Run a benchmark")[1].split("\n## ")[0]
+    section = README.read_text().split("## The benchmark CLI")[1].split("\n## ")[0]
     listed = set(re.findall(r"^- `(\w+)`(?:, `(\w+)`)?:", section, re.MULTILINE))
     assert {name for pair in listed for name in pair if name} == set(BUILTIN_SUITES)
 
 
-MARKDOWN = [README, ROOT / "results" / "README.md", ROOT / "results" / "performance" / "README.md", *sorted(DOCS.glob("*.md"))]
+MARKDOWN = [README, RESULTS / "README.md", *sorted(RESULTS.glob("*/README.md")), *sorted(DOCS.glob("*.md"))]
 
 
 def github_anchor(heading: str) -> str:
@@ -103,60 +103,16 @@ def test_every_relative_link_and_anchor_resolves(document: Path):
 
 
 def test_the_layout_section_has_one_line_per_package_and_names_only_what_exists():
-    block = README.read_text().split("## Layout")[1].split("```")[1]
+    block = (DOCS / "architecture.md").read_text().split("## Layout")[1].split("```")[1]
     named = re.findall(r"^(\S+/)\s", block, re.MULTILINE)
     for path in named:
-        assert (ROOT / path).is_dir(), f"the README's layout names {path}, which does not exist"
+        assert (ROOT / path).is_dir(), f"the layout of docs/architecture.md names {path}, which does not exist"
     packages = {f"{init.parent.relative_to(ROOT).as_posix()}/" for init in (ROOT / "swarm_marl").rglob("__init__.py")}
-    assert packages <= set(named), f"packages missing from the README's layout: {sorted(packages - set(named))}"
+    assert packages <= set(named), f"packages missing from docs/architecture.md's layout: {sorted(packages - set(named))}"
     folders = {"baselines/", "benchmarks/", "constraints/", "docs/", "examples/", "results/", "scripts/", "tests/"}
-    assert folders <= set(named), f"folders missing from the README's layout: {sorted(folders - set(named))}"
+    assert folders <= set(named), f"folders missing from docs/architecture.md's layout: {sorted(folders - set(named))}"
 
 
-def markdown_table(text: str, header: str) -> list[str]:
-    """The rows of the one table whose header line starts with ``header``."""
-    lines = text.splitlines()
-    starts = [i for i, line in enumerate(lines) if line.startswith(header)]
-    assert len(starts) == 1, f"expected one table starting {header!r}, found {len(starts)}"
-    rows = []
-    for line in lines[starts[0]:]:
-        if not line.startswith("|"):
-            break
-        rows.append(line)
-    return rows
+def test_the_readme_stays_a_manual_of_at_most_300_lines():
+    assert len(README.read_text().splitlines()) <= 300
 
-
-def readme_subsection(heading: str) -> str:
-    """The text of the README's ``### heading...`` subsection, up to the next heading."""
-    return re.split(r"\n##+ ", README.read_text().split(f"\n### {heading}")[1])[0]
-
-
-@pytest.mark.parametrize(("subsection", "header", "written_by_script"), [
-    ("Reproducing the paper", "| method (preset) |", "results/paper/claims.md"),  # benchmarks/paper_claims.py
-    ("Generalisation", "| algorithm | setting | trained in |",
-     "results/generalisation/matrix_final_polarisation.md"),  # benchmarks/scenario_matrix.py
-    ("Task v1 reproduction", "| method (preset) |", "results/paper_v1/claims.md"),  # paper_claims.py
-    ("Task v1 reproduction", "| algorithm | seeds whose training flocks |", "results/paper_v1/claims.md"),
-    ("Generalisation on v1", "| algorithm | setting | trained in |",
-     "results/generalisation_v1/matrix_final_polarisation.md"),  # benchmarks/scenario_matrix.py
-    ("Robot failures: what", "| algorithm | mode |", "results/failures_v1/failures.md"),  # failures_table.py
-])
-def test_the_readme_result_tables_are_the_committed_script_output(subsection: str, header: str, written_by_script: str):
-    source = (ROOT / written_by_script).read_text()
-    assert markdown_table(readme_subsection(subsection), header) == markdown_table(source, header)
-
-
-def test_the_performance_readme_failure_ratios_are_the_committed_run():
-    """The ratio table of results/performance/README.md's Robot failures section is failure_speed.csv's."""
-    readme = (ROOT / "results" / "performance" / "README.md").read_text()
-    section = readme.split("\n## Robot failures\n")[1].split("\n## ")[0]
-    with open(ROOT / "results" / "performance" / "failure_speed.csv", newline="") as handle:
-        ratios = {(row["form"], row["case"]): f"{float(row['ratio']):.3f}" for row in csv.DictReader(handle)
-                  if row["measurement"] == "failed vs intact"}
-    table = markdown_table(section, "| env form | vanish | freeze |")[2:]
-    written = {}
-    for line in table:
-        form, vanish, freeze = (cell.strip() for cell in line.strip("|").split("|"))
-        form = form.replace("`", "").replace(" B = ", " B=")
-        written[(form, "30% vanish")], written[(form, "30% freeze")] = vanish, freeze
-    assert written == {key: value for key, value in ratios.items() if key[1] != "intact"}

@@ -11,10 +11,10 @@ pytestmark = pytest.mark.rllib
 
 
 def test_rllib_snippet_trains_one_ppo_iteration_with_one_shared_policy():
-    from readme_snippets import run_snippet
+    from readme_snippets import DOCS, run_snippet
 
     os.environ.setdefault("RAY_DISABLE_USAGE_STATS", "1")
-    namespace = run_snippet("rllib")
+    namespace = run_snippet("rllib", DOCS / "integrations.md")
     result = namespace["result"]
     assert result["training_iteration"] == 1
     assert set(result["learners"]) - {"__all_modules__"} == {"shared"}  # one module for all 25 robots
