@@ -2,6 +2,7 @@
 
     swarm-marl bench failures_v1 --jobs 2          # evaluation only: reuses results/paper_v1's policies
     python benchmarks/failures_table.py            # reads results/failures_v1/, writes failures.md there
+    python benchmarks/failures_table.py --smoke --out DIR   # the same, written to DIR/failures_v1/
 
 Reads ``raw.csv`` and ``manifest.json`` (what ``swarm-marl bench`` / ``swarm-marl report`` wrote) and
 writes ``failures.md``: one table, a row per failure mode and algorithm, and for the nominal swarm
@@ -78,10 +79,16 @@ def failure_table(raw: pd.DataFrame, labels: list[str], modes: dict[str, list[tu
     return lines
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", nargs="?", type=Path, default=ROOT / "results" / "failures_v1")
-    args = parser.parse_args()
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write failures.md to OUT/<folder name>/ instead of into the results folder")
+    parser.add_argument("--smoke", action="store_true", help="check the script on the results folder; needs --out")
+    args = parser.parse_args(argv)
+    if args.smoke and args.out is None:
+        parser.error("--smoke writes only under --out DIR")
+    out = args.results if args.out is None else args.out / args.results.name
     suite = json.loads((args.results / "manifest.json").read_text())["suite"]
     raw = pd.read_csv(args.results / "raw.csv")
     present = set(raw["algorithm"])
@@ -101,7 +108,8 @@ def main() -> None:
     ]
     lines += [*failure_table(raw, labels, failure_scenarios(suite)), ""]
     text = "\n".join(lines)
-    (args.results / "failures.md").write_text(text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "failures.md").write_text(text)
     print(text)
 
 

@@ -3,6 +3,7 @@
     swarm-marl bench paper --jobs 2            # the runs (resumable; hours on 2 cores)
     python benchmarks/paper_claims.py          # reads results/paper/, writes results/paper/claims.md
     python benchmarks/paper_claims.py results/paper_v1    # task v1's rows and its flocking columns
+    python benchmarks/paper_claims.py --smoke --out DIR    # both committed folders, tables into DIR/<folder>/
 
 Reads ``summary.csv``, ``raw.csv`` and ``learning_curves.csv`` (what the sweep wrote) and writes
 ``claims.md`` (and ``claims_per_seed.csv``): the headline table of the README's "Reproducing the
@@ -176,26 +177,42 @@ def per_seed(curves: pd.DataFrame, raw: pd.DataFrame) -> pd.DataFrame:
     return pd.DataFrame(rows)
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", nargs="?", type=Path, default=ROOT / "results" / "paper")
-    args = parser.parse_args()
-    suite = json.loads((args.results / "manifest.json").read_text())["suite"]["name"]
-    if suite not in METHODS:
-        parser.error(f"{args.results} holds suite {suite!r}; this script reads {sorted(METHODS)}")
+    parser.add_argument("results", nargs="*", type=Path,
+                        help="results folders of the paper or paper_v1 suite (default: results/paper; with --smoke "
+                             "results/paper and results/paper_v1)")
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write each folder's tables to OUT/<folder name>/ instead of into the folder")
+    parser.add_argument("--smoke", action="store_true",
+                        help="check the script on both committed folders (v0 and v1 tables); needs --out")
+    args = parser.parse_args(argv)
+    if args.smoke and args.out is None:
+        parser.error("--smoke writes only under --out DIR")
+    folders = args.results or [ROOT / "results" / name for name in (("paper", "paper_v1") if args.smoke else ("paper",))]
+    for folder in folders:
+        suite = json.loads((folder / "manifest.json").read_text())["suite"]["name"]
+        if suite not in METHODS:
+            parser.error(f"{folder} holds suite {suite!r}; this script reads {sorted(METHODS)}")
+        write_claims(folder, suite, folder if args.out is None else args.out / folder.name)
+
+
+def write_claims(results: Path, suite: str, out: Path) -> None:
+    """Read the sweep's tables in ``results``; write ``claims.md`` and ``claims_per_seed.csv`` to ``out``."""
     v1 = suite == "paper_v1"
-    summary = pd.read_csv(args.results / "summary.csv")
+    summary = pd.read_csv(results / "summary.csv")
     summary = summary[summary["scenario"] == "nominal"]
-    curves = pd.read_csv(args.results / "learning_curves.csv")
-    raw = pd.read_csv(args.results / "raw.csv")
+    curves = pd.read_csv(results / "learning_curves.csv")
+    raw = pd.read_csv(results / "raw.csv")
     raw = raw[raw["scenario"] == "nominal"]
     seeds = per_seed(curves, raw)
     if not v1:
         seeds = seeds.drop(columns="flocking_episode")
-    seeds.to_csv(args.results / "claims_per_seed.csv", index=False)
+    out.mkdir(parents=True, exist_ok=True)
+    seeds.to_csv(out / "claims_per_seed.csv", index=False)
 
     lines = [
-        f"# The paper's claims on `{args.results.name}` (`python benchmarks/paper_claims.py`)",
+        f"# The paper's claims on `{results.name}` (`python benchmarks/paper_claims.py`)",
         "",
         ("Definitions: see the docstring of `benchmarks/paper_claims.py`. Evaluation: 10 held-out episodes per "
         "policy; mean across seeds with a 95% t-interval where there are 2 or more seeds."),
@@ -256,7 +273,7 @@ def main() -> None:
             "",
         ]
     text = "\n".join(lines)
-    (args.results / "claims.md").write_text(text)
+    (out / "claims.md").write_text(text)
     print(text)
 
 

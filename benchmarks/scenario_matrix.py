@@ -2,6 +2,7 @@
 
     python benchmarks/scenario_matrix.py results/generalisation                  # final polarisation
     python benchmarks/scenario_matrix.py results/generalisation --metric return --digits 1
+    python benchmarks/scenario_matrix.py --smoke --out DIR     # every committed matrix, into DIR/<folder>/
 
 Reads ``summary.csv`` and ``manifest.json`` (what ``swarm-marl bench`` / ``swarm-marl report`` wrote) and prints, and
 writes as ``<results>/matrix_<metric>.md``, the mean across seeds with its 95% t-interval and the
@@ -16,6 +17,20 @@ import json
 from pathlib import Path
 
 import pandas as pd
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The matrices committed under results/ (folder, metric, digits): what ``--smoke`` writes again.
+COMMITTED = (
+    ("generalisation", "final_polarisation", 3),
+    ("generalisation", "return", 0),
+    ("generalisation", "final_mean_force_unit", 2),
+    ("generalisation_v1", "final_polarisation", 3),
+    ("generalisation_v1", "return", 3),
+    ("generalisation_v1", "final_mean_force_unit", 3),
+    ("failures_v1", "final_polarisation", 3),
+    ("failures_v1", "largest_component_fraction", 3),
+    ("failures_v1", "recovery_time", 3),
+)
 
 
 def matrix(summary: pd.DataFrame, suite: dict, metric: str, digits: int) -> list[str]:
@@ -45,28 +60,56 @@ def matrix(summary: pd.DataFrame, suite: dict, metric: str, digits: int) -> list
     return lines
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("results", type=Path, help="a results folder, e.g. results/generalisation")
-    parser.add_argument("--metric", default="final_polarisation", help="a metric of summary.csv")
-    parser.add_argument("--digits", type=int, default=3)
-    args = parser.parse_args()
-    summary = pd.read_csv(args.results / "summary.csv")
-    if args.metric not in set(summary["metric"]):
-        raise SystemExit(f"{args.metric!r} is not a metric of {args.results}/summary.csv: {sorted(set(summary['metric']))}")
-    suite = json.loads((args.results / "manifest.json").read_text())["suite"]
+def shown(folder: Path) -> str:
+    """The folder as the committed tables name it: relative to the repository when it lies inside."""
+    try:
+        return folder.resolve().relative_to(ROOT).as_posix()
+    except ValueError:
+        return str(folder)
+
+
+def write_matrix(results: Path, metric: str, digits: int, out: Path) -> str:
+    """``out/matrix_<metric>.md`` from ``results``' summary.csv and manifest.json; returns its text."""
+    summary = pd.read_csv(results / "summary.csv")
+    if metric not in set(summary["metric"]):
+        raise SystemExit(f"{metric!r} is not a metric of {results}/summary.csv: {sorted(set(summary['metric']))}")
+    suite = json.loads((results / "manifest.json").read_text())["suite"]
     lines = [
-        (f"# `{args.metric}` by evaluation scenario (`python benchmarks/scenario_matrix.py {args.results} "
-        f"--metric {args.metric}`)"),
+        (f"# `{metric}` by evaluation scenario (`python benchmarks/scenario_matrix.py {shown(results)} "
+        f"--metric {metric}`)"),
         "",
         "Mean across seeds [95% t-interval] (seeds); n/a: not evaluated there (see summary.md).",
         "",
-        *matrix(summary, suite, args.metric, args.digits),
+        *matrix(summary, suite, metric, digits),
         "",
     ]
     text = "\n".join(lines)
-    (args.results / f"matrix_{args.metric}.md").write_text(text)
-    print(text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / f"matrix_{metric}.md").write_text(text)
+    return text
+
+
+def main(argv: list[str] | None = None) -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("results", nargs="?", type=Path, help="a results folder, e.g. results/generalisation")
+    parser.add_argument("--metric", default="final_polarisation", help="a metric of summary.csv")
+    parser.add_argument("--digits", type=int, default=3)
+    parser.add_argument("--out", type=Path, default=None,
+                        help="write the matrix to OUT/<folder name>/ instead of into the results folder")
+    parser.add_argument("--smoke", action="store_true",
+                        help="write every matrix committed under results/ again, into OUT/<folder name>/; needs --out")
+    args = parser.parse_args(argv)
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        for name, metric, digits in COMMITTED:
+            write_matrix(ROOT / "results" / name, metric, digits, args.out / name)
+            print(f"wrote {args.out / name / f'matrix_{metric}.md'}")
+        return
+    if args.results is None:
+        parser.error("a results folder is needed (or --smoke)")
+    out = args.results if args.out is None else args.out / args.results.name
+    print(write_matrix(args.results, args.metric, args.digits, out))
 
 
 if __name__ == "__main__":
