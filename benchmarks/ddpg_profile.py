@@ -2,12 +2,14 @@
 
     python benchmarks/ddpg_profile.py                  # 4000 steps (1000 warm-up + 3000 learning)
     python benchmarks/ddpg_profile.py --steps 8000
+    python benchmarks/ddpg_profile.py --smoke --out DIR   # 300 steps, N = 25, 50-step episodes: a check
 
 Trains the paper's centralised DDPG (``get_algorithm("ddpg")``, N = 100, 1000-step episodes,
 "ddpg" preset, torch on one thread) through the public API and times, by wrapping the methods
 that do the work, every call of:
 
-* ``env``: ``AESFlockCentralisedEnv.step`` and ``reset`` (the simulation, reward and image);
+* ``env``: the training vector env's ``step_wait`` and ``reset`` (``AESFlockSB3VecEnv``: the
+  simulation, reward and image);
 * ``update: replay sample``, ``update: backward``, ``update: optimizer step`` and ``update: rest``
   (forward passes, losses, the soft target update), which together are SB3's ``train`` (one
   gradient step of critic and actor per env step, batch 32, as the paper has it);
@@ -17,7 +19,9 @@ that do the work, every call of:
 
 Only the learning phase (after ``learning_starts``) is counted, so the shares describe the 97% of
 a 100-episode run that learns. CPU (process) time is reported beside wall-clock because the machine
-may be shared; the shares use CPU time. Writes ``results/performance/ddpg_profile.csv`` and ``.md``.
+may be shared; the shares use CPU time. Writes ``ddpg_profile.csv`` and ``.md`` to ``--out`` (default
+``results/performance``). ``--smoke`` checks the script on a tiny run (300 steps, 100 of warm-up, N = 25,
+50-step episodes so that progress reports come often enough to time); its figures mean nothing.
 """
 
 from __future__ import annotations
@@ -38,11 +42,12 @@ import torch
 
 import swarm_marl
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
-from swarm_marl.algorithms.centralised import LeanDDPG
-from swarm_marl.envs.centralised import AESFlockCentralisedEnv
+from swarm_marl.vector import AESFlockSB3VecEnv
 
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
 PAPER_STEPS = 100_000
+PAPER_ENV = {"n_robots": 100, "max_cycles": 1000, "preset": "ddpg"}
+SMOKE_ENV = {"n_robots": 25, "max_cycles": 50, "preset": "ddpg"}
 
 
 class Clock:
@@ -93,21 +98,35 @@ class StartAfter(TrainingCallback):
         self.clock.active = False
 
 
-def profile(steps: int, learning_starts: int) -> tuple[pd.DataFrame, dict[str, float]]:
+def profile(steps: int, learning_starts: int, options: dict[str, Any]) -> tuple[pd.DataFrame, dict[str, float]]:
     torch.set_num_threads(1)
     clock = Clock()
-    clock.wrap(AESFlockCentralisedEnv, "step", "env")
-    clock.wrap(AESFlockCentralisedEnv, "reset", "env")
-    clock.wrap(LeanDDPG, "train", "update (total)")
+    algorithm = get_algorithm("ddpg", learning_starts=learning_starts)
+    learner = type(algorithm)
+    make_model = learner.make_model
+
+    def timed_model(self: Any, *args: Any) -> Any:
+        model = make_model(self, *args)
+        clock.wrap(model, "train", "update (total)")  # the instance's: SB3's learn calls self.train
+        return model
+
+    originals = [(owner, name, getattr(owner, name)) for owner, name in (
+        (AESFlockSB3VecEnv, "step_wait"), (AESFlockSB3VecEnv, "reset"),
+        (stable_baselines3.common.buffers.ReplayBuffer, "sample"), (torch.Tensor, "backward"),
+        (torch.optim.SGD, "step"), (stable_baselines3.td3.policies.TD3Policy, "predict"), (learner, "make_model"))]
+    clock.wrap(AESFlockSB3VecEnv, "step_wait", "env")
+    clock.wrap(AESFlockSB3VecEnv, "reset", "env")
     clock.wrap(stable_baselines3.common.buffers.ReplayBuffer, "sample", "update: replay sample")
     clock.wrap(torch.Tensor, "backward", "update: backward")
     clock.wrap(torch.optim.SGD, "step", "update: optimizer step")
     clock.wrap(stable_baselines3.td3.policies.TD3Policy, "predict", "action selection")
-
-    algorithm = get_algorithm("ddpg", learning_starts=learning_starts)
-    options = {"n_robots": 100, "max_cycles": 1000, "preset": "ddpg"}
+    learner.make_model = timed_model  # type: ignore[method-assign]
     callback = StartAfter(clock, learning_starts + 100)
-    algorithm.train(lambda: swarm_marl.AESFlockCentralisedEnv(**options), steps, seed=0, callback=callback)
+    try:
+        algorithm.train(lambda: swarm_marl.AESFlockCentralisedEnv(**options), steps, seed=0, callback=callback)
+    finally:
+        for owner, name, original in originals:
+            setattr(owner, name, original)
     span = callback.span
 
     update_parts = ("update: replay sample", "update: backward", "update: optimizer step")
@@ -140,19 +159,27 @@ def profile(steps: int, learning_starts: int) -> tuple[pd.DataFrame, dict[str, f
     return pd.DataFrame(rows), span
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="env steps of the run (default 4000)")
     parser.add_argument("--learning-starts", type=int, default=1000, help="DDPG's warm-up (the paper setting: 1000)")
-    parser.add_argument("--out", type=Path, default=OUT)
-    args = parser.parse_args()
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
+    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
+    args = parser.parse_args(argv)
+    options = PAPER_ENV
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        args.steps, args.learning_starts, options = 300, 100, SMOKE_ENV
+    args.out = args.out or OUT
     load = os.getloadavg()
-    table, span = profile(args.steps, args.learning_starts)
+    table, span = profile(args.steps, args.learning_starts, options)
     minutes_cpu = PAPER_STEPS * span["cpu"] / span["steps"] / 60
     minutes_wall = PAPER_STEPS * span["wall"] / span["steps"] / 60
     env_share = float(table.loc[table["component"] == "env", "share_of_cpu"].iloc[0])
     header = (
-        f"DDPG (paper settings, N = 100) learning phase: {span['steps']} env steps timed; "
+        f"DDPG (paper settings, N = {options['n_robots']}, {options['max_cycles']}-step episodes) learning phase: "
+        f"{span['steps']} env steps timed; "
         f"{platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, torch {torch.__version__} "
         f"(1 thread), stable-baselines3 {stable_baselines3.__version__}; load average {load[0]:.2f} at start. "
         f"At this rate a {PAPER_STEPS}-step run takes {minutes_cpu:.1f} min of CPU ({minutes_wall:.1f} min wall); "

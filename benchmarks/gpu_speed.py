@@ -2,12 +2,17 @@
 
     python benchmarks/gpu_speed.py                    # CUDA, float32, B up to 65536 at N = 100
     python benchmarks/gpu_speed.py --cpu --quick      # validation run on a CPU (small B)
+    python benchmarks/gpu_speed.py --smoke --out DIR  # a check of the script: CUDA if present, else the CPU path
 
 Finishes in well under 3 minutes: each batch size is timed for ``--seconds`` after a warm-up, and
 a size that does not fit in memory is reported and skipped. Also checks, before timing, that one
 float32 step on the device agrees with the float64 numba core (positions within 1e-4).
 Writes results/performance/gpu_speed.{csv,md} (machine, versions and the exact command included).
 ``--compile`` adds torch.compile'd timings (first call compiles, about a minute).
+
+``--smoke`` is ``--quick --seconds 0.05`` on CUDA when a device is present, and otherwise on the
+CPU (it says so, and writes the CPU validation files, never a GPU figure); it leaves out
+``--compile``, whose compilation alone takes about a minute.
 """
 
 from __future__ import annotations
@@ -82,8 +87,21 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--n-robots", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=2.0, help="timed seconds per batch size")
     parser.add_argument("--compile", action="store_true", help="also time a torch.compile'd step")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "performance")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="a check of the script: --quick --seconds 0.05, on the CPU where no CUDA device is present; "
+                             "needs --out")
     args = parser.parse_args(argv)
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        if args.compile:
+            parser.error("--smoke leaves out --compile (its compilation alone takes about a minute)")
+        args.quick, args.seconds = True, 0.05
+        if not args.cpu and not torch.cuda.is_available():
+            print("no CUDA device: the smoke run checks the CPU path (gpu_speed_cpu_validation.*), no GPU figure")
+            args.cpu = True
+    args.out = args.out or ROOT / "results" / "performance"
 
     if args.cpu:
         device = torch.device("cpu")

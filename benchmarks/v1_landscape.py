@@ -1,7 +1,8 @@
 """The return and ordering landscape of task v1's static gains at k = 1, over beta x alpha.
 
     python benchmarks/v1_landscape.py                       # 21 x 21 grid, 16 starts: results/v1_landscape/
-    python benchmarks/v1_landscape.py --points 6 --seeds 2  # a smoke run
+    python benchmarks/v1_landscape.py --points 6 --seeds 2  # a smaller grid
+    python benchmarks/v1_landscape.py --smoke --out DIR     # 3 x 3 cells, 2 starts, N = 25: a check of the script
 
 Every grid cell holds the gains (k, beta, alpha) = (1, beta, alpha) fixed for whole episodes (N = 100,
 1000 steps, task v1's defaults) from the same starts, reset seeds 0 .. seeds-1 (neither the
@@ -109,8 +110,15 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--points", type=int, default=21, help="grid points per axis (>= 2)")
     parser.add_argument("--seeds", type=int, default=16, help="episode starts per cell (reset seeds 0 .. seeds-1)")
     parser.add_argument("--n-robots", type=int, default=100)
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "v1_landscape")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/v1_landscape)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="a check of the script: --points 3 --seeds 2 --n-robots 25; needs --out")
     args = parser.parse_args(argv)
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        args.points, args.seeds, args.n_robots = 3, 2, 25
+    args.out = args.out or ROOT / "results" / "v1_landscape"
     if args.points < 2 or args.seeds < 1:
         parser.error("--points must be >= 2 and --seeds >= 1")
     config = AESFlockConfig(task="v1", n_robots=args.n_robots)
