@@ -2,6 +2,7 @@
 
     python benchmarks/batched_curves.py                 # the paper budget: 100 episodes, 5 seeds in one group
     python benchmarks/batched_curves.py --episodes 20   # the first 20 episodes only
+    python benchmarks/batched_curves.py --smoke --out DIR   # 3 episodes of 50 steps, N = 25, 2 seeds: a check
 
 Trains ``ddpg_batched`` with the paper suite's settings (N = 100, 1000-step episodes, "ddpg" preset,
 seeds 0-4 in one group) and compares, episode by episode, its return and final polarisation
@@ -9,7 +10,8 @@ with the five SB3 seeds in ``results/paper/learning_curves.csv``: the SB3 seed b
 over its 5 seeds), the fraction of batched (seed, episode) values inside that band, and the two
 5-seed means. The seeds are different draws (the batched learner uses per-seed generators), so
 the comparison is distributional. Writes ``batched_curves.csv`` (every episode of every seed of
-both) and ``batched_curves.md`` to ``--out``.
+both) and ``batched_curves.md`` to ``--out`` (default ``results/performance``). ``--smoke`` checks the
+script on a tiny run (its numbers compare nothing: the SB3 curves are N = 100's).
 """
 
 from __future__ import annotations
@@ -24,8 +26,7 @@ import pandas as pd
 import torch
 
 import swarm_marl
-from swarm_marl.algorithms import TrainingCallback
-from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
+from swarm_marl.algorithms import TrainingCallback, get_algorithm
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "performance"
@@ -40,19 +41,27 @@ class Curve(TrainingCallback):
                           "final_polarisation": record.final_polarisation, "mean_force": record.mean_force})
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--out", type=Path, default=OUT)
-    args = parser.parse_args()
-    torch.set_num_threads(1)
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
+    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
+    args = parser.parse_args(argv)
     seeds = [0, 1, 2, 3, 4]
-    callbacks = [Curve() for _ in seeds]
     options = {"n_robots": 100, "max_cycles": 1000, "preset": "ddpg"}
+    hyperparameters = {}
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        seeds, args.episodes, hyperparameters = [0, 1], 3, {"learning_starts": 50}
+        options = {"n_robots": 25, "max_cycles": 50, "preset": "ddpg"}
+    args.out = args.out or OUT
+    torch.set_num_threads(1)
+    callbacks = [Curve() for _ in seeds]
     load = os.getloadavg()[0]
     start = time.perf_counter()
-    BatchedDDPG().train_seeds(lambda: swarm_marl.AESFlockCentralisedEnv(**options), 1000 * args.episodes, seeds,
-                              callbacks)
+    get_algorithm("ddpg_batched", **hyperparameters).train_seeds(
+        lambda: swarm_marl.AESFlockCentralisedEnv(**options), options["max_cycles"] * args.episodes, seeds, callbacks)
     minutes = (time.perf_counter() - start) / 60
     batched = pd.concat([pd.DataFrame(c.rows).assign(seed=s, learner="ddpg_batched") for s, c in zip(seeds, callbacks)])
     paper = pd.read_csv(ROOT / "results" / "paper" / "learning_curves.csv")
@@ -63,9 +72,10 @@ def main() -> None:
     both.to_csv(args.out / "batched_curves.csv", index=False)
 
     lines = ["# `ddpg_batched` learning curves vs the committed SB3 `ddpg` curves (`python benchmarks/batched_curves.py`)",
-             "", (f"`--episodes {args.episodes}`, seeds 0-4 in one group, N = 100, 1000-step episodes, \"ddpg\" preset; "
+             "", (f"`--episodes {args.episodes}`, seeds {seeds[0]}-{seeds[-1]} in one group, N = {options['n_robots']}, "
+                  f"{options['max_cycles']}-step episodes, \"ddpg\" preset; "
                   f"trained in {minutes:.1f} min (load {load:.2f} at start). SB3: `results/paper/learning_curves.csv`."), "",
-             "| metric | batched values inside the SB3 seed band | mean over episodes of the 5-seed mean: SB3 | batched |",
+             "| metric | batched values inside the SB3 seed band | mean over episodes of the mean over seeds: SB3 | batched |",
              "|---|---:|---:|---:|"]
     for metric in ("return", "final_polarisation"):
         band = sb3.groupby("episode")[metric].agg(["min", "max"])
@@ -74,7 +84,7 @@ def main() -> None:
         lines.append(f"| {metric} | {inside:.0%} | {sb3.groupby('episode')[metric].mean().mean():.3f} | "
                      f"{batched.groupby('episode')[metric].mean().mean():.3f} |")
     blocks = np.arange(args.episodes) // 10
-    lines += ["", "Mean return per block of 10 episodes (5-seed means):", "",
+    lines += ["", f"Mean return per block of 10 episodes ({len(seeds)}-seed means):", "",
               "| episodes | SB3 mean | SB3 seed range of block means | batched mean | batched seed range |",
               "|---|---:|---:|---:|---:|"]
     for block in sorted(set(blocks)):
