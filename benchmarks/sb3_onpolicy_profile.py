@@ -2,6 +2,7 @@
 
     python benchmarks/sb3_onpolicy_profile.py                     # 10 000 steps each, both paths
     python benchmarks/sb3_onpolicy_profile.py --steps 4000 --learners trpo
+    python benchmarks/sb3_onpolicy_profile.py --smoke --out DIR   # a check: tiny batches, N = 25
 
 Trains the paper's ``trpo`` (N = 100, 1000-step episodes, "trpo" preset, batch 512) and
 ``ppo_shared`` (the same env, n_steps 128 x 100 robots per rollout) through their ``train`` with
@@ -28,7 +29,9 @@ time beside it):
 
 A 640-step run of each learner and path first takes the one-time costs (imports, kernel compilation,
 first calls) out of the rows. Writes ``sb3_onpolicy_profile.csv`` and ``.md`` to ``--out`` (default
-``results/performance``).
+``results/performance``). ``--smoke`` checks the script on a tiny run whose figures mean nothing:
+N = 25, 50-step episodes, TRPO batches of 64, PPO rollouts of 16 steps and one epoch, 128 steps a
+run, one repeat, and a first run of 128 steps.
 """
 
 from __future__ import annotations
@@ -47,12 +50,14 @@ import pandas as pd
 import torch
 
 from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
-from swarm_marl.algorithms import TrainingCallback
-from swarm_marl.algorithms.centralised import PaperTRPO
-from swarm_marl.algorithms.decentralised import SharedPPO
+from swarm_marl.algorithms import TrainingCallback, get_algorithm
 from swarm_marl.algorithms.sb3_training import EpisodeRecorder
 
 ENV = {"n_robots": 100, "max_cycles": 1000, "preset": "trpo"}
+SMOKE_ENV = {"n_robots": 25, "max_cycles": 50, "preset": "trpo"}
+#: The smoke run's hyperparameters: every part of both updates on a few small batches.
+SMOKE_HYPERPARAMETERS = {"trpo": {"batch_size": 64, "value_batch_size": 32},
+                         "ppo_shared": {"n_steps": 16, "n_epochs": 1}}
 
 
 class Clock:
@@ -106,7 +111,7 @@ def previous_recorder(learner: Any, options: dict[str, Any]) -> EpisodeRecorder:
                            agents_per_swarm=options["n_robots"])
 
 
-def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
+def profile(learner: Any, path: str, steps: int, options: dict[str, Any] = ENV) -> dict[str, Any]:
     """Train ``learner`` for ``steps`` env steps on ``path`` ("vector" or "previous"), every piece timed."""
     import sb3_contrib.trpo.trpo as trpo_module
     import stable_baselines3.common.on_policy_algorithm as on_policy
@@ -119,7 +124,7 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     central = learner.setting == "centralised"
 
     def make_recorder(self: Any, env_options: dict[str, Any]) -> EpisodeRecorder:
-        recorder = build(self, env_options) if path == "vector" else previous_recorder(self, ENV)
+        recorder = build(self, env_options) if path == "vector" else previous_recorder(self, options)
         clock.wrap(recorder.venv, "step_wait", "env step")
         clock.wrap(recorder, "step_wait", "_recorder+env")
         return recorder
@@ -154,7 +159,7 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     clock.wrap(torch.nn.utils, "clip_grad_norm_", "_clip")
     cls.make_recorder, cls.make_model = make_recorder, timed_model  # type: ignore[method-assign]
     try:
-        factory = (lambda: AESFlockCentralisedEnv(**ENV)) if central else (lambda: AESFlockEnv(**ENV))
+        factory = (lambda: AESFlockCentralisedEnv(**options)) if central else (lambda: AESFlockEnv(**options))
         cpu, wall = time.process_time(), time.perf_counter()
         learner.train(factory, steps, seed=0, callback=TrainingCallback())
         total_cpu, total_wall = time.process_time() - cpu, time.perf_counter() - wall
@@ -196,25 +201,33 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     return {"rows": rows, "steps": steps}
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--steps", type=int, default=10_000, help="env steps per run (N = 100 robots)")
     parser.add_argument("--learners", nargs="+", default=["trpo", "ppo_shared"], choices=["trpo", "ppo_shared"])
     parser.add_argument("--repeats", type=int, default=2, help="runs per (learner, path), interleaved; the CSV keeps all")
-    parser.add_argument("--out", type=Path, default=Path("results/performance"))
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--note", default="", help="a sentence on the machine's state for the report (e.g. its load)")
-    args = parser.parse_args()
+    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
+    args = parser.parse_args(argv)
+    options, hyperparameters, first_steps = ENV, {"trpo": {}, "ppo_shared": {}}, 640
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke writes only under --out DIR")
+        options, hyperparameters, first_steps = SMOKE_ENV, SMOKE_HYPERPARAMETERS, 128
+        args.steps, args.repeats = 128, 1
+    args.out = args.out or Path("results/performance")
     torch.set_num_threads(1)
-    learners = {"trpo": PaperTRPO(), "ppo_shared": SharedPPO()}
+    learners = {name: get_algorithm(name, **hyperparameters[name]) for name in args.learners}
     records = []
     for name in args.learners:  # one-time costs (imports, kernel compilation, first calls) out of the rows
         for path in ("previous", "vector"):
-            profile(learners[name], path, 640)
+            profile(learners[name], path, first_steps, options)
     loads = [os.getloadavg()]
     for name in args.learners:
         for repeat in range(args.repeats):
             for path in ("previous", "vector"):
-                result = profile(learners[name], path, args.steps)
+                result = profile(learners[name], path, args.steps, options)
                 loads.append(os.getloadavg())
                 for part, (cpu, wall) in result["rows"].items():
                     records.append({"learner": name, "path": path, "repeat": repeat, "part": part,
@@ -254,12 +267,14 @@ def main() -> None:
         gains[learner] = total / floor
         minutes_now, minutes_floor = minutes_now + now, minutes_floor + at_floor
         bound.append(f"| {learner} | {total:.3f} | {floor:.3f} | {total / floor:.2f}x | {now:.0f} | {at_floor:.0f} |")
+    kind = "the smoke run's tiny" if args.smoke else "paper"
     lines = [
         "# Where centralised TRPO's and shared PPO's training time goes",
         "",
         (f"`python benchmarks/sb3_onpolicy_profile.py --steps {args.steps} --repeats {args.repeats} --learners "
-         f"{' '.join(args.learners)}`: {args.steps} env steps per run, N = 100, 1000-step episodes, \"trpo\" preset, "
-         "paper hyperparameters, torch on 1 thread; ms of process CPU time per env step (wall-clock in the CSV). "
+         f"{' '.join(args.learners)}`: {args.steps} env steps per run, N = {options['n_robots']}, "
+         f"{options['max_cycles']}-step episodes, \"trpo\" preset, "
+         f"{kind} hyperparameters, torch on 1 thread; ms of process CPU time per env step (wall-clock in the CSV). "
          "\"previous\": DummyVecEnv / SuperSuit; \"vector\": the package's vector envs (bit-identical training). "
          f"Prefixed rows split the `(total)` rows; the mean of {args.repeats} interleaved runs per path."),
         "",
