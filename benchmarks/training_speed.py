@@ -5,6 +5,7 @@
     python benchmarks/training_speed.py --variants         # also the cadence / head variants below
     python benchmarks/training_speed.py --seed-batching    # seed groups S = 1, 2, 5, 10 vs SB3 -> results/performance/
     python benchmarks/training_speed.py --update-variants  # one DDPG update: gather+bmm vs vmap vs grouped conv -> .md
+    python benchmarks/training_speed.py --smoke --out DIR  # every mode above but --variants, on a tiny budget
 
 Each row trains one learner through the public API (``get_algorithm(name).train``) on the paper's
 configuration (N = 100, 1000-step episodes; "ddpg" preset for DDPG and the decentralised learners,
@@ -27,6 +28,12 @@ The ``bounds`` column is the fraction of action components the learner sent to t
 exactly on 0 or 1 during the run (clipped Gaussian samples, or saturated tanh plus noise). The
 ``trpo_sb3_head`` variant is sb3-contrib's own Gaussian head (linear mean, log-std 0) for
 comparison with the sigmoid mean and log-std log(0.2) that ``trpo`` uses.
+
+``--smoke`` checks the script in seconds, its figures meaning nothing: the learners' table, seed
+groups S = 1 and 2 with the update variants (into ``training_speed.md``), the rows that
+``benchmarks/speed.py`` takes (:func:`benchmark_rows`) and ``--summarise``, on N = 25, 50-step
+episodes and small batches (:data:`SMOKE_CASES`). It leaves out ``--variants``, which are the
+learners' table again with other hyperparameters.
 """
 
 from __future__ import annotations
@@ -47,6 +54,10 @@ import torch
 import swarm_marl
 from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
+
+#: The paper's swarm (N, episode length) and the smoke run's.
+PAPER_ENV = {"n_robots": 100, "max_cycles": 1000}
+SMOKE_ENV = {"n_robots": 25, "max_cycles": 50}
 
 
 @dataclass(frozen=True)
@@ -88,6 +99,13 @@ VARIANTS = {
         2048,
     ),
 }
+#: The learners' table of ``--smoke``: every learner's update on a few small batches, on SMOKE_ENV.
+SMOKE_CASES = {
+    "ddpg": Case("ddpg", "ddpg", {"learning_starts": 50}, "ddpg", 200, 100),
+    "trpo": Case("trpo", "trpo", {"batch_size": 64, "value_batch_size": 32}, "trpo", 192, 64),
+    "ppo_shared": Case("ppo_shared", "ppo_shared", {"n_steps": 16, "n_epochs": 1}, "ddpg", 64, 16),
+    "td3_shared": Case("td3_shared", "td3_shared", {"learning_starts": 50, "batch_size": 32}, "ddpg", 150, 100),
+}
 
 
 class Timer(TrainingCallback):
@@ -111,9 +129,9 @@ class Timer(TrainingCallback):
         return steps, steps / (end[1] - start[1]), steps / (end[2] - start[2])
 
 
-def measure(case: Case) -> dict:
+def measure(case: Case, env: dict[str, int] = PAPER_ENV) -> dict:
     algorithm = get_algorithm(case.name, **case.hyperparameters)
-    options = {"n_robots": 100, "max_cycles": 1000, "preset": case.preset}
+    options = {**env, "preset": case.preset}
     if algorithm.setting == "centralised":
         factory = lambda: swarm_marl.AESFlockCentralisedEnv(**options)
     else:
@@ -144,35 +162,50 @@ def benchmark_rows(quick: bool = False) -> list[dict]:
     for case in CASES.values():
         if quick:
             case = dataclasses.replace(case, steps=case.skip + max(256, (case.steps - case.skip) // 4))
-        row = measure(case)
-        rows.append({
-            "case": f"training {row['learner']} ({row['setting']}) env steps/s",
-            "steps_per_s": row["wall_rate"],
-            "n_robots": 100,
-            "batch": 1,
-            "note": f"default budget {row['budget']} steps: {row['budget_minutes']:.1f} min at this rate",
-        })
+        rows.append(speed_row(measure(case), PAPER_ENV["n_robots"]))
     return rows
+
+
+def speed_row(row: dict, n_robots: int) -> dict:
+    """One :func:`measure` row as a row of ``benchmarks/speed.py``'s table."""
+    return {
+        "case": f"training {row['learner']} ({row['setting']}) env steps/s",
+        "steps_per_s": row["wall_rate"],
+        "n_robots": n_robots,
+        "batch": 1,
+        "note": f"default budget {row['budget']} steps: {row['budget_minutes']:.1f} min at this rate",
+    }
 
 
 # ------------------------------------------------------------------------- seed batching
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
 #: (batched learner, its SB3 counterpart, preset)
 BATCHED = {"ddpg": ("ddpg_batched", "ddpg", "ddpg"), "td3_shared": ("td3_shared_batched", "td3_shared", "ddpg")}
-#: The batched learners by module path, so that the script runs before the entry points are (re)installed.
-SPECS = {"ddpg_batched": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG",
-         "td3_shared_batched": "swarm_marl.algorithms.td3_shared_batched:BatchedSharedTD3"}
 GROUP_SIZES = (1, 2, 5, 10)
 
 
-def measure_group(name: str, preset: str, seeds: int, steps: int, skip: int = 1000) -> dict:
+@dataclass(frozen=True)
+class GroupRun:
+    """How each seed-batching row trains: env, group sizes, warm-up (``learning_starts``), timed part."""
+
+    env: dict
+    group_sizes: tuple[int, ...] = GROUP_SIZES
+    learning_starts: int = 200
+    skip: int = 1000
+
+
+PAPER_GROUPS = GroupRun(PAPER_ENV)
+SMOKE_GROUPS = GroupRun(SMOKE_ENV, (1, 2), 20, 50)
+
+
+def measure_group(name: str, preset: str, seeds: int, steps: int, run: GroupRun = PAPER_GROUPS) -> dict:
     """One row: ``name`` trained on ``seeds`` seeds at once (train_seeds) or, for seeds == 0, its SB3 ``train``."""
-    options = {"n_robots": 100, "max_cycles": 1000, "preset": preset}
+    options = {**run.env, "preset": preset}
     if name.startswith("ddpg"):
         factory = lambda: swarm_marl.AESFlockCentralisedEnv(**options)
     else:
         factory = lambda: aes_flock_v0.parallel_env(**options)
-    algorithm = get_algorithm(SPECS.get(name, name), learning_starts=200)
+    algorithm = get_algorithm(name, learning_starts=run.learning_starts)
     timer = Timer()
     start = (time.perf_counter(), time.process_time())
     if seeds == 0:
@@ -180,7 +213,7 @@ def measure_group(name: str, preset: str, seeds: int, steps: int, skip: int = 10
     else:
         algorithm.train_seeds(factory, steps, list(range(seeds)), [timer] + [None] * (seeds - 1))
     total = time.perf_counter() - start[0]
-    timed, wall, cpu = timer.rates(skip)
+    timed, wall, cpu = timer.rates(run.skip)
     group = max(seeds, 1)
     return {
         "learner": name, "implementation": "sb3" if seeds == 0 else "seed-batched", "group_size": group,
@@ -191,13 +224,14 @@ def measure_group(name: str, preset: str, seeds: int, steps: int, skip: int = 10
     }
 
 
-def seed_batching(repeats: int, steps: int, learners: list[str], out: Path) -> pd.DataFrame:
+def seed_batching(repeats: int, steps: int, learners: list[str], out: Path, run: GroupRun = PAPER_GROUPS
+                  ) -> pd.DataFrame:
     rows = []
     for repeat in range(repeats):
         for learner in learners:
             batched, sb3, preset = BATCHED[learner]
-            for seeds in (0, *GROUP_SIZES):  # interleaved: every config of a learner under the same load
-                row = measure_group(sb3 if seeds == 0 else batched, preset, seeds, steps)
+            for seeds in (0, *run.group_sizes):  # interleaved: every config of a learner under the same load
+                row = measure_group(sb3 if seeds == 0 else batched, preset, seeds, steps, run)
                 row["repeat"] = repeat
                 rows.append(row)
                 print(f"  {row['learner']:>20} S={row['group_size']:>2} ({row['implementation']}): "
@@ -242,16 +276,14 @@ def write_markdown(best: pd.DataFrame, out: Path, header: list[str]) -> None:
     (out / "training_speed.md").write_text("\n".join(lines))
 
 
-def update_variants(repeats: int = 200) -> list[str]:
+def update_variants(repeats: int = 200, group_sizes: tuple[int, ...] = (1, 5, 10)) -> list[str]:
     """One DDPG update of S seeds (paper networks, batch 32): the package's gather + bmm, torch.func.vmap
     over functional_call of nn modules, grouped convolutions + bmm. Returns Markdown lines."""
     from torch import nn
     from torch.func import functional_call, stack_module_state, vmap
 
-    from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
-
     torch.set_num_threads(1)
-    learner = BatchedDDPG()
+    learner = get_algorithm("ddpg_batched")
 
     def batch(seeds: int) -> dict:
         g = torch.Generator().manual_seed(0)
@@ -332,7 +364,7 @@ def update_variants(repeats: int = 200) -> list[str]:
 
     lines = ["| seeds S | gather + bmm (ddpg_batched), CPU ms | vmap(functional_call), CPU ms | grouped conv + bmm, CPU ms |",
              "|---:|---:|---:|---:|"]
-    for seeds in (1, 5, 10):
+    for seeds in group_sizes:
         state = learner.init_state(learner.nets((3, 10, 10)), list(range(seeds)))
         b = batch(seeds)
         ours = timed(lambda state=state, b=b: learner.update(state, b))
@@ -357,7 +389,7 @@ def _commit() -> str:
         return "unknown"
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--learners", nargs="+", default=list(CASES), choices=list(CASES) + list(VARIANTS))
     parser.add_argument(
@@ -371,41 +403,43 @@ def main() -> None:
     parser.add_argument("--update-variants", action="store_true",
                         help="time one DDPG update three ways (gather + bmm, vmap, grouped conv); with --seed-batching "
                              "the table goes into training_speed.md")
-    parser.add_argument("--out", type=Path, default=OUT)
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--summarise", type=Path, metavar="RAW_CSV",
                         help="rebuild training_speed.csv and .md in --out from a training_speed_raw.csv (header from "
                              "the existing .md), measuring nothing")
-    args = parser.parse_args()
+    parser.add_argument("--smoke", action="store_true",
+                        help="every mode but --variants on a tiny budget, to check the script; needs --out")
+    args = parser.parse_args(argv)
+    if args.smoke and args.out is None:
+        parser.error("--smoke writes only under --out DIR")
+    args.out = args.out or OUT
     if args.summarise:
-        old = (args.out / "training_speed.md").read_text().split("\n| learner |")[0].splitlines()[2:]
-        write_markdown(summarise(pd.read_csv(args.summarise), args.out), args.out, [line for line in old])
-        print((args.out / "training_speed.md").read_text())
+        rebuild(args.summarise, args.out)
+        return
+    if args.smoke:
+        rows = learners_table(list(SMOKE_CASES.values()), 1, SMOKE_ENV)
+        for row in rows:
+            print(speed_row(row, SMOKE_ENV["n_robots"]))
+        seed_batching_tables(args.out, True, True, 1, 120, list(BATCHED), SMOKE_GROUPS, (3, (1, 2)))
+        rebuild(args.out / "training_speed_raw.csv", args.out)
         return
     if args.seed_batching or args.update_variants:
-        torch.set_num_threads(1)
-        header = [(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs (shared "
-                   f"with other jobs), torch {torch.__version__} on 1 thread, swarm_marl {swarm_marl.__version__} "
-                   f"(commit {_commit()}); N = 100, 1000-step episodes, \"ddpg\" preset."),
-                  f"Load at start: `{_uptime()}`."]
-        print("\n".join(header), flush=True)
-        variants = update_variants() if args.update_variants else []
-        if variants and not args.seed_batching:
-            args.out.mkdir(parents=True, exist_ok=True)
-            (args.out / "training_speed_update_variants.md").write_text("\n".join([
-                "# One DDPG update of S seeds, three ways (`python benchmarks/training_speed.py --update-variants`)",
-                "", *header, "", "Paper networks, batch 32, one torch thread; CPU ms per update, best of 3 blocks.",
-                "", *variants, ""]))
-        if args.seed_batching:
-            best = seed_batching(args.repeats, args.batched_steps, args.batched_learners, args.out)
-            header.append(f"Load at end: `{_uptime()}`. Best of {args.repeats} repeat(s) per row, repeats interleaved; "
-                          f"`--batched-steps {args.batched_steps}`.")
-            if variants:
-                header += ["", "One DDPG update of S seeds (paper networks, batch 32, `--update-variants`):", "",
-                           *variants]
-            write_markdown(best, args.out, header)
-            print((args.out / "training_speed.md").read_text())
+        seed_batching_tables(args.out, args.seed_batching, args.update_variants, args.repeats, args.batched_steps,
+                             args.batched_learners, PAPER_GROUPS, (200, (1, 5, 10)))
         return
     names = list(args.learners) + (list(VARIANTS) if args.variants else [])
+    learners_table([CASES.get(name) or VARIANTS[name] for name in names], args.repeats, PAPER_ENV)
+
+
+def rebuild(raw: Path, out: Path) -> None:
+    """``--summarise``: training_speed.csv and .md in ``out`` from a raw CSV, the existing .md's header kept."""
+    old = (out / "training_speed.md").read_text().split("\n| learner |")[0].splitlines()[2:]
+    write_markdown(summarise(pd.read_csv(raw), out), out, [line for line in old])
+    print((out / "training_speed.md").read_text())
+
+
+def learners_table(cases: list[Case], repeats: int, env: dict[str, int]) -> list[dict]:
+    """Print the learners' table (the best of ``repeats`` per case); its rows."""
     load_before = os.getloadavg()
     print(
         f"# machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs, torch {torch.__version__}"
@@ -416,10 +450,11 @@ def main() -> None:
     header = "| learner | setting | steps timed | steps/s (wall) | steps/s (CPU) | default budget | minutes at wall rate | on bounds |"
     print(header)
     print("|---|---|---:|---:|---:|---:|---:|---:|")
-    for name in names:
-        case = CASES.get(name) or VARIANTS[name]
-        rows = [measure(case) for _ in range(max(1, args.repeats))]
+    kept = []
+    for case in cases:
+        rows = [measure(case, env) for _ in range(max(1, repeats))]
         row = max(rows, key=lambda r: r["wall_rate"])
+        kept.append(row)
         print(
             f"| {row['learner']} | {row['setting']} | {row['measured_steps']} | {row['wall_rate']:.0f} | {row['cpu_rate']:.0f} | "
             f"{row['budget']} | {row['budget_minutes']:.1f} | {row['bounds']:.1%} |",
@@ -427,6 +462,36 @@ def main() -> None:
         )
     load_after = os.getloadavg()
     print(f"\n# load average at end: {load_after[0]:.2f} (1 min), {load_after[1]:.2f} (5 min)")
+    return kept
+
+
+def seed_batching_tables(out: Path, batching: bool, variants_wanted: bool, repeats: int, steps: int,
+                         learners: list[str], run: GroupRun, variant_run: tuple[int, tuple[int, ...]]) -> None:
+    """``--seed-batching`` and/or ``--update-variants``: the tables written to ``out``. ``variant_run``:
+    the update variants' (repeats, group sizes)."""
+    torch.set_num_threads(1)
+    header = [(f"Machine: {platform.processor() or platform.machine()}, {os.cpu_count()} logical CPUs (shared "
+               f"with other jobs), torch {torch.__version__} on 1 thread, swarm_marl {swarm_marl.__version__} "
+               f"(commit {_commit()}); N = {run.env['n_robots']}, {run.env['max_cycles']}-step episodes, "
+               "\"ddpg\" preset."),
+              f"Load at start: `{_uptime()}`."]
+    print("\n".join(header), flush=True)
+    variants = update_variants(*variant_run) if variants_wanted else []
+    if variants and not batching:
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "training_speed_update_variants.md").write_text("\n".join([
+            "# One DDPG update of S seeds, three ways (`python benchmarks/training_speed.py --update-variants`)",
+            "", *header, "", "Paper networks, batch 32, one torch thread; CPU ms per update, best of 3 blocks.",
+            "", *variants, ""]))
+    if batching:
+        best = seed_batching(repeats, steps, learners, out, run)
+        header.append(f"Load at end: `{_uptime()}`. Best of {repeats} repeat(s) per row, repeats interleaved; "
+                      f"`--batched-steps {steps}`.")
+        if variants:
+            header += ["", "One DDPG update of S seeds (paper networks, batch 32, `--update-variants`):", "",
+                       *variants]
+        write_markdown(best, out, header)
+        print((out / "training_speed.md").read_text())
 
 
 if __name__ == "__main__":
