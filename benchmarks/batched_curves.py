@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from pathlib import Path
 
@@ -27,6 +28,9 @@ import torch
 
 import swarm_marl
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "performance"
@@ -44,18 +48,14 @@ class Curve(TrainingCallback):
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100)
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
-    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "results/performance", "3 episodes of 50 steps, N = 25, 2 seeds")
+    args = parse_output_options(parser, argv, OUT)
     seeds = [0, 1, 2, 3, 4]
     options = {"n_robots": 100, "max_cycles": 1000, "preset": "ddpg"}
     hyperparameters = {}
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         seeds, args.episodes, hyperparameters = [0, 1], 3, {"learning_starts": 50}
         options = {"n_robots": 25, "max_cycles": 50, "preset": "ddpg"}
-    args.out = args.out or OUT
     torch.set_num_threads(1)
     callbacks = [Curve() for _ in seeds]
     load = os.getloadavg()[0]

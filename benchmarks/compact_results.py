@@ -36,6 +36,9 @@ from swarm_marl.benchmark.runs import (
     read_run,
 )
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
+
 ROOT = Path(__file__).resolve().parent.parent
 FIELDS = ("folder", "dry_run", "changed", "unchanged", "damaged", "bytes_before", "bytes_after")
 
@@ -66,11 +69,10 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("folders", nargs="*", help="suite results folders (default: results/*/ with a manifest.json)")
     parser.add_argument("--dry-run", action="store_true", help="count the runs that would change; write nothing")
-    parser.add_argument("--out", type=Path, default=None, help="also write the counts to OUT/compact_results.csv")
-    parser.add_argument("--smoke", action="store_true",
-                        help="compact a copy of the smallest committed folder under --out (dry run, then for real)")
-    args = parser.parse_args(argv)
-    if args.smoke and (args.out is None or args.folders):
+    add_output_options(parser, "none; with one, the counts go to OUT/compact_results.csv too",
+                       "compact a copy of the smallest committed folder under --out (dry run, then for real)")
+    args = parse_output_options(parser, argv)
+    if args.smoke and args.folders:
         parser.error("--smoke works on a copy under --out DIR and takes no folders")
     if args.smoke:
         copy = _smoke_copy(args.out)

@@ -30,6 +30,7 @@ import argparse
 import functools
 import os
 import platform
+import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable
@@ -43,6 +44,9 @@ import torch
 import swarm_marl
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
 from swarm_marl.vector import AESFlockSB3VecEnv
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
 PAPER_STEPS = 100_000
@@ -163,15 +167,11 @@ def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=4000, help="env steps of the run (default 4000)")
     parser.add_argument("--learning-starts", type=int, default=1000, help="DDPG's warm-up (the paper setting: 1000)")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
-    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "results/performance", "300 steps, 100 of warm-up, N = 25, 50-step episodes")
+    args = parse_output_options(parser, argv, OUT)
     options = PAPER_ENV
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         args.steps, args.learning_starts, options = 300, 100, SMOKE_ENV
-    args.out = args.out or OUT
     load = os.getloadavg()
     table, span = profile(args.steps, args.learning_starts, options)
     minutes_cpu = PAPER_STEPS * span["cpu"] / span["steps"] / 60

@@ -23,10 +23,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -82,12 +86,9 @@ def failure_table(raw: pd.DataFrame, labels: list[str], modes: dict[str, list[tu
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", nargs="?", type=Path, default=ROOT / "results" / "failures_v1")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="write failures.md to OUT/<folder name>/ instead of into the results folder")
-    parser.add_argument("--smoke", action="store_true", help="check the script on the results folder; needs --out")
-    args = parser.parse_args(argv)
-    if args.smoke and args.out is None:
-        parser.error("--smoke writes only under --out DIR")
+    add_output_options(parser, "the results folder; with one, failures.md goes to OUT/<folder name>/",
+                       "the table of the results folder, into OUT/<folder name>/")
+    args = parse_output_options(parser, argv)
     out = args.results if args.out is None else args.out / args.results.name
     suite = json.loads((args.results / "manifest.json").read_text())["suite"]
     raw = pd.read_csv(args.results / "raw.csv")

@@ -33,6 +33,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import swarm_marl
+from benchmarks._options import add_output_options, parse_output_options
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import build_lattice, dynamics, initial_state
 from swarm_marl.core.torch_backend import TorchCore
@@ -87,21 +88,16 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--n-robots", type=int, default=100)
     parser.add_argument("--seconds", type=float, default=2.0, help="timed seconds per batch size")
     parser.add_argument("--compile", action="store_true", help="also time a torch.compile'd step")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
-    parser.add_argument("--smoke", action="store_true",
-                        help="a check of the script: --quick --seconds 0.05, on the CPU where no CUDA device is present; "
-                             "needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "results/performance",
+                       "--quick --seconds 0.05, on the CPU where no CUDA device is present")
+    args = parse_output_options(parser, argv, ROOT / "results" / "performance")
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         if args.compile:
             parser.error("--smoke leaves out --compile (its compilation alone takes about a minute)")
         args.quick, args.seconds = True, 0.05
         if not args.cpu and not torch.cuda.is_available():
             print("no CUDA device: the smoke run checks the CPU path (gpu_speed_cpu_validation.*), no GPU figure")
             args.cpu = True
-    args.out = args.out or ROOT / "results" / "performance"
 
     if args.cpu:
         device = torch.device("cpu")

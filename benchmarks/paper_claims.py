@@ -35,10 +35,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
 WINDOW = 10
@@ -182,13 +186,9 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("results", nargs="*", type=Path,
                         help="results folders of the paper or paper_v1 suite (default: results/paper; with --smoke "
                              "results/paper and results/paper_v1)")
-    parser.add_argument("--out", type=Path, default=None,
-                        help="write each folder's tables to OUT/<folder name>/ instead of into the folder")
-    parser.add_argument("--smoke", action="store_true",
-                        help="check the script on both committed folders (v0 and v1 tables); needs --out")
-    args = parser.parse_args(argv)
-    if args.smoke and args.out is None:
-        parser.error("--smoke writes only under --out DIR")
+    add_output_options(parser, "each results folder; with one, each folder's tables go to OUT/<folder name>/",
+                       "the tables of both committed folders (v0 and v1), into OUT/<folder name>/")
+    args = parse_output_options(parser, argv)
     folders = args.results or [ROOT / "results" / name for name in (("paper", "paper_v1") if args.smoke else ("paper",))]
     for folder in folders:
         suite = json.loads((folder / "manifest.json").read_text())["suite"]["name"]

@@ -40,6 +40,7 @@ import argparse
 import functools
 import os
 import platform
+import sys
 import time
 from collections import defaultdict
 from collections.abc import Callable, Iterator
@@ -52,6 +53,9 @@ import torch
 from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
 from swarm_marl.algorithms.sb3_training import EpisodeRecorder
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ENV = {"n_robots": 100, "max_cycles": 1000, "preset": "trpo"}
 SMOKE_ENV = {"n_robots": 25, "max_cycles": 50, "preset": "trpo"}
@@ -206,17 +210,13 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--steps", type=int, default=10_000, help="env steps per run (N = 100 robots)")
     parser.add_argument("--learners", nargs="+", default=["trpo", "ppo_shared"], choices=["trpo", "ppo_shared"])
     parser.add_argument("--repeats", type=int, default=2, help="runs per (learner, path), interleaved; the CSV keeps all")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--note", default="", help="a sentence on the machine's state for the report (e.g. its load)")
-    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny run; needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "results/performance", "N = 25, tiny batches, 128 steps a run")
+    args = parse_output_options(parser, argv, Path(__file__).resolve().parent.parent / "results" / "performance")
     options, hyperparameters, first_steps = ENV, {"trpo": {}, "ppo_shared": {}}, 640
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         options, hyperparameters, first_steps = SMOKE_ENV, SMOKE_HYPERPARAMETERS, 128
         args.steps, args.repeats = 128, 1
-    args.out = args.out or Path("results/performance")
     torch.set_num_threads(1)
     learners = {name: get_algorithm(name, **hyperparameters[name]) for name in args.learners}
     records = []

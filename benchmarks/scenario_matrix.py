@@ -14,9 +14,13 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The matrices committed under results/ (folder, metric, digits): what ``--smoke`` writes again.
@@ -94,14 +98,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("results", nargs="?", type=Path, help="a results folder, e.g. results/generalisation")
     parser.add_argument("--metric", default="final_polarisation", help="a metric of summary.csv")
     parser.add_argument("--digits", type=int, default=3)
-    parser.add_argument("--out", type=Path, default=None,
-                        help="write the matrix to OUT/<folder name>/ instead of into the results folder")
-    parser.add_argument("--smoke", action="store_true",
-                        help="write every matrix committed under results/ again, into OUT/<folder name>/; needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "the results folder; with one, the matrix goes to OUT/<folder name>/",
+                       "every matrix committed under results/, into OUT/<folder name>/")
+    args = parse_output_options(parser, argv)
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         for name, metric, digits in COMMITTED:
             write_matrix(ROOT / "results" / name, metric, digits, args.out / name)
             print(f"wrote {args.out / name / f'matrix_{metric}.md'}")

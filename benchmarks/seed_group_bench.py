@@ -26,6 +26,9 @@ from pathlib import Path
 
 import pandas as pd
 
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
+
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
 LEARNERS = ("ddpg", "ddpg_batched")
 SUITE = """name = "seed_groups"
@@ -75,14 +78,10 @@ def summarise(csv: Path, out: Path) -> None:
 def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=1)
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--summarise", type=Path, metavar="CSV",
                         help="rebuild seed_group_bench.md in --out from a seed_group_bench.csv (header from the existing .md)")
-    parser.add_argument("--smoke", action="store_true", help="a check of the script on a tiny suite; needs --out")
-    args = parser.parse_args(argv)
-    if args.smoke and args.out is None:
-        parser.error("--smoke writes only under --out DIR")
-    args.out = args.out or OUT
+    add_output_options(parser, "results/performance", "1 vs 2 seeds on a tiny suite, then --summarise of its CSV")
+    args = parse_output_options(parser, argv, OUT)
     if args.summarise:
         summarise(args.summarise, args.out)
         return

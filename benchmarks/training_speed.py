@@ -43,6 +43,7 @@ import dataclasses
 import os
 import platform
 import subprocess
+import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -54,6 +55,9 @@ import torch
 import swarm_marl
 from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 #: The paper's swarm (N, episode length) and the smoke run's.
 PAPER_ENV = {"n_robots": 100, "max_cycles": 1000}
@@ -403,16 +407,11 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--update-variants", action="store_true",
                         help="time one DDPG update three ways (gather + bmm, vmap, grouped conv); with --seed-batching "
                              "the table goes into training_speed.md")
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--summarise", type=Path, metavar="RAW_CSV",
                         help="rebuild training_speed.csv and .md in --out from a training_speed_raw.csv (header from "
                              "the existing .md), measuring nothing")
-    parser.add_argument("--smoke", action="store_true",
-                        help="every mode but --variants on a tiny budget, to check the script; needs --out")
-    args = parser.parse_args(argv)
-    if args.smoke and args.out is None:
-        parser.error("--smoke writes only under --out DIR")
-    args.out = args.out or OUT
+    add_output_options(parser, "results/performance", "every mode but --variants on a tiny budget")
+    args = parse_output_options(parser, argv, OUT)
     if args.summarise:
         rebuild(args.summarise, args.out)
         return

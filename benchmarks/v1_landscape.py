@@ -35,6 +35,7 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 import swarm_marl
+from benchmarks._options import add_output_options, parse_output_options
 from swarm_marl.algorithms.references import StaticEpisodes, static_action_episodes
 from swarm_marl.config import AESFlockConfig
 
@@ -110,15 +111,10 @@ def main(argv: list[str] | None = None) -> None:
     parser.add_argument("--points", type=int, default=21, help="grid points per axis (>= 2)")
     parser.add_argument("--seeds", type=int, default=16, help="episode starts per cell (reset seeds 0 .. seeds-1)")
     parser.add_argument("--n-robots", type=int, default=100)
-    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/v1_landscape)")
-    parser.add_argument("--smoke", action="store_true",
-                        help="a check of the script: --points 3 --seeds 2 --n-robots 25; needs --out")
-    args = parser.parse_args(argv)
+    add_output_options(parser, "results/v1_landscape", "--points 3 --seeds 2 --n-robots 25")
+    args = parse_output_options(parser, argv, ROOT / "results" / "v1_landscape")
     if args.smoke:
-        if args.out is None:
-            parser.error("--smoke writes only under --out DIR")
         args.points, args.seeds, args.n_robots = 3, 2, 25
-    args.out = args.out or ROOT / "results" / "v1_landscape"
     if args.points < 2 or args.seeds < 1:
         parser.error("--points must be >= 2 and --seeds >= 1")
     config = AESFlockConfig(task="v1", n_robots=args.n_robots)

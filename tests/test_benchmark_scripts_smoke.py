@@ -1,6 +1,6 @@
 """Every script under ``benchmarks/`` runs in its smoke mode and writes what it writes for real.
 
-Each ``benchmarks/*.py`` runs as ``python <script> --smoke --out <tmp>`` in a fresh process, from an
+Each script ``benchmarks/*.py`` runs as ``python <script> --smoke --out <tmp>`` in a fresh process, from an
 empty working folder, and must exit 0, write only under ``--out`` (nothing under ``results/``, nothing
 in the working folder) and write the files of its entry in :data:`CHECKS`, whose content is checked:
 the CSVs' columns and rows, the Markdown tables' headers, and for the scripts that tabulate a
@@ -24,7 +24,8 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 BENCHMARKS = ROOT / "benchmarks"
 RESULTS = ROOT / "results"
-SCRIPTS = sorted(path.name for path in BENCHMARKS.glob("*.py"))
+#: The scripts; ``_*.py`` are modules they share (``_options.py``: ``--out`` and ``--smoke``), not scripts.
+SCRIPTS = sorted(path.name for path in BENCHMARKS.glob("*.py") if not path.name.startswith("_"))
 
 
 def table(path: Path, columns: set[str], rows: int | None = None) -> pd.DataFrame:
