@@ -23,18 +23,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmark
 from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
-#: The matrices committed under results/ (folder, metric, digits): what ``--smoke`` writes again.
-COMMITTED = (
-    ("generalisation", "final_polarisation", 3),
-    ("generalisation", "return", 0),
-    ("generalisation", "final_mean_force_unit", 2),
-    ("generalisation_v1", "final_polarisation", 3),
-    ("generalisation_v1", "return", 3),
-    ("generalisation_v1", "final_mean_force_unit", 3),
-    ("failures_v1", "final_polarisation", 3),
-    ("failures_v1", "largest_component_fraction", 3),
-    ("failures_v1", "recovery_time", 3),
-)
+#: The matrices committed under results/, folder -> {metric: digits}: what ``--smoke`` writes again.
+COMMITTED = {
+    "generalisation": {"final_polarisation": 3, "return": 0, "final_mean_force_unit": 2},
+    "generalisation_v1": dict.fromkeys(("final_polarisation", "return", "final_mean_force_unit"), 3),
+    "failures_v1": dict.fromkeys(("final_polarisation", "largest_component_fraction", "recovery_time"), 3),
+}
 
 
 def matrix(summary: pd.DataFrame, suite: dict, metric: str, digits: int) -> list[str]:
@@ -102,9 +96,10 @@ def main(argv: list[str] | None = None) -> None:
                        "every matrix committed under results/, into OUT/<folder name>/")
     args = parse_output_options(parser, argv)
     if args.smoke:
-        for name, metric, digits in COMMITTED:
-            write_matrix(ROOT / "results" / name, metric, digits, args.out / name)
-            print(f"wrote {args.out / name / f'matrix_{metric}.md'}")
+        for name, metrics in COMMITTED.items():
+            for metric, digits in metrics.items():
+                write_matrix(ROOT / "results" / name, metric, digits, args.out / name)
+                print(f"wrote {args.out / name / f'matrix_{metric}.md'}")
         return
     if args.results is None:
         parser.error("a results folder is needed (or --smoke)")
