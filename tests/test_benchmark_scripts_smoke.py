@@ -226,3 +226,14 @@ def test_benchmark_script_smoke_run(script: str, tmp_path: Path) -> None:
     assert _files(RESULTS) == committed, f"{script} --smoke wrote under results/"
     assert not any(cwd.iterdir()), f"{script} --smoke wrote into its working folder: {sorted(cwd.iterdir())}"
     check(out, done.stdout)
+
+
+@pytest.mark.parametrize("suite", sorted((BENCHMARKS / "suites").glob("*.toml")), ids=lambda path: path.name)
+def test_every_suite_under_benchmarks_plans_its_runs(suite: Path, tmp_path: Path, capsys: pytest.CaptureFixture[str]
+                                                     ) -> None:
+    from swarm_marl.benchmark.cli import main
+
+    assert main(["bench", str(suite), "--dry-run", "--results", str(tmp_path)]) == 0
+    planned = capsys.readouterr().out.splitlines()
+    assert planned and all(line.startswith("pending ") for line in planned), planned
+    assert not any(tmp_path.iterdir())  # a dry run writes nothing
