@@ -89,7 +89,10 @@ def ddpg_profile(out: Path, stdout: str) -> None:
 
 
 def failure_speed(out: Path, stdout: str) -> None:
-    table(out / "failure_speed.csv", {"measurement", "form", "case", "cpu_us", "wall_us", "ratio", "target", "met"})
+    rows = table(out / "failure_speed.csv", {"measurement", "form", "case", "cpu_us", "wall_us", "ratio", "target", "met"})
+    committed = pd.read_csv(RESULTS / "performance" / "failure_speed.csv")
+    pairs = set(zip(committed["measurement"], committed["form"]))
+    assert pairs <= set(zip(rows["measurement"], rows["form"])), "the smoke run leaves out rows of the committed table"
     markdown(out / "failure_speed.md", "| env form | case | us/step (cpu) |")
 
 
@@ -153,7 +156,9 @@ def seed_group_bench(out: Path, stdout: str) -> None:
 
 
 def speed(out: Path, stdout: str) -> None:
-    table(out / "speed.csv", {"section", "case", "n_robots", "batch", "us_per_call", "robot_steps_per_s", "note"})
+    rows = table(out / "speed.csv", {"section", "case", "n_robots", "batch", "us_per_call", "robot_steps_per_s", "note"})
+    sections = set(pd.read_csv(RESULTS / "performance" / "speed.csv")["section"])
+    assert sections <= set(rows["section"]), f"the smoke run leaves out {sorted(sections - set(rows['section']))}"
     markdown(out / "speed.md", "| target | measured | met |", "| section | case | N | B |")
 
 
