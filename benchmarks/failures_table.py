@@ -2,6 +2,7 @@
 
     swarm-marl bench failures_v1 --jobs 2          # evaluation only: reuses results/paper_v1's policies
     python benchmarks/failures_table.py            # reads results/failures_v1/, writes failures.md there
+    python benchmarks/failures_table.py --smoke --out DIR   # the same, written to DIR/failures_v1/
 
 Reads ``raw.csv`` and ``manifest.json`` (what ``swarm-marl bench`` / ``swarm-marl report`` wrote) and
 writes ``failures.md``: one table, a row per failure mode and algorithm, and for the nominal swarm
@@ -22,10 +23,14 @@ from __future__ import annotations
 
 import argparse
 import json
+import sys
 from pathlib import Path
 
 import numpy as np
 import pandas as pd
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # for benchmarks._options, run from anywhere
+from benchmarks._options import add_output_options, parse_output_options
 
 ROOT = Path(__file__).resolve().parent.parent
 
@@ -78,10 +83,13 @@ def failure_table(raw: pd.DataFrame, labels: list[str], modes: dict[str, list[tu
     return lines
 
 
-def main() -> None:
+def main(argv: list[str] | None = None) -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("results", nargs="?", type=Path, default=ROOT / "results" / "failures_v1")
-    args = parser.parse_args()
+    add_output_options(parser, "the results folder; with one, failures.md goes to OUT/<folder name>/",
+                       "the table of the results folder, into OUT/<folder name>/")
+    args = parse_output_options(parser, argv)
+    out = args.results if args.out is None else args.out / args.results.name
     suite = json.loads((args.results / "manifest.json").read_text())["suite"]
     raw = pd.read_csv(args.results / "raw.csv")
     present = set(raw["algorithm"])
@@ -101,7 +109,8 @@ def main() -> None:
     ]
     lines += [*failure_table(raw, labels, failure_scenarios(suite)), ""]
     text = "\n".join(lines)
-    (args.results / "failures.md").write_text(text)
+    out.mkdir(parents=True, exist_ok=True)
+    (out / "failures.md").write_text(text)
     print(text)
 
 
