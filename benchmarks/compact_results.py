@@ -7,7 +7,7 @@
 For each finished run under ``<folder>/runs/`` it keeps, in ``traces.npz``, the per-step means over
 the evaluation episodes and the snapshots (what the plots draw) and drops the per-episode traces;
 the new digest goes into ``run.json``, so the run stays finished with the same fingerprint, and
-``swarm-marl report`` rebuilds the same tables and plots (:func:`swarm_marl.benchmark.runs.compact_run`).
+``swarm-marl report`` rebuilds the same tables and plots (:func:`swarm_marl.benchmark.store.compact_run`).
 Damaged runs are reported and left as they are. Holds each folder's sweep lock, so it never races
 a sweep writing there.
 """
@@ -19,15 +19,8 @@ import sys
 from pathlib import Path
 
 from swarm_marl.benchmark.io import SweepLock
-from swarm_marl.benchmark.runs import (
-    RUN_DIR_NAME,
-    RUN_FILE,
-    TRACES_FILE,
-    DamagedRunError,
-    compact_run,
-    compact_traces,
-    read_run,
-)
+from swarm_marl.benchmark.rows import compact_traces
+from swarm_marl.benchmark.store import RUN_DIR_NAME, RUN_FILE, TRACES_FILE, DamagedRunError, compact_run, read_run
 
 
 def _folders(paths: list[str]) -> list[Path]:

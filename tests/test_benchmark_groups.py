@@ -17,7 +17,7 @@ import pytest
 
 from swarm_marl.benchmark import run_sweep, suite_from_mapping
 from swarm_marl.benchmark.groups import group_key, seed_groups
-from swarm_marl.benchmark.runs import plan_runs
+from swarm_marl.benchmark.plan import plan_runs
 
 PLUGIN = '''
 """Grouped and plain plug-ins (public protocol only) that log their training calls."""

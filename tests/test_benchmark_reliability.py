@@ -23,7 +23,7 @@ from test_benchmark_sweep import expected_raw_rows, finished_records, plugin_dir
 
 from swarm_marl.benchmark import run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import build_parser, main
-from swarm_marl.benchmark.runs import RUN_DIR_NAME, find_trained_runs
+from swarm_marl.benchmark.store import RUN_DIR_NAME, find_trained_runs
 
 __all__ = ["plugin_dir"]  # the fixture, shared with test_benchmark_sweep
 
@@ -321,12 +321,12 @@ def test_file_system_errors_are_one_line_naming_the_file(
     assert main(["bench", str(suite_file), "--results", str(blocker), "--quiet"]) == 1
     _one_line_error(capsys.readouterr().err, "Not a directory", str(blocker))
 
-    from swarm_marl.benchmark import runs
+    from swarm_marl.benchmark import store
 
     def disk_full(root: object) -> None:
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(runs, "fsync_tree", disk_full)
+    monkeypatch.setattr(store, "fsync_tree", disk_full)
     assert main(["bench", str(suite_file), "--results", str(tmp_path / "r"), "--quiet"]) == 1
     _one_line_error(capsys.readouterr().err, "No space left on device", "seed_0")
     assert finished_records(tmp_path / "r" / "tiny") == {}

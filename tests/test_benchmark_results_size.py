@@ -1,6 +1,6 @@
 """The results-size rule (results/README.md): a run stores per-step traces as means over its
 evaluation episodes plus the snapshots; folders written before the rule are compacted in place
-(:func:`swarm_marl.benchmark.runs.compact_run`) without changing a table, a plot or a run's status."""
+(:func:`swarm_marl.benchmark.store.compact_run`) without changing a table, a plot or a run's status."""
 
 from __future__ import annotations
 
@@ -12,9 +12,10 @@ from test_benchmark_sweep import TINY_OUTPUTS, finished_records, plugin_dir, tin
 
 from swarm_marl.benchmark import run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import main
+from swarm_marl.benchmark.plan import plan_runs
 from swarm_marl.benchmark.protocol import TRACE_KEYS
-from swarm_marl.benchmark.runs import TRACES_FILE, compact_run, plan_runs, run_status
 from swarm_marl.benchmark.stats import column_means
+from swarm_marl.benchmark.store import TRACES_FILE, compact_run, run_status
 
 __all__ = ["plugin_dir"]
 
@@ -33,7 +34,7 @@ def test_old_folders_compact_to_what_a_new_run_stores_and_report_the_same(
     suite = suite_from_mapping(tiny_suite())
     # A sweep as written before the rule: every episode's trace kept.
     with monkeypatch.context() as patch:
-        patch.setattr("swarm_marl.benchmark.runs.compact_traces", dict)
+        patch.setattr("swarm_marl.benchmark.rows.compact_traces", dict)
         run_sweep(suite, tmp_path / "old", quiet=True)
     run_sweep(suite, tmp_path / "new", quiet=True)
     old, new = tmp_path / "old" / "tiny", tmp_path / "new" / "tiny"

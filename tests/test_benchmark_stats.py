@@ -72,7 +72,7 @@ def test_trace_means_skip_steps_that_every_episode_ended_before() -> None:
 
 def _raw_rows(cells: dict[tuple[str, str, int], list[float]]) -> pd.DataFrame:
     """Raw rows of metric "return" for (algorithm, scenario, seed) -> episode values, train "t"."""
-    from swarm_marl.benchmark.runs import RAW_COLUMNS
+    from swarm_marl.benchmark.rows import RAW_COLUMNS
 
     rows = [
         ("s", label, "decentralised", "t", scenario, seed, episode, 1_000_000 + episode, "return", value, "0", "c")

@@ -161,7 +161,7 @@ def test_a_run_spec_is_frozen_typed_and_travels_by_pickle(tmp_path: Path) -> Non
     import pickle
     import typing
 
-    from swarm_marl.benchmark.runs import RunSpec, ScenarioPlan, plan_runs
+    from swarm_marl.benchmark.plan import RunSpec, ScenarioPlan, plan_runs
 
     file = tmp_path / "tiny.toml"
     file.write_text(TOML)
@@ -243,7 +243,7 @@ def test_the_paper_suite_has_the_papers_budgets() -> None:
 
 
 def test_the_generalisation_suite_evaluates_centralised_policies_only_at_their_image_size() -> None:
-    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.plan import plan_runs
 
     plan = plan_runs(builtin_suite("generalisation"))
     assert len(plan) == 5 * 2 * 7
@@ -257,7 +257,7 @@ def test_the_generalisation_suite_evaluates_centralised_policies_only_at_their_i
 
 
 def test_the_v1_suites_are_the_paper_and_generalisation_suites_on_task_v1() -> None:
-    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.plan import plan_runs
 
     paper, paper_v1 = builtin_suite("paper"), builtin_suite("paper_v1")
     assert paper_v1.env["task"] == "v1" and paper_v1.env["n_robots"] == 100
@@ -292,7 +292,7 @@ def test_a_builtin_suite_is_its_package_file_and_a_copy_gives_the_same_suite(tmp
     import shutil
     import tomllib
 
-    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.plan import plan_runs
     from swarm_marl.benchmark.suites import builtin_suite_file
 
     file = builtin_suite_file(name)
@@ -321,7 +321,7 @@ def test_the_builtin_suite_files_are_package_data() -> None:
 
 
 def test_the_generalisation_suite_trains_at_n100_exactly_as_the_paper_suite() -> None:
-    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.plan import plan_runs
 
     paper = {spec.training_key for spec in plan_runs(builtin_suite("paper"))}
     n100 = [spec for spec in plan_runs(builtin_suite("generalisation")) if spec.train == "n100"]

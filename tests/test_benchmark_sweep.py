@@ -24,8 +24,9 @@ from scipy import stats
 
 from swarm_marl.benchmark import RAW_COLUMNS, run_sweep, suite_from_mapping
 from swarm_marl.benchmark.cli import main
-from swarm_marl.benchmark.runs import CURVE_COLUMNS, RUN_DIR_NAME, RUN_FILE
+from swarm_marl.benchmark.rows import CURVE_COLUMNS
 from swarm_marl.benchmark.scores import AGGREGATE_COLUMNS, SUMMARY_COLUMNS
+from swarm_marl.benchmark.store import RUN_DIR_NAME, RUN_FILE
 from swarm_marl.rollout import EPISODE_METRICS
 
 PLUGIN = '''

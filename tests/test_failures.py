@@ -449,7 +449,7 @@ def test_the_failures_v1_suite_evaluates_paper_v1s_training_under_both_modes():
     assert sorted((env["failure_mode"], env["failure_fraction"]) for env in failing.values()) == sorted(
         (mode, fraction) for mode in ("vanish", "freeze") for fraction in (0.1, 0.3, 0.5))
     assert {env["failure_step"] for env in failing.values()} == {300}
-    from swarm_marl.benchmark.runs import plan_runs
+    from swarm_marl.benchmark.plan import plan_runs
 
     # Every run is one of paper_v1's, training and all: its saved policy is reused, only evaluated.
     paper_keys = {spec.training_key for spec in plan_runs(paper)}

@@ -3,13 +3,17 @@
 Subcommands:
 
 * ``bench SUITE``: run a built-in suite (``bench --list``) or a suite file, resumably,
-  into ``results/<suite>/``, then write its tables and plots.
+  into ``runs/<suite>/`` (``--results DIR``: ``DIR/<suite>/``; the committed reference results are
+  ``--results results``), then write its tables and plots and print where they are.
 * ``eval POLICY_DIR``: evaluate a saved policy on the held-out protocol.
 * ``report TARGET``: rebuild the tables and plots of a results folder from its finished runs.
+* ``compare FOLDER``: a results folder's numbers beside the committed ones (``results/<suite>``),
+  with a verdict per row: exact, within the committed interval, or outside (see
+  :mod:`swarm_marl.benchmark.compare`).
 * ``render``: write a GIF or MP4 of one episode of a saved policy or of an algorithm's policy
   (fixed gains by default).
 
-Exit status: 0 on success; 1 when a run failed (the others are kept; rerun to retry), when
+Exit status: 0 on success (``compare``: whatever its verdicts); 1 when a run failed (the others are kept; rerun to retry), when
 ``report`` found damaged runs (it then writes nothing), or for a file system error (disk full, a
 read-only folder); 2 for a usage or configuration error. Errors are one line naming the file or
 option (``SWARM_MARL_TRACEBACK=1`` shows the traceback).
@@ -32,12 +36,14 @@ from typing import Any
 
 EXAMPLES = """
 examples:
-  swarm-marl bench quick                          # a few minutes; writes results/quick/
+  swarm-marl bench quick --jobs 2                 # a few minutes; writes runs/quick/
+  swarm-marl compare runs/quick                   # your numbers beside the committed results/quick/
+  swarm-marl bench quick --results results        # regenerate the committed reference results
   swarm-marl bench paper --jobs 2 --max-runs 4    # a long suite, a piece at a time (rerun to resume)
   swarm-marl bench paper --only seed=0 --only algorithm=ddpg,trpo
   swarm-marl bench my_suite.toml --set eval_episodes=3 --set env.max_cycles=200
   swarm-marl bench quick --executor ray --jobs 2  # the same sweep as Ray tasks
-  swarm-marl report results/quick
+  swarm-marl report runs/quick
   swarm-marl eval results/quick/runs/ppo_shared/n16/seed_0/policy --env n_robots=36
   swarm-marl render --algorithm fixed_gains -o hand_tuned.gif
 """
@@ -91,10 +97,13 @@ def _int_at_least(low: int) -> Any:
 
 
 # ----------------------------------------------------------------------------- bench
+#: Flags of ``bench`` passed to :func:`~swarm_marl.benchmark.sweep.run_sweep` under the same name.
+SWEEP_FLAGS = ("name", "jobs", "executor", "ray_address", "force", "seeds", "max_runs", "quiet")
+
+
 def _bench(args: argparse.Namespace) -> int:
-    from swarm_marl.benchmark.runs import find_trained_runs, plan_runs, run_status
     from swarm_marl.benchmark.suites import BUILTIN_SUITES, load_suite
-    from swarm_marl.benchmark.sweep import folder_suite, results_folder, run_sweep, selected_runs
+    from swarm_marl.benchmark.sweep import run_sweep
 
     if args.list:
         for name, data in BUILTIN_SUITES.items():
@@ -106,35 +115,15 @@ def _bench(args: argparse.Namespace) -> int:
     if args.eval_episodes is not None:
         overrides.append(("eval_episodes", args.eval_episodes))
     suite = load_suite(args.suite, overrides)
-    only = _only(args.only)
     if args.dry_run:
-        root = results_folder(args.results, suite, args.name)
-        suite = folder_suite(root, suite, args.seeds)
-        plan = plan_runs(suite)
-        selected = {spec.run_id for spec in selected_runs(plan, only, args.seeds)}
-        lent = find_trained_runs(Path(args.results), suite.reuse_training_from, exclude=root)
-        for spec in plan:
-            state = run_status(root, spec)
-            mark = "" if spec.run_id in selected else "  (not selected)"
-            if state == "damaged":
-                mark += "  (bench moves it aside and runs it again)"
-            if state != "finished" and spec.training_key in lent:
-                mark += f"  (trained policy from {lent[spec.training_key]})"
-            print(f"{state:8s} {spec.run_id:48s} {spec.setting:13s} {spec.total_steps:>9d} env steps{mark}")
+        _dry_run(args, suite)
         return 0
     result = run_sweep(
         suite,
         args.results,
-        name=args.name,
-        jobs=args.jobs,
-        executor=args.executor,
-        ray_address=args.ray_address,
-        force=args.force,
-        only=only,
-        seeds=args.seeds,
-        max_runs=args.max_runs,
+        **{flag: getattr(args, flag) for flag in SWEEP_FLAGS},
+        only=_only(args.only),
         group_seeds=not args.no_seed_groups,
-        quiet=args.quiet,
         report=not args.no_report,
         command=["swarm-marl", *sys.argv[1:]] if args.command is None else args.command,
     )
@@ -145,8 +134,40 @@ def _bench(args: argparse.Namespace) -> int:
             file=sys.stderr,
         )
         if not args.no_report:
-            print(f"summary: {result.root / 'summary.md'}", file=sys.stderr)
+            _print_outputs(result.root, suite.name)
     return 1 if result.failed else 0
+
+
+def _dry_run(args: argparse.Namespace, suite: Any) -> None:
+    """Print every run of the suite with its state in the results folder; run nothing."""
+    from swarm_marl.benchmark.plan import plan_runs
+    from swarm_marl.benchmark.store import find_trained_runs, run_status
+    from swarm_marl.benchmark.sweep import folder_suite, results_folder, selected_runs
+
+    root = results_folder(args.results, suite, args.name)
+    suite = folder_suite(root, suite, args.seeds)
+    plan = plan_runs(suite)
+    selected = {spec.run_id for spec in selected_runs(plan, _only(args.only), args.seeds)}
+    lent = find_trained_runs(Path(args.results), suite.reuse_training_from, exclude=root)
+    for spec in plan:
+        state = run_status(root, spec)
+        mark = "" if spec.run_id in selected else "  (not selected)"
+        if state == "damaged":
+            mark += "  (bench moves it aside and runs it again)"
+        if state != "finished" and spec.training_key in lent:
+            mark += f"  (trained policy from {lent[spec.training_key]})"
+        print(f"{state:8s} {spec.run_id:48s} {spec.setting:13s} {spec.total_steps:>9d} env steps{mark}")
+
+
+def _print_outputs(root: Path, suite_name: str) -> None:
+    """Where a sweep's tables and plots are, and how to set them beside the committed results."""
+    from swarm_marl.benchmark.compare import REFERENCE_ROOT
+
+    print(f"tables: {root / 'summary.md'} (and {root / 'summary.csv'}, {root / 'raw.csv'})", file=sys.stderr)
+    print(f"plots:  {root / 'plots'}{os.sep}", file=sys.stderr)
+    reference = REFERENCE_ROOT / suite_name
+    if reference.is_dir() and reference.resolve() != root.resolve():
+        print(f"beside the committed results in {reference}: swarm-marl compare {root}", file=sys.stderr)
 
 
 # ----------------------------------------------------------------------------- eval
@@ -156,8 +177,9 @@ def _eval(args: argparse.Namespace) -> int:
     from swarm_marl.algorithms import load_policy, read_policy_metadata
     from swarm_marl.benchmark.io import atomic_write_csv
     from swarm_marl.benchmark.protocol import EVAL_EPISODES, applicability, evaluate_policy
-    from swarm_marl.benchmark.runs import RUN_FILE, episode_rows, read_run_file
+    from swarm_marl.benchmark.rows import episode_rows
     from swarm_marl.benchmark.stats import mean_ci
+    from swarm_marl.benchmark.store import RUN_FILE, read_run_file
     from swarm_marl.benchmark.suites import load_suite
     from swarm_marl.rollout import EPISODE_METRICS
     from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
@@ -226,6 +248,19 @@ def _report(args: argparse.Namespace) -> int:
     return 0
 
 
+# ----------------------------------------------------------------------------- compare
+def _compare(args: argparse.Namespace) -> int:
+    from swarm_marl.benchmark.compare import COMPARE_CSV, COMPARE_MD, compare_folders, summary_line
+
+    folder = Path(args.folder)
+    comparison, markdown, reference = compare_folders(folder, args.reference)
+    if not args.quiet:
+        print(markdown)
+    print(f"{folder} beside {reference}: {summary_line(comparison)}")
+    print(f"wrote {folder / COMPARE_CSV}, {folder / COMPARE_MD}", file=sys.stderr)
+    return 0
+
+
 # ----------------------------------------------------------------------------- render
 def _render(args: argparse.Namespace) -> int:
     from swarm_marl.algorithms import get_algorithm, load_policy, read_policy_metadata
@@ -261,43 +296,43 @@ def _render(args: argparse.Namespace) -> int:
 
 
 # ----------------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
-    from swarm_marl import __version__
-    from swarm_marl.benchmark.executors import EXECUTORS
-    from swarm_marl.benchmark.protocol import EVAL_EPISODES
-    from swarm_marl.benchmark.runs import FILTER_KEYS
-    from swarm_marl.seeding import EVAL_SEED_BASE
+#: Where ``bench`` writes and ``report`` looks by default: the user's folder (ignored by git), apart
+#: from the committed reference results under ``results/`` (written only with ``--results results``).
+DEFAULT_RESULTS = "runs"
 
-    parser = argparse.ArgumentParser(
-        prog="swarm-marl",
-        description="AES robot-swarm flocking as a MARL benchmark: run suites, evaluate, report, render.",
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+
+def _add_results_option(parser: argparse.ArgumentParser, what: str) -> None:
+    parser.add_argument(
+        "--results",
+        default=DEFAULT_RESULTS,
+        help=f"folder of all results (default: {DEFAULT_RESULTS}; the committed reference results are "
+        f"results){what}",
     )
-    parser.add_argument("--version", action="version", version=f"swarm_marl {__version__}")
-    commands = parser.add_subparsers(dest="command_name", metavar="COMMAND", required=True)
+
+
+def _add_env_option(parser: argparse.ArgumentParser, help: str) -> None:
+    parser.add_argument("--env", action="append", metavar="KEY=VALUE", help=help)
+
+
+def _add_bench_parser(commands: Any) -> None:
+    from swarm_marl.benchmark.executors import EXECUTORS
+    from swarm_marl.benchmark.plan import FILTER_KEYS
 
     bench = commands.add_parser(
         "bench",
         help="run a benchmark suite (resumable) and write its tables and plots",
         description=(
             "Run every unfinished run of a suite (algorithms x training conditions x seeds), evaluate each "
-            "trained policy on the held-out protocol, and write results/<suite>/ (raw.csv, learning_curves.csv, "
-            "runtime.csv, summary.csv, summary.md, marl_eval.json, plots/, manifest.json). Finished runs are "
-            "skipped on a rerun; a killed sweep resumes where it stopped."
+            f"trained policy on the held-out protocol, and write {DEFAULT_RESULTS}/<suite>/ (raw.csv, "
+            "learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/, manifest.json). "
+            "Finished runs are skipped on a rerun; a killed sweep resumes where it stopped."
         ),
         epilog=EXAMPLES,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    bench.add_argument(
-        "suite", nargs="?", help="a built-in suite (see --list) or a .toml/.yaml suite file"
-    )
+    bench.add_argument("suite", nargs="?", help="a built-in suite (see --list) or a .toml/.yaml suite file")
     bench.add_argument("--list", action="store_true", help="list the built-in suites and exit")
-    bench.add_argument(
-        "--results",
-        default="results",
-        help="folder of all results (default: results); the suite writes <results>/<name>/",
-    )
+    _add_results_option(bench, "; the suite writes <results>/<name>/")
     bench.add_argument(
         "--name", help="output folder name under --results (default: the suite's name; one folder, not a path)"
     )
@@ -329,8 +364,13 @@ def build_parser() -> argparse.ArgumentParser:
         type=_int_at_least(0),
         help="execute at most this many unfinished runs, then stop (resume later)",
     )
+    _add_bench_execution_options(bench, EXECUTORS)
+    bench.set_defaults(handler=_bench, command=None)
+
+
+def _add_bench_execution_options(bench: argparse.ArgumentParser, executors: Sequence[str]) -> None:
     bench.add_argument("--jobs", "-j", type=_int_at_least(1), default=1, help="runs in parallel (processes or Ray CPUs; default 1)")
-    bench.add_argument("--executor", choices=EXECUTORS, default="local", help="local processes (default) or Ray tasks")
+    bench.add_argument("--executor", choices=executors, default="local", help="local processes (default) or Ray tasks")
     bench.add_argument("--ray-address", help="address of a running Ray cluster (default: start a local Ray)")
     bench.add_argument("--force", action="store_true", help="rerun selected runs even if they finished")
     bench.add_argument(
@@ -345,7 +385,11 @@ def build_parser() -> argparse.ArgumentParser:
         action="store_true",
         help="print the runs and their status (finished, pending, stale, damaged), run nothing",
     )
-    bench.set_defaults(handler=_bench, command=None)
+
+
+def _add_eval_parser(commands: Any) -> None:
+    from swarm_marl.benchmark.protocol import EVAL_EPISODES
+    from swarm_marl.seeding import EVAL_SEED_BASE
 
     evaluate = commands.add_parser(
         "eval",
@@ -358,9 +402,7 @@ def build_parser() -> argparse.ArgumentParser:
     )
     evaluate.add_argument("policy", help="saved policy directory")
     evaluate.add_argument("--suite", help="evaluate on this suite's scenarios, episodes and seeds")
-    evaluate.add_argument(
-        "--env", action="append", metavar="KEY=VALUE", help="env option of every evaluation env, e.g. n_robots=400"
-    )
+    _add_env_option(evaluate, "env option of every evaluation env, e.g. n_robots=400")
     evaluate.add_argument(
         "--train-env",
         action="append",
@@ -377,6 +419,8 @@ def build_parser() -> argparse.ArgumentParser:
     evaluate.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
     evaluate.set_defaults(handler=_eval)
 
+
+def _add_report_parser(commands: Any) -> None:
     report = commands.add_parser(
         "report",
         help="rebuild tables and plots from the finished runs of a results folder",
@@ -386,10 +430,33 @@ def build_parser() -> argparse.ArgumentParser:
         ),
     )
     report.add_argument("target", help="a results folder (holding manifest.json) or a suite name under --results")
-    report.add_argument("--results", default="results", help="folder of all results (default: results)")
+    _add_results_option(report, "")
     report.add_argument("--no-plots", action="store_true", help="tables only")
     report.add_argument("--quiet", "-q", action="store_true")
     report.set_defaults(handler=_report)
+
+
+def _add_compare_parser(commands: Any) -> None:
+    compare = commands.add_parser(
+        "compare",
+        help="set a results folder's numbers beside the committed reference results",
+        description=(
+            "Per summary.csv row (algorithm, setting, train, scenario, metric): this folder's mean across seeds, "
+            "the reference's mean with its t-interval across seeds, and a verdict: exact (the same number), "
+            "within (inside the reference's interval) or outside. Learned policies differ across CPUs, static "
+            "ones reproduce exactly. Writes compare.csv and compare.md into FOLDER; exits 0 whatever the verdicts."
+        ),
+    )
+    compare.add_argument("folder", metavar="FOLDER", help=f"your results folder, e.g. {DEFAULT_RESULTS}/quick")
+    compare.add_argument(
+        "--reference", metavar="DIR", help="the results folder to compare with (default: results/<suite name of FOLDER>)"
+    )
+    compare.add_argument("--quiet", "-q", action="store_true", help="print only the summary line")
+    compare.set_defaults(handler=_compare)
+
+
+def _add_render_parser(commands: Any) -> None:
+    from swarm_marl.seeding import EVAL_SEED_BASE
 
     render = commands.add_parser(
         "render",
@@ -410,9 +477,7 @@ def build_parser() -> argparse.ArgumentParser:
         "--train-steps", type=_int_at_least(0), default=0, help="train --algorithm for this many env steps first (default 0)"
     )
     render.add_argument("--train-seed", type=_int_at_least(0), default=0, help="seed of that training (default 0)")
-    render.add_argument(
-        "--env", action="append", metavar="KEY=VALUE", help="env option, e.g. n_robots=25 or max_cycles=500"
-    )
+    _add_env_option(render, "env option, e.g. n_robots=25 or max_cycles=500")
     render.add_argument(
         "--seed",
         type=_int_at_least(0),
@@ -424,6 +489,21 @@ def build_parser() -> argparse.ArgumentParser:
     render.add_argument("--out", "-o", default="episode.gif", help="output .gif or .mp4 (default episode.gif)")
     render.add_argument("--quiet", "-q", action="store_true")
     render.set_defaults(handler=_render)
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from swarm_marl import __version__
+
+    parser = argparse.ArgumentParser(
+        prog="swarm-marl",
+        description="AES robot-swarm flocking as a MARL benchmark: run suites, evaluate, report, compare, render.",
+        epilog=EXAMPLES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    parser.add_argument("--version", action="version", version=f"swarm_marl {__version__}")
+    commands = parser.add_subparsers(dest="command_name", metavar="COMMAND", required=True)
+    for add in (_add_bench_parser, _add_eval_parser, _add_report_parser, _add_compare_parser, _add_render_parser):
+        add(commands)
     return parser
 
 
@@ -442,7 +522,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.command_name == "bench" and argv is not None:
         args.command = ["swarm-marl", *argv]
-    from swarm_marl.benchmark.runs import single_thread
+    from swarm_marl.benchmark.execute import single_thread
 
     try:
         # torch on one thread, as in the sweep's runs: several times faster for these small nets.

@@ -1,10 +1,10 @@
 """A results folder read back: its manifest and suite, and every finished run of a plan as tables.
 
-Every run folder is read and checked first (:func:`swarm_marl.benchmark.runs.read_run`): if any is
+Every run folder is read and checked first (:func:`swarm_marl.benchmark.store.read_run`): if any is
 damaged, :class:`DamagedRunsError` names them all and the caller (:func:`swarm_marl.benchmark.report.build_report`)
 writes nothing. What comes back (:class:`Collected`) is in memory: the raw evaluation rows
-(:data:`~swarm_marl.benchmark.runs.RAW_COLUMNS`), the learning curves
-(:data:`~swarm_marl.benchmark.runs.CURVE_COLUMNS`), one runtime row per run (:data:`RUNTIME_COLUMNS`),
+(:data:`~swarm_marl.benchmark.rows.RAW_COLUMNS`), the learning curves
+(:data:`~swarm_marl.benchmark.rows.CURVE_COLUMNS`), one runtime row per run (:data:`RUNTIME_COLUMNS`),
 and which runs are pending or failed.
 """
 
@@ -18,14 +18,9 @@ from typing import Any
 
 import pandas as pd
 
-from swarm_marl.benchmark.runs import (
-    CURVE_COLUMNS,
-    RAW_COLUMNS,
-    DamagedRunError,
-    RunSpec,
-    failure_file,
-    read_run,
-)
+from swarm_marl.benchmark.plan import RunSpec
+from swarm_marl.benchmark.rows import CURVE_COLUMNS, RAW_COLUMNS
+from swarm_marl.benchmark.store import DamagedRunError, failure_file, read_run
 from swarm_marl.benchmark.suites import Suite, suite_from_mapping
 
 RUNTIME_COLUMNS = [

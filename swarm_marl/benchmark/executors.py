@@ -1,7 +1,7 @@
 """Where runs execute: this process, a pool of local worker processes, or Ray tasks.
 
 Every executor runs the same units, :func:`swarm_marl.benchmark.groups.seed_groups` of the runs (a
-run alone through :func:`~swarm_marl.benchmark.runs.execute_run`, or the seeds of one training
+run alone through :func:`~swarm_marl.benchmark.execute.execute_run`, or the seeds of one training
 condition through one ``train_seeds`` call where the algorithm has it), and hands each outcome,
 as soon as its unit returns it, to the driver's ``on_outcome`` (which stores it). Workers write no results
 file, so a worker that dies or is orphaned can never leave a partial one, and a cluster needs no
@@ -31,8 +31,9 @@ from concurrent.futures import ProcessPoolExecutor, as_completed
 from typing import Any, Literal, Self
 
 from swarm_marl.benchmark.groups import execute_unit, seed_groups
+from swarm_marl.benchmark.plan import RunSpec
 from swarm_marl.benchmark.progress import QueueSink, SweepProgress
-from swarm_marl.benchmark.runs import RunOutcome, RunSpec
+from swarm_marl.benchmark.rows import RunOutcome
 
 Executor = Literal["local", "ray"]
 EXECUTORS: tuple[Executor, ...] = ("local", "ray")

@@ -4,7 +4,7 @@ An algorithm opts in by defining ``train_seeds(env_factory, total_steps, seeds, 
 (see :mod:`swarm_marl.api`). The executors then hand each *group* of pending runs of
 one suite entry, training condition and budget (every field of their :class:`RunSpec` but the
 seed: :func:`group_key`) to :func:`execute_group`, which trains the seeds together and evaluates each seed's saved
-policy as :func:`~swarm_marl.benchmark.runs.execute_run` does. Each seed still becomes its own
+policy as :func:`~swarm_marl.benchmark.execute.execute_run` does. Each seed still becomes its own
 :class:`RunOutcome` and run folder; ``group_size`` records how many were trained together, and
 ``train_seconds`` is the group's wall-clock.
 
@@ -28,19 +28,19 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.benchmark.io import pack_dir
-from swarm_marl.benchmark.progress import ProgressSink
-from swarm_marl.benchmark.runs import (
-    POLICY_DIR,
+from swarm_marl.benchmark.execute import (
     RecordingCallback,
-    RunOutcome,
-    RunSpec,
     _now,
     evaluate_saved,
     execute_run,
     single_thread,
     write_missing_metadata,
 )
+from swarm_marl.benchmark.io import pack_dir
+from swarm_marl.benchmark.plan import RunSpec
+from swarm_marl.benchmark.progress import ProgressSink
+from swarm_marl.benchmark.rows import RunOutcome
+from swarm_marl.benchmark.store import POLICY_DIR
 from swarm_marl.rollout import make_env
 
 

@@ -15,7 +15,7 @@ import pandas as pd
 
 from swarm_marl.benchmark.collect import Collected
 from swarm_marl.benchmark.marl_eval import MARL_EVAL_ENVIRONMENT, marl_eval_left_out
-from swarm_marl.benchmark.runs import RunSpec
+from swarm_marl.benchmark.plan import RunSpec
 from swarm_marl.benchmark.suites import Suite
 
 #: Headline metrics of summary.md, with their column titles.
@@ -47,7 +47,7 @@ def _interval(centre: float, low: float, high: float) -> str:
     return f"{_number(centre)} [{_number(low)}, {_number(high)}]"
 
 
-def _table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
+def table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
     lines = ["| " + " | ".join(header) + " |", "|" + "|".join("---" for _ in header) + "|"]
     lines += ["| " + " | ".join(str(cell).replace("|", "\\|") for cell in row) + " |" for row in rows]
     return "\n".join(lines)
@@ -100,7 +100,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         hyper = ", ".join(f"{k}={v}" for k, v in entry.hyperparameters.items()) or "–"
         algorithm_rows.append([f"`{entry.label}`", f"`{entry.spec}`", spec.setting, budget, env, hyper])
     lines += [
-        _table(
+        table(
             ["algorithm", "spec", "setting", "budget (env steps)", "env options", "hyperparameters"], algorithm_rows
         ),
         "",
@@ -109,14 +109,14 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         [c.name, ", ".join(f"{k}={v}" for k, v in {**suite.env, **c.env}.items()) or "defaults"]
         for c in suite.train
     ]
-    lines += ["Training conditions:", "", _table(["train", "env options"], condition_rows), ""]
+    lines += ["Training conditions:", "", table(["train", "env options"], condition_rows), ""]
     scenario_rows = [
         [s.name, ", ".join(f"{k}={v}" for k, v in s.env.items()) or "the training env"] for s in suite.scenarios
     ]
     lines += [
         "Evaluation scenarios (on top of the training env):",
         "",
-        _table(["scenario", "env options"], scenario_rows),
+        table(["scenario", "env options"], scenario_rows),
         "",
     ]
 
@@ -152,7 +152,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
                 lines += [
                     f"{title}:",
                     "",
-                    _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+                    table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
                     "",
                 ]
 
@@ -168,7 +168,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         lines += [
             "## Not evaluated",
             "",
-            _table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
+            table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
             "",
         ]
     if not collected.runtime.empty:
@@ -201,7 +201,7 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         lines += [
             "## Runtime (means over finished runs; see runtime.csv)",
             "",
-            _table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
+            table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
             "",
         ]
         reused = runtime[runtime["training_reused_from"].fillna("").astype(str) != ""]
@@ -239,7 +239,7 @@ def aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:
             (f"Trained in `{train}`, over the scenarios every algorithm was evaluated on: {scenarios} "
             "(`aggregate.csv`)."),
             "",
-            _table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+            table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
         ]
     return "\n".join(lines) + "\n"
 

@@ -22,8 +22,10 @@ import numpy as np
 import pandas as pd
 
 from swarm_marl.benchmark.io import atomic_writer
-from swarm_marl.benchmark.runs import TRACES_FILE, RunSpec, mean_trace
+from swarm_marl.benchmark.plan import RunSpec
+from swarm_marl.benchmark.rows import mean_trace
 from swarm_marl.benchmark.stats import column_means
+from swarm_marl.benchmark.store import TRACES_FILE
 from swarm_marl.benchmark.suites import Suite
 from swarm_marl.config import CONFIG_DEFAULTS
 

@@ -11,8 +11,8 @@ one held before they were split out are importable from here too (``__all__``).
 Files (under ``results/<suite>/``):
 
 * ``raw.csv``: one row per (run, scenario, evaluation episode, metric): columns
-  :data:`~swarm_marl.benchmark.runs.RAW_COLUMNS`.
-* ``learning_curves.csv``: one row per training episode: :data:`~swarm_marl.benchmark.runs.CURVE_COLUMNS`.
+  :data:`~swarm_marl.benchmark.rows.RAW_COLUMNS`.
+* ``learning_curves.csv``: one row per training episode: :data:`~swarm_marl.benchmark.rows.CURVE_COLUMNS`.
 * ``runtime.csv``: one row per run: wall-clock of training and evaluation, env steps, env steps/s,
   ``group_size`` (seeds trained together in one ``train_seeds`` call; the training time is the
   group's wall-clock, so divide by it for the cost per seed).
@@ -48,7 +48,7 @@ from swarm_marl.benchmark.collect import (
 from swarm_marl.benchmark.io import SweepLock, atomic_write_csv, atomic_write_json, atomic_write_text
 from swarm_marl.benchmark.markdown import HEADLINE_METRICS, aggregate_markdown, marl_eval_markdown, summary_markdown
 from swarm_marl.benchmark.marl_eval import MARL_EVAL_ENVIRONMENT, marl_eval_export, marl_eval_left_out
-from swarm_marl.benchmark.runs import RunSpec, plan_runs
+from swarm_marl.benchmark.plan import RunSpec, plan_runs
 from swarm_marl.benchmark.scores import (
     AGGREGATE_COLUMNS,
     GROUP_KEYS,

@@ -6,7 +6,7 @@ same :func:`read_suite_file`) by :func:`suite_from_mapping`, which rejects unkno
 every level and checks every env option against :class:`swarm_marl.config.AESFlockConfig`. Its
 option tables (env options, hyperparameters) are :class:`FrozenMap` s, read directly where they are
 used (``get_algorithm(entry.spec, **entry.hyperparameters)``) and written to JSON as ``dict(map)``;
-:func:`swarm_marl.benchmark.runs.plan_runs` carries them unchanged into each run's spec. A suite
+:func:`swarm_marl.benchmark.plan.plan_runs` carries them unchanged into each run's spec. A suite
 file looks like this (TOML; YAML with the same structure works when pyyaml is installed)::
 
     name = "my_suite"

@@ -1,6 +1,7 @@
 """Resumable sweeps: run what has not finished, store each run as it arrives, rebuild the report.
 
-Layout of ``<results>/<suite>/``::
+Layout of ``<results>/<suite>/`` (``<results>`` is ``runs`` by default, the user's folder; the
+committed reference results are ``results``)::
 
     manifest.json        the suite (as a mapping), train and evaluation seeds, every run's id and
                          fingerprint, and every invocation: exact command, executor, jobs, commit
@@ -17,9 +18,9 @@ Layout of ``<results>/<suite>/``::
 
 A suite with ``reuse_training_from`` takes the trained policy (and learning curve and training
 time) of a run finished in another results folder under the same root whose training is defined
-identically (:func:`swarm_marl.benchmark.runs.training_key`); only the evaluation runs again.
+identically (:func:`swarm_marl.benchmark.plan.training_key`); only the evaluation runs again.
 
-A run is skipped when its folder holds a whole finished run (:func:`swarm_marl.benchmark.runs.read_run`)
+A run is skipped when its folder holds a whole finished run (:func:`swarm_marl.benchmark.store.read_run`)
 with the same fingerprint (a hash of everything that determines its results); ``force`` reruns it.
 A finished run whose fingerprint differs (the suite was edited) stops the sweep with an error rather
 than mixing two definitions. A damaged run folder (a file missing, cut short or changed) is renamed
@@ -47,19 +48,16 @@ from typing import Any
 
 from swarm_marl.benchmark.executors import Executor, run_all
 from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_text, remove_stale_temporaries
+from swarm_marl.benchmark.plan import RunSpec, plan_runs, select_runs
 from swarm_marl.benchmark.progress import SweepProgress
 from swarm_marl.benchmark.report import MANIFEST_FILE, build_report
-from swarm_marl.benchmark.runs import (
+from swarm_marl.benchmark.rows import RunOutcome, provenance_now
+from swarm_marl.benchmark.store import (
     FAILURES_DIR,
-    RunOutcome,
-    RunSpec,
     failure_file,
     find_trained_runs,
-    plan_runs,
-    provenance_now,
     reused_training,
     run_status,
-    select_runs,
     set_aside,
     store_run,
 )
@@ -136,7 +134,7 @@ def selected_runs(
 
 def run_sweep(
     suite: Suite,
-    results: str | Path = "results",
+    results: str | Path = "runs",
     *,
     name: str | None = None,
     jobs: int = 1,
