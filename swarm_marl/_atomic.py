@@ -92,11 +92,6 @@ def atomic_writer(path: str | Path, mode: str = "w") -> Iterator[IO[Any]]:
     fsync_dir(path.parent)
 
 
-def atomic_write_bytes(path: str | Path, data: bytes) -> None:
-    with atomic_writer(path, "wb") as handle:
-        handle.write(data)
-
-
 def atomic_write_text(path: str | Path, text: str) -> None:
     with atomic_writer(path, "w") as handle:
         handle.write(text)

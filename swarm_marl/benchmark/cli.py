@@ -178,10 +178,8 @@ def _eval(args: argparse.Namespace) -> int:
     from swarm_marl.benchmark.io import atomic_write_csv
     from swarm_marl.benchmark.protocol import EVAL_EPISODES, applicability, evaluate_policy
     from swarm_marl.benchmark.rows import episode_rows
-    from swarm_marl.benchmark.stats import mean_ci
     from swarm_marl.benchmark.store import RUN_FILE, read_run_file
     from swarm_marl.benchmark.suites import load_suite
-    from swarm_marl.rollout import EPISODE_METRICS
     from swarm_marl.seeding import EVAL_SEED_BASE, check_seeds_disjoint, evaluation_seeds
 
     policy_dir = Path(args.policy)
@@ -222,6 +220,15 @@ def _eval(args: argparse.Namespace) -> int:
         f"policy {policy_dir} ({metadata.algorithm}, {policy.setting}); {episodes} episodes per scenario, "
         f"seeds {seeds[0]}..{seeds[-1]}"
     )
+    _print_episode_means(raw)
+    return 0
+
+
+def _print_episode_means(raw: Any) -> None:
+    """Per scenario, the mean of each episode metric across episodes with its t-interval."""
+    from swarm_marl.benchmark.stats import mean_ci
+    from swarm_marl.rollout import EPISODE_METRICS
+
     print("mean across episodes [95% t-interval]\n")
     print("| scenario | " + " | ".join(EPISODE_METRICS) + " |")
     print("|---" * (len(EPISODE_METRICS) + 1) + "|")
@@ -231,7 +238,6 @@ def _eval(args: argparse.Namespace) -> int:
             mean, low, high = mean_ci(group.loc[group["metric"] == metric, "value"].to_numpy(dtype=float))
             cells.append(f"{mean:.4g} [{low:.4g}, {high:.4g}]")
         print(f"| {name} | " + " | ".join(cells) + " |")
-    return 0
 
 
 # ----------------------------------------------------------------------------- report

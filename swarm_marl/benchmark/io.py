@@ -29,7 +29,6 @@ import pandas as pd
 # The atomic writers live in swarm_marl._atomic (saved policies use them too); re-exported here.
 from swarm_marl._atomic import (  # noqa: F401
     TMP_SUFFIX,
-    atomic_write_bytes,
     atomic_write_text,
     atomic_writer,
     fsync_dir,

@@ -58,16 +58,26 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
     lines = [f"# Benchmark suite `{suite.name}`", ""]
     if suite.description:
         lines += [suite.description, ""]
+    lines += _status_lines(suite, plan, collected)
+    lines += _setup_lines(suite, plan)
+    for condition in suite.train:
+        for scenario in suite.scenarios:
+            lines += _cell_lines(suite, condition.name, scenario.name, summary)
+    lines += _skipped_lines(plan)
+    if not collected.runtime.empty:
+        lines += _runtime_lines(collected.runtime)
+    return "\n".join(lines)
+
+
+def _status_lines(suite: Suite, plan: Sequence[RunSpec], collected: Collected) -> list[str]:
+    """How many runs finished, the code that made them, and the protocol in one paragraph."""
     finished_ids = {spec.run_id for spec, _ in collected.finished}
     commits = sorted(set(collected.raw["git_commit"].astype(str))) if not collected.raw.empty else []
     versions = sorted(set(collected.raw["package_version"].astype(str))) if not collected.raw.empty else []
-    lines += [
+    pending = collected.pending
+    return [
         f"Runs finished: **{len(finished_ids)} of {len(plan)}**"
-        + (
-            f" (pending: {', '.join(collected.pending[:12])}{' ...' if len(collected.pending) > 12 else ''})"
-            if collected.pending
-            else ""
-        )
+        + (f" (pending: {', '.join(pending[:12])}{' ...' if len(pending) > 12 else ''})" if pending else "")
         + "."
         + (
             f" Failed at their last attempt (tracebacks in `failures/`): {', '.join(collected.failed)}."
@@ -86,9 +96,15 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
         f"polarisation 0.95 for good (`episodes` says how many of all). "
         f"Full statistics of every metric: `summary.csv`."),
         "",
-        "## Algorithms",
-        "",
     ]
+
+
+def _options(options: Mapping[str, Any]) -> str:
+    return ", ".join(f"{k}={v}" for k, v in options.items())
+
+
+def _setup_lines(suite: Suite, plan: Sequence[RunSpec]) -> list[str]:
+    """The algorithms with their budgets, the training conditions and the evaluation scenarios."""
     specs_by_label: dict[str, RunSpec] = {}
     for spec in plan:
         specs_by_label.setdefault(spec.label, spec)
@@ -96,66 +112,69 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
     for entry in suite.algorithms:
         spec = specs_by_label[entry.label]
         budget = f"{entry.episodes} episodes ({spec.total_steps})" if entry.episodes is not None else f"{entry.steps}"
-        env = ", ".join(f"{k}={v}" for k, v in entry.env.items()) or "–"
-        hyper = ", ".join(f"{k}={v}" for k, v in entry.hyperparameters.items()) or "–"
+        env, hyper = _options(entry.env) or "–", _options(entry.hyperparameters) or "–"
         algorithm_rows.append([f"`{entry.label}`", f"`{entry.spec}`", spec.setting, budget, env, hyper])
-    lines += [
-        table(
-            ["algorithm", "spec", "setting", "budget (env steps)", "env options", "hyperparameters"], algorithm_rows
-        ),
+    condition_rows = [[c.name, _options({**suite.env, **c.env}) or "defaults"] for c in suite.train]
+    scenario_rows = [[s.name, _options(s.env) or "the training env"] for s in suite.scenarios]
+    return [
+        "## Algorithms",
         "",
-    ]
-    condition_rows = [
-        [c.name, ", ".join(f"{k}={v}" for k, v in {**suite.env, **c.env}.items()) or "defaults"]
-        for c in suite.train
-    ]
-    lines += ["Training conditions:", "", table(["train", "env options"], condition_rows), ""]
-    scenario_rows = [
-        [s.name, ", ".join(f"{k}={v}" for k, v in s.env.items()) or "the training env"] for s in suite.scenarios
-    ]
-    lines += [
+        table(["algorithm", "spec", "setting", "budget (env steps)", "env options", "hyperparameters"], algorithm_rows),
+        "",
+        "Training conditions:",
+        "",
+        table(["train", "env options"], condition_rows),
+        "",
         "Evaluation scenarios (on top of the training env):",
         "",
         table(["scenario", "env options"], scenario_rows),
         "",
     ]
 
-    for condition in suite.train:
-        for scenario in suite.scenarios:
-            part = summary[(summary["train"] == condition.name) & (summary["scenario"] == scenario.name)]
-            lines += [f"## Trained in `{condition.name}`, evaluated on `{scenario.name}`", ""]
-            if part.empty:
-                lines += ["No finished run has been evaluated here yet.", ""]
-                continue
-            metrics = [m for m in HEADLINE_METRICS if m in set(part["metric"])]
-            for title, (centre, low, high) in (
-                ("Mean across seeds [95% CI]", ("mean", "ci_low", "ci_high")),
-                ("IQM across seeds [95% stratified-bootstrap CI]", ("iqm", "iqm_low", "iqm_high")),
-            ):
-                rows = []
-                for label in [e.label for e in suite.algorithms]:
-                    mine = part[part["algorithm"] == label].set_index("metric")
-                    if mine.empty:
-                        continue
-                    first = mine.iloc[0]
-                    cells = [f"`{label}`", str(first["setting"]), str(int(mine["n_seeds"].max()))]
-                    for metric in metrics:
-                        if metric in mine.index:
-                            row = mine.loc[metric]
-                            cell = _interval(row[centre], row[low], row[high])
-                            if metric == "time_to_order":
-                                cell += f" ({int(row['n_episodes'])}/{int(row['episodes_total'])} ep.)"
-                            cells.append(cell)
-                        else:
-                            cells.append("–")
-                    rows.append(cells)
-                lines += [
-                    f"{title}:",
-                    "",
-                    table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
-                    "",
-                ]
 
+def _cell_lines(suite: Suite, train: str, scenario: str, summary: pd.DataFrame) -> list[str]:
+    """One (training condition, scenario) cell: the mean table and the IQM table of the headline metrics."""
+    part = summary[(summary["train"] == train) & (summary["scenario"] == scenario)]
+    lines = [f"## Trained in `{train}`, evaluated on `{scenario}`", ""]
+    if part.empty:
+        return [*lines, "No finished run has been evaluated here yet.", ""]
+    metrics = [m for m in HEADLINE_METRICS if m in set(part["metric"])]
+    for title, columns in (
+        ("Mean across seeds [95% CI]", ("mean", "ci_low", "ci_high")),
+        ("IQM across seeds [95% stratified-bootstrap CI]", ("iqm", "iqm_low", "iqm_high")),
+    ):
+        rows = []
+        for label in [e.label for e in suite.algorithms]:
+            mine = part[part["algorithm"] == label].set_index("metric")
+            if not mine.empty:
+                rows.append(_algorithm_cells(label, mine, metrics, columns))
+        lines += [
+            f"{title}:",
+            "",
+            table(["algorithm", "setting", "seeds", *[HEADLINE_METRICS[m] for m in metrics]], rows),
+            "",
+        ]
+    return lines
+
+
+def _algorithm_cells(label: str, mine: pd.DataFrame, metrics: Sequence[str], columns: Sequence[str]) -> list[str]:
+    """One algorithm's row of a cell's table: ``columns`` are the (centre, low, high) of each metric."""
+    centre, low, high = columns
+    cells = [f"`{label}`", str(mine.iloc[0]["setting"]), str(int(mine["n_seeds"].max()))]
+    for metric in metrics:
+        if metric not in mine.index:
+            cells.append("–")
+            continue
+        row = mine.loc[metric]
+        cell = _interval(row[centre], row[low], row[high])
+        if metric == "time_to_order":
+            cell += f" ({int(row['n_episodes'])}/{int(row['episodes_total'])} ep.)"
+        cells.append(cell)
+    return cells
+
+
+def _skipped_lines(plan: Sequence[RunSpec]) -> list[str]:
+    """The (algorithm, train, scenario) cells not evaluated, and why (empty when there are none)."""
     skipped = sorted(
         {
             (spec.label, spec.train, scenario.name, scenario.skip_reason)
@@ -164,56 +183,60 @@ def summary_markdown(suite: Suite, plan: Sequence[RunSpec], collected: Collected
             if scenario.skip_reason
         }
     )
-    if skipped:
-        lines += [
-            "## Not evaluated",
-            "",
-            table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
-            "",
-        ]
-    if not collected.runtime.empty:
-        runtime = collected.runtime.copy()
-        runtime["train_seconds"] = runtime["train_seconds"].astype(float)
-        runtime["env_steps_per_second"] = pd.to_numeric(runtime["env_steps_per_second"], errors="coerce")
-        grouped = (
-            runtime.groupby(["algorithm", "train"], sort=False)
-            .agg(
-                runs=("seed", "size"),
-                env_steps=("env_steps", "mean"),
-                train_seconds=("train_seconds", "mean"),
-                eval_seconds=("eval_seconds", "mean"),
-                steps_per_second=("env_steps_per_second", "mean"),
-            )
-            .reset_index()
+    if not skipped:
+        return []
+    return [
+        "## Not evaluated",
+        "",
+        table(["algorithm", "train", "scenario", "why"], [[f"`{a}`", t, s, r] for a, t, s, r in skipped]),
+        "",
+    ]
+
+
+def _runtime_lines(runtime: pd.DataFrame) -> list[str]:
+    """Mean runtimes per algorithm and training condition, and which runs took their training elsewhere."""
+    runtime = runtime.copy()
+    runtime["train_seconds"] = runtime["train_seconds"].astype(float)
+    runtime["env_steps_per_second"] = pd.to_numeric(runtime["env_steps_per_second"], errors="coerce")
+    grouped = (
+        runtime.groupby(["algorithm", "train"], sort=False)
+        .agg(
+            runs=("seed", "size"),
+            env_steps=("env_steps", "mean"),
+            train_seconds=("train_seconds", "mean"),
+            eval_seconds=("eval_seconds", "mean"),
+            steps_per_second=("env_steps_per_second", "mean"),
         )
-        rows = [
-            [
-                f"`{r.algorithm}`",
-                r.train,
-                str(r.runs),
-                f"{r.env_steps:.0f}",
-                f"{r.train_seconds:.1f}",
-                f"{float(r.eval_seconds):.1f}",
-                f"{r.steps_per_second:.0f}" if math.isfinite(r.steps_per_second) else "–",
-            ]
-            for r in grouped.itertuples()
+        .reset_index()
+    )
+    rows = [
+        [
+            f"`{r.algorithm}`",
+            r.train,
+            str(r.runs),
+            f"{r.env_steps:.0f}",
+            f"{r.train_seconds:.1f}",
+            f"{float(r.eval_seconds):.1f}",
+            f"{r.steps_per_second:.0f}" if math.isfinite(r.steps_per_second) else "–",
         ]
+        for r in grouped.itertuples()
+    ]
+    lines = [
+        "## Runtime (means over finished runs; see runtime.csv)",
+        "",
+        table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
+        "",
+    ]
+    reused = runtime[runtime["training_reused_from"].fillna("").astype(str) != ""]
+    if not reused.empty:
+        folders = sorted({str(source).split("/runs/")[0] for source in reused["training_reused_from"]})
         lines += [
-            "## Runtime (means over finished runs; see runtime.csv)",
-            "",
-            table(["algorithm", "train", "runs", "env steps", "training s", "evaluation s", "env steps / s"], rows),
+            (f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
+            f"an identically defined run in {', '.join(f'`{f}`' for f in folders)} (`training_reused_from` "
+            "in runtime.csv and run.json); only their evaluation ran here."),
             "",
         ]
-        reused = runtime[runtime["training_reused_from"].fillna("").astype(str) != ""]
-        if not reused.empty:
-            folders = sorted({str(source).split("/runs/")[0] for source in reused["training_reused_from"]})
-            lines += [
-                (f"{len(reused)} run(s) took their trained policy, learning curve and training time from "
-                f"an identically defined run in {', '.join(f'`{f}`' for f in folders)} (`training_reused_from` "
-                "in runtime.csv and run.json); only their evaluation ran here."),
-                "",
-            ]
-    return "\n".join(lines)
+    return lines
 
 
 def aggregate_markdown(suite: Suite, aggregate: pd.DataFrame) -> str:

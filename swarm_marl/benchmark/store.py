@@ -123,6 +123,26 @@ def _read_csv(run_dir: Path, name: str, columns: Sequence[str]) -> pd.DataFrame:
     return frame
 
 
+def _read_eval_rows(run_dir: Path, scenarios: Sequence[str], eval_seeds: Sequence[int]) -> pd.DataFrame:
+    """``eval.csv``, checked to hold one complete row per evaluated scenario, evaluation seed and metric."""
+    rows = _read_csv(run_dir, EVAL_FILE, RAW_COLUMNS)
+    keys = [column for column in RAW_COLUMNS if column != "value"]
+    if len(rows) and (rows[keys].isna().any().any() or not pd.api.types.is_numeric_dtype(rows["value"])):
+        raise DamagedRunError(run_dir, f"{EVAL_FILE} has incomplete rows")
+    names, metric_names = rows["scenario"].astype(str), rows["metric"].astype(str)
+    # A scenario's metrics are those of its rows: failure scenarios add recovery_time and n_failed.
+    metrics = {s: set(metric_names[names == s]) for s in scenarios}
+    expected = {(s, e, eval_seeds[e], m) for s in scenarios for e in range(len(eval_seeds)) for m in metrics[s]}
+    found = set(zip(names, rows["episode"], rows["eval_seed"], metric_names, strict=True))
+    if found != expected or len(rows) != len(expected) or not all(metrics.values()):
+        raise DamagedRunError(
+            run_dir,
+            f"{EVAL_FILE} holds {len(rows)} rows, not one per evaluated scenario ({len(scenarios)}), "
+            f"evaluation seed ({len(eval_seeds)}) and metric",
+        )
+    return rows
+
+
 def read_run(run_dir: Path) -> FinishedRun:
     """Read a run folder and check that it holds a whole finished run, or raise.
 
@@ -154,21 +174,7 @@ def read_run(run_dir: Path) -> FinishedRun:
     except (KeyError, TypeError, ValueError):
         raise DamagedRunError(run_dir, f"{RUN_FILE} lacks its run description") from None
 
-    rows = _read_csv(run_dir, EVAL_FILE, RAW_COLUMNS)
-    keys = [column for column in RAW_COLUMNS if column != "value"]
-    if len(rows) and (rows[keys].isna().any().any() or not pd.api.types.is_numeric_dtype(rows["value"])):
-        raise DamagedRunError(run_dir, f"{EVAL_FILE} has incomplete rows")
-    names, metric_names = rows["scenario"].astype(str), rows["metric"].astype(str)
-    # A scenario's metrics are those of its rows: failure scenarios add recovery_time and n_failed.
-    metrics = {s: set(metric_names[names == s]) for s in scenarios}
-    expected = {(s, e, eval_seeds[e], m) for s in scenarios for e in range(len(eval_seeds)) for m in metrics[s]}
-    found = set(zip(names, rows["episode"], rows["eval_seed"], metric_names, strict=True))
-    if found != expected or len(rows) != len(expected) or not all(metrics.values()):
-        raise DamagedRunError(
-            run_dir,
-            f"{EVAL_FILE} holds {len(rows)} rows, not one per evaluated scenario ({len(scenarios)}), "
-            f"evaluation seed ({len(eval_seeds)}) and metric",
-        )
+    rows = _read_eval_rows(run_dir, scenarios, eval_seeds)
     curve = _read_csv(run_dir, CURVE_FILE, CURVE_COLUMNS)
     if len(curve) != episodes or curve[["episode", "env_steps", "length"]].isna().any().any():
         raise DamagedRunError(run_dir, f"{CURVE_FILE} holds {len(curve)} complete rows, expected {episodes}")

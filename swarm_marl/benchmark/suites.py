@@ -61,7 +61,7 @@ import tomllib
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from swarm_marl.benchmark.protocol import EVAL_EPISODES
 from swarm_marl.config import CONFIG_DEFAULTS, AESFlockConfig
@@ -166,6 +166,11 @@ def thaw(frozen: Mapping[str, Any] | Iterable[tuple[str, Any]]) -> dict[str, Any
 _NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]*")
 
 
+def _is_int_at_least(value: Any, low: int) -> bool:
+    """An integer (not a bool) >= ``low``."""
+    return not isinstance(value, bool) and isinstance(value, int) and value >= low
+
+
 def check_folder_name(name: Any, what: str) -> str:
     """``name`` if it can name one folder under the results root (letters, digits and ``_ . + -``,
     not starting with ``.`` or a separator: never ``..``, ``.`` or a path); ``ValueError`` naming
@@ -252,70 +257,12 @@ class Suite:
     instead of training again. Folders that do not exist, or hold no such run, lend nothing."""
 
     def __post_init__(self) -> None:
-        def fail(message: str) -> None:
-            raise ValueError(f"suite {self.name!r}: {message}")
-
+        fail = self._fail
         frozen_fields(self, "env")
         check_folder_name(self.name, "suite name")
-        if not self.algorithms:
-            fail("algorithms is empty: expected at least one [[algorithms]] table")
-        for kind, names in (
-            ("algorithm label", [entry.label for entry in self.algorithms]),
-            ("train condition name", [condition.name for condition in self.train]),
-            ("scenario name", [scenario.name for scenario in self.scenarios]),
-        ):
-            for name in names:
-                try:
-                    check_folder_name(name, kind)
-                except ValueError as error:
-                    fail(str(error))
-            duplicates = sorted({name for name in names if names.count(name) > 1})
-            if duplicates:
-                fail(f"duplicate {kind}(s) {duplicates}")
-        if not self.train:
-            fail("train is empty: expected at least one training condition")
-        if not self.scenarios:
-            fail("scenarios is empty: expected at least one evaluation scenario")
-        for entry in self.algorithms:
-            if (entry.episodes is None) == (entry.steps is None):
-                fail(
-                    f"algorithm {entry.label!r}: set exactly one of episodes and steps "
-                    f"(got episodes={entry.episodes}, steps={entry.steps})"
-                )
-            for key in ("episodes", "steps"):
-                value = getattr(entry, key)
-                if value is not None and (isinstance(value, bool) or not isinstance(value, int) or value < 0):
-                    fail(f"algorithm {entry.label!r}: {key}={value!r} is invalid: expected an integer >= 0")
-            if not isinstance(entry.spec, str) or not entry.spec:
-                fail(
-                    f"algorithm {entry.label!r}: spec={entry.spec!r} is invalid: "
-                    "expected an entry-point name or 'module:Name'"
-                )
-        if not self.seeds or any(isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.seeds):
-            fail(f"seeds={list(self.seeds)!r} is invalid: expected a non-empty list of integers >= 0")
-        if len(set(self.seeds)) != len(self.seeds):
-            fail(f"seeds={list(self.seeds)!r} has duplicates")
-        for key in ("eval_episodes", "bootstrap_reps"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                fail(f"{key}={value!r} is invalid: expected an integer >= 1")
-        for key in ("eval_seed_base", "bootstrap_seed"):
-            value = getattr(self, key)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-                fail(f"{key}={value!r} is invalid: expected an integer >= 0")
-        if not isinstance(self.snapshot_steps, tuple) or any(
-            isinstance(s, bool) or not isinstance(s, int) or s < 0 for s in self.snapshot_steps
-        ):
-            fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
-        if not isinstance(self.reuse_training_from, tuple) or any(
-            not isinstance(source, str) or not _NAME.fullmatch(source) for source in self.reuse_training_from
-        ):
-            fail(
-                f"reuse_training_from={self.reuse_training_from!r} is invalid: "
-                "expected a list of results folder names (letters, digits and _ . + -)"
-            )
-        if not 0.0 < self.confidence < 1.0:
-            fail(f"confidence={self.confidence!r} is invalid: expected a number in (0, 1)")
+        self._check_parts()
+        self._check_algorithms()
+        self._check_settings()
         check_seeds_disjoint(self.seeds, evaluation_seeds(self.eval_seed_base, self.eval_episodes))
         # Every env the suite will build must be a valid configuration: fail now, not hours in.
         for entry in self.algorithms:
@@ -328,6 +275,71 @@ class Suite:
                         fail(
                             f"algorithm {entry.label!r}, train {condition.name!r}, scenario {scenario.name!r}: {error}"
                         )
+
+    def _fail(self, message: str) -> NoReturn:
+        raise ValueError(f"suite {self.name!r}: {message}")
+
+    def _check_parts(self) -> None:
+        """Algorithms, training conditions and scenarios: at least one each, names unique folder names."""
+        if not self.algorithms:
+            self._fail("algorithms is empty: expected at least one [[algorithms]] table")
+        for kind, names in (
+            ("algorithm label", [entry.label for entry in self.algorithms]),
+            ("train condition name", [condition.name for condition in self.train]),
+            ("scenario name", [scenario.name for scenario in self.scenarios]),
+        ):
+            for name in names:
+                try:
+                    check_folder_name(name, kind)
+                except ValueError as error:
+                    self._fail(str(error))
+            duplicates = sorted({name for name in names if names.count(name) > 1})
+            if duplicates:
+                self._fail(f"duplicate {kind}(s) {duplicates}")
+        if not self.train:
+            self._fail("train is empty: expected at least one training condition")
+        if not self.scenarios:
+            self._fail("scenarios is empty: expected at least one evaluation scenario")
+
+    def _check_algorithms(self) -> None:
+        """Each algorithm entry: exactly one budget, an integer >= 0, and a spec."""
+        for entry in self.algorithms:
+            if (entry.episodes is None) == (entry.steps is None):
+                self._fail(
+                    f"algorithm {entry.label!r}: set exactly one of episodes and steps "
+                    f"(got episodes={entry.episodes}, steps={entry.steps})"
+                )
+            for key in ("episodes", "steps"):
+                value = getattr(entry, key)
+                if value is not None and not _is_int_at_least(value, 0):
+                    self._fail(f"algorithm {entry.label!r}: {key}={value!r} is invalid: expected an integer >= 0")
+            if not isinstance(entry.spec, str) or not entry.spec:
+                self._fail(
+                    f"algorithm {entry.label!r}: spec={entry.spec!r} is invalid: "
+                    "expected an entry-point name or 'module:Name'"
+                )
+
+    def _check_settings(self) -> None:
+        """Seeds, episode counts, snapshot steps, reuse sources and the confidence level."""
+        if not self.seeds or not all(_is_int_at_least(s, 0) for s in self.seeds):
+            self._fail(f"seeds={list(self.seeds)!r} is invalid: expected a non-empty list of integers >= 0")
+        if len(set(self.seeds)) != len(self.seeds):
+            self._fail(f"seeds={list(self.seeds)!r} has duplicates")
+        for key, low in (("eval_episodes", 1), ("bootstrap_reps", 1), ("eval_seed_base", 0), ("bootstrap_seed", 0)):
+            value = getattr(self, key)
+            if not _is_int_at_least(value, low):
+                self._fail(f"{key}={value!r} is invalid: expected an integer >= {low}")
+        if not isinstance(self.snapshot_steps, tuple) or not all(_is_int_at_least(s, 0) for s in self.snapshot_steps):
+            self._fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
+        if not isinstance(self.reuse_training_from, tuple) or any(
+            not isinstance(source, str) or not _NAME.fullmatch(source) for source in self.reuse_training_from
+        ):
+            self._fail(
+                f"reuse_training_from={self.reuse_training_from!r} is invalid: "
+                "expected a list of results folder names (letters, digits and _ . + -)"
+            )
+        if not 0.0 < self.confidence < 1.0:
+            self._fail(f"confidence={self.confidence!r} is invalid: expected a number in (0, 1)")
 
     # ------------------------------------------------------------------------- options
     def train_options(self, entry: AlgorithmEntry, condition: Condition) -> FrozenMap:
@@ -407,55 +419,49 @@ def _options(value: Any, where: str) -> FrozenMap:
     return FrozenMap(value)
 
 
+def _tables(data: Mapping[str, Any], key: str, where: str) -> Iterator[tuple[str, Any]]:
+    """The tables of the list ``data[key]``, each with where it is (``<where> key[i]``) for errors."""
+    items = data[key]
+    if not isinstance(items, Sequence) or isinstance(items, (str, bytes)):
+        raise ValueError(f"{where}: {key} must be a list of tables")
+    for index, item in enumerate(items):
+        yield f"{where} {key}[{index}]", item
+
+
+def _algorithm_entry(item: Any, at: str) -> AlgorithmEntry:
+    _check_keys(item, _ALGORITHM_KEYS, at, required=("label",))
+    hyperparameters = item.get("hyperparameters") or {}
+    if not isinstance(hyperparameters, Mapping):
+        raise ValueError(f"{at}.hyperparameters must be a table, got {type(hyperparameters).__name__}")
+    return AlgorithmEntry(
+        label=item["label"],
+        spec=item.get("spec", item["label"]),
+        hyperparameters=FrozenMap(hyperparameters),
+        episodes=item.get("episodes"),
+        steps=item.get("steps"),
+        env=_options(item.get("env"), f"{at}.env"),
+    )
+
+
+def _condition(item: Any, at: str) -> Condition:
+    _check_keys(item, _CONDITION_KEYS, at, required=("name",))
+    return Condition(name=item["name"], env=_options(item.get("env"), f"{at}.env"))
+
+
 def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
     """Build and validate a :class:`Suite` from a plain mapping; unknown keys raise ``ValueError``."""
     _check_keys(data, _SUITE_KEYS, source, required=("name", "algorithms", "seeds"))
     name = data["name"]
     where = f"{source} ({name!r})"
-    raw_algorithms = data["algorithms"]
-    if not isinstance(raw_algorithms, Sequence) or isinstance(raw_algorithms, (str, bytes)):
-        raise ValueError(f"{where}: algorithms must be a list of tables")
-    algorithms = []
-    for index, item in enumerate(raw_algorithms):
-        at = f"{where} algorithms[{index}]"
-        _check_keys(item, _ALGORITHM_KEYS, at, required=("label",))
-        hyperparameters = item.get("hyperparameters") or {}
-        if not isinstance(hyperparameters, Mapping):
-            raise ValueError(f"{at}.hyperparameters must be a table, got {type(hyperparameters).__name__}")
-        algorithms.append(
-            AlgorithmEntry(
-                label=item["label"],
-                spec=item.get("spec", item["label"]),
-                hyperparameters=FrozenMap(hyperparameters),
-                episodes=item.get("episodes"),
-                steps=item.get("steps"),
-                env=_options(item.get("env"), f"{at}.env"),
-            )
-        )
-
-    def conditions(key: str) -> tuple[Condition, ...] | None:
-        if key not in data:
-            return None
-        items = data[key]
-        if not isinstance(items, Sequence) or isinstance(items, (str, bytes)):
-            raise ValueError(f"{where}: {key} must be a list of tables")
-        built = []
-        for index, item in enumerate(items):
-            at = f"{where} {key}[{index}]"
-            _check_keys(item, _CONDITION_KEYS, at, required=("name",))
-            built.append(Condition(name=item["name"], env=_options(item.get("env"), f"{at}.env")))
-        return tuple(built)
-
     kwargs: dict[str, Any] = {
         "name": name,
-        "algorithms": tuple(algorithms),
+        "algorithms": tuple(_algorithm_entry(item, at) for at, item in _tables(data, "algorithms", where)),
         "seeds": tuple(data["seeds"]) if isinstance(data["seeds"], (list, tuple)) else data["seeds"],
         "env": _options(data.get("env"), f"{where}.env"),
     }
     for key in ("train", "scenarios"):
-        built = conditions(key)
-        if built is not None:
-            kwargs[key] = built
+        if key in data:
+            kwargs[key] = tuple(_condition(item, at) for at, item in _tables(data, key, where))
     for key in ("description", "eval_episodes", "eval_seed_base", "bootstrap_reps", "bootstrap_seed", "confidence"):
         if key in data:
             kwargs[key] = data[key]

@@ -166,32 +166,14 @@ def run_sweep(
         suite = folder_suite(root, suite, seeds)
         plan = plan_runs(suite)
         remove_stale_temporaries(root, ["plots", FAILURES_DIR, *sorted({str(spec.path.parent) for spec in plan})])
-        status = {spec.run_id: run_status(root, spec) for spec in plan}
-        set_aside_now = {spec.run_id: set_aside(root, spec) for spec in plan if status[spec.run_id] == "damaged"}
-        for run_id in set_aside_now:
-            status[run_id] = "pending"
-        stale = [run_id for run_id, value in status.items() if value == "stale"]
-        if stale and not force:
-            raise RuntimeError(
-                f"{len(stale)} finished run(s) in {root} were made under a different definition of suite "
-                f"{suite.name!r} (e.g. {stale[0]}); rerun with --force to replace them, or write elsewhere with --name"
-            )
+        status, set_aside_now = _check_folder(root, suite, plan, force)
         selected = selected_runs(plan, only, seeds)
         todo = [spec for spec in selected if force or status[spec.run_id] != "finished"]
         if max_runs is not None:
             todo = todo[:max_runs]
-        lent = find_trained_runs(Path(results), suite.reuse_training_from, exclude=root)
-        todo = [
-            dataclasses.replace(spec, reuse=reused_training(Path(results), lent[spec.training_key]))
-            if spec.training_key in lent
-            else spec
-            for spec in todo
-        ]
+        todo = _lend_training(Path(results), root, suite, todo)
         provenance = provenance_now()
-        invocation = {
-            "id": f"{_now()}-{os.getpid()}",
-            "command": shlex.join(command) if command is not None else "python API: swarm_marl.benchmark.run_sweep",
-            "started": _now(),
+        flags = {
             "executor": executor,
             "jobs": jobs,
             "force": force,
@@ -199,48 +181,15 @@ def run_sweep(
             "seeds": list(seeds) if seeds is not None else None,
             "max_runs": max_runs,
             "group_seeds": group_seeds,
-            "set_aside": {run_id: str(path.relative_to(root)) for run_id, path in set_aside_now.items()},
-            "to_run": [spec.run_id for spec in todo],
-            "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
-            "host": socket.gethostname(),
-            "python": platform.python_version(),
-            "argv0": sys.argv[0] if sys.argv else "",
-            **provenance,
         }
+        invocation = _invocation(root, command, flags, todo, set_aside_now, provenance)
         write_manifest(root, suite, plan, invocation)
         result = SweepResult(root=root, planned=len(plan), selected=len(selected), skipped=len(selected) - len(todo))
         progress = SweepProgress(len(todo), quiet=quiet, description=f"{suite.name}")
-        for run_id, path in set_aside_now.items():
-            progress.message(f"damaged run {run_id} moved aside to {path}; it runs again")
-        if result.skipped:
-            progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
-        reused = sum(spec.reuse is not None for spec in todo)
-        if reused:
-            sources = ", ".join(str(Path(results) / source) for source in suite.reuse_training_from)
-            progress.message(f"{reused} run(s) take their trained policy from {sources} (identical training)")
-
-        def on_outcome(spec: RunSpec, outcome: RunOutcome) -> None:
-            failure = failure_file(root, spec)
-            if outcome.error is None:
-                store_run(root, spec, outcome, provenance)
-                if failure.exists():
-                    failure.unlink()
-                result.executed.append(spec.run_id)
-                rate = outcome.env_steps / outcome.train_seconds if outcome.train_seconds > 0 else float("nan")
-                progress.finished(
-                    spec.run_id,
-                    f"finished {spec.run_id}: {outcome.env_steps} env steps in {outcome.train_seconds:.1f} s "
-                    f"({rate:.0f} steps/s), evaluation {outcome.eval_seconds:.1f} s",
-                )
-            else:
-                atomic_write_text(failure, f"run {spec.run_id} failed at {outcome.finished}\n\n{outcome.error}")
-                result.failed.append(spec.run_id)
-                last = outcome.error.strip().splitlines()[-1] if outcome.error.strip() else "error"
-                progress.finished(spec.run_id, f"FAILED {spec.run_id}: {last} (traceback in {failure})")
-
+        _announce(progress, Path(results), suite, todo, result, set_aside_now)
         try:
-            run_all(todo, on_outcome, progress, executor=executor, jobs=jobs, ray_address=ray_address,
-                    group_seeds=group_seeds)
+            run_all(todo, _OutcomeStore(root, provenance, result, progress), progress, executor=executor, jobs=jobs,
+                    ray_address=ray_address, group_seeds=group_seeds)
         finally:
             progress.close()
             invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))
@@ -248,3 +197,105 @@ def run_sweep(
         if report:
             build_report(root, suite, plan, quiet=quiet)
     return result
+
+
+def _invocation(
+    root: Path,
+    command: Sequence[str] | None,
+    flags: Mapping[str, Any],
+    todo: Sequence[RunSpec],
+    set_aside_now: Mapping[str, Path],
+    provenance: Mapping[str, str],
+) -> dict[str, Any]:
+    """The manifest's record of one invocation: its exact command and flags, what it set aside and
+    will run, where it runs, and the code's provenance."""
+    return {
+        "id": f"{_now()}-{os.getpid()}",
+        "command": shlex.join(command) if command is not None else "python API: swarm_marl.benchmark.run_sweep",
+        "started": _now(),
+        **flags,
+        "set_aside": {run_id: str(path.relative_to(root)) for run_id, path in set_aside_now.items()},
+        "to_run": [spec.run_id for spec in todo],
+        "training_reused": {spec.run_id: spec.reuse.source for spec in todo if spec.reuse is not None},
+        "host": socket.gethostname(),
+        "python": platform.python_version(),
+        "argv0": sys.argv[0] if sys.argv else "",
+        **provenance,
+    }
+
+
+def _check_folder(
+    root: Path, suite: Suite, plan: Sequence[RunSpec], force: bool
+) -> tuple[dict[str, str], dict[str, Path]]:
+    """Every run's status in ``root`` (damaged runs moved aside first, and so pending) and where the
+    damaged ones went; refuses finished runs of another definition of the suite unless ``force``."""
+    status: dict[str, str] = {spec.run_id: run_status(root, spec) for spec in plan}
+    set_aside_now = {spec.run_id: set_aside(root, spec) for spec in plan if status[spec.run_id] == "damaged"}
+    for run_id in set_aside_now:
+        status[run_id] = "pending"
+    stale = [run_id for run_id, value in status.items() if value == "stale"]
+    if stale and not force:
+        raise RuntimeError(
+            f"{len(stale)} finished run(s) in {root} were made under a different definition of suite "
+            f"{suite.name!r} (e.g. {stale[0]}); rerun with --force to replace them, or write elsewhere with --name"
+        )
+    return status, set_aside_now
+
+
+def _lend_training(results: Path, root: Path, suite: Suite, todo: Sequence[RunSpec]) -> list[RunSpec]:
+    """``todo`` with the training of identically trained runs of ``suite.reuse_training_from`` lent."""
+    lent = find_trained_runs(results, suite.reuse_training_from, exclude=root)
+    return [
+        dataclasses.replace(spec, reuse=reused_training(results, lent[spec.training_key]))
+        if spec.training_key in lent
+        else spec
+        for spec in todo
+    ]
+
+
+def _announce(
+    progress: SweepProgress,
+    results: Path,
+    suite: Suite,
+    todo: Sequence[RunSpec],
+    result: SweepResult,
+    set_aside_now: Mapping[str, Path],
+) -> None:
+    """What the sweep found before it starts: damaged runs moved aside, runs skipped, training lent."""
+    for run_id, path in set_aside_now.items():
+        progress.message(f"damaged run {run_id} moved aside to {path}; it runs again")
+    if result.skipped:
+        progress.message(f"{result.skipped} finished run(s) skipped (use --force to rerun)")
+    reused = sum(spec.reuse is not None for spec in todo)
+    if reused:
+        sources = ", ".join(str(results / source) for source in suite.reuse_training_from)
+        progress.message(f"{reused} run(s) take their trained policy from {sources} (identical training)")
+
+
+@dataclass
+class _OutcomeStore:
+    """Stores each outcome as it arrives (driver only): a finished run's folder, or a failure's traceback."""
+
+    root: Path
+    provenance: Mapping[str, str]
+    result: SweepResult
+    progress: SweepProgress
+
+    def __call__(self, spec: RunSpec, outcome: RunOutcome) -> None:
+        failure = failure_file(self.root, spec)
+        if outcome.error is None:
+            store_run(self.root, spec, outcome, self.provenance)
+            if failure.exists():
+                failure.unlink()
+            self.result.executed.append(spec.run_id)
+            rate = outcome.env_steps / outcome.train_seconds if outcome.train_seconds > 0 else float("nan")
+            self.progress.finished(
+                spec.run_id,
+                f"finished {spec.run_id}: {outcome.env_steps} env steps in {outcome.train_seconds:.1f} s "
+                f"({rate:.0f} steps/s), evaluation {outcome.eval_seconds:.1f} s",
+            )
+        else:
+            atomic_write_text(failure, f"run {spec.run_id} failed at {outcome.finished}\n\n{outcome.error}")
+            self.result.failed.append(spec.run_id)
+            last = outcome.error.strip().splitlines()[-1] if outcome.error.strip() else "error"
+            self.progress.finished(spec.run_id, f"FAILED {spec.run_id}: {last} (traceback in {failure})")
