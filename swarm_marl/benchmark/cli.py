@@ -307,9 +307,62 @@ def _render(args: argparse.Namespace) -> int:
 DEFAULT_RESULTS = "runs"
 
 
+#: Each subcommand's one-line help (``swarm-marl --help``) and description (``swarm-marl COMMAND --help``).
+SUBCOMMANDS = {
+    "bench": (
+        "run a benchmark suite (resumable) and write its tables and plots",
+        (
+            "Run every unfinished run of a suite (algorithms x training conditions x seeds), evaluate each "
+            f"trained policy on the held-out protocol, and write {DEFAULT_RESULTS}/<suite>/ (raw.csv, "
+            "learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/, manifest.json). "
+            "Finished runs are skipped on a rerun; a killed sweep resumes where it stopped."
+        ),
+    ),
+    "eval": (
+        "evaluate a saved policy on the held-out protocol",
+        (
+            "Evaluate a saved policy directory (policy.json + weights) on held-out seeds: by default in the env it "
+            "was trained in (policy.json's env_options), or on every scenario of --suite, with --env overrides. "
+            "Prints the mean of each episode metric with a 95% t-interval across episodes."
+        ),
+    ),
+    "report": (
+        "rebuild tables and plots from the finished runs of a results folder",
+        (
+            "Rebuild raw.csv, learning_curves.csv, runtime.csv, summary.csv/.md, marl_eval.json and plots/ "
+            "from the finished runs under runs/."
+        ),
+    ),
+    "compare": (
+        "set a results folder's numbers beside the committed reference results",
+        (
+            "Per summary.csv row (algorithm, setting, train, scenario, metric): this folder's mean across seeds, "
+            "the reference's mean with its t-interval across seeds, and a verdict: exact (the same number), "
+            "within (inside the reference's interval) or outside. Learned policies differ across CPUs, static "
+            "ones reproduce exactly. Writes compare.csv and compare.md into FOLDER; exits 0 whatever the verdicts."
+        ),
+    ),
+    "render": (
+        "write a GIF or MP4 of one episode",
+        (
+            "Render one episode from reset(seed) of a saved policy (POLICY_DIR, in its training env unless --env "
+            "says otherwise) or of an algorithm's policy (--algorithm SPEC, default fixed_gains: the lab's "
+            "hand-tuned gains) to a GIF (Pillow) or MP4 (imageio-ffmpeg). Needs pygame (swarm_marl[render])."
+        ),
+    ),
+}
+
+
+def _subcommand(commands: Any, name: str, **options: Any) -> argparse.ArgumentParser:
+    help, description = SUBCOMMANDS[name]
+    parser: argparse.ArgumentParser = commands.add_parser(name, help=help, description=description, **options)
+    return parser
+
+
 def _add_results_option(parser: argparse.ArgumentParser, what: str) -> None:
     parser.add_argument(
         "--results",
+        metavar="DIR",
         default=DEFAULT_RESULTS,
         help=f"folder of all results (default: {DEFAULT_RESULTS}; the committed reference results are "
         f"results){what}",
@@ -324,18 +377,7 @@ def _add_bench_parser(commands: Any) -> None:
     from swarm_marl.benchmark.executors import EXECUTORS
     from swarm_marl.benchmark.plan import FILTER_KEYS
 
-    bench = commands.add_parser(
-        "bench",
-        help="run a benchmark suite (resumable) and write its tables and plots",
-        description=(
-            "Run every unfinished run of a suite (algorithms x training conditions x seeds), evaluate each "
-            f"trained policy on the held-out protocol, and write {DEFAULT_RESULTS}/<suite>/ (raw.csv, "
-            "learning_curves.csv, runtime.csv, summary.csv, summary.md, marl_eval.json, plots/, manifest.json). "
-            "Finished runs are skipped on a rerun; a killed sweep resumes where it stopped."
-        ),
-        epilog=EXAMPLES,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
-    )
+    bench = _subcommand(commands, "bench", epilog=EXAMPLES, formatter_class=argparse.RawDescriptionHelpFormatter)
     bench.add_argument("suite", nargs="?", help="a built-in suite (see --list) or a .toml/.yaml suite file")
     bench.add_argument("--list", action="store_true", help="list the built-in suites and exit")
     _add_results_option(bench, "; the suite writes <results>/<name>/")
@@ -397,15 +439,7 @@ def _add_eval_parser(commands: Any) -> None:
     from swarm_marl.benchmark.protocol import EVAL_EPISODES
     from swarm_marl.seeding import EVAL_SEED_BASE
 
-    evaluate = commands.add_parser(
-        "eval",
-        help="evaluate a saved policy on the held-out protocol",
-        description=(
-            "Evaluate a saved policy directory (policy.json + weights) on held-out seeds: by default in the env it "
-            "was trained in (policy.json's env_options), or on every scenario of --suite, with --env overrides. "
-            "Prints the mean of each episode metric with a 95% t-interval across episodes."
-        ),
-    )
+    evaluate = _subcommand(commands, "eval")
     evaluate.add_argument("policy", help="saved policy directory")
     evaluate.add_argument("--suite", help="evaluate on this suite's scenarios, episodes and seeds")
     _add_env_option(evaluate, "env option of every evaluation env, e.g. n_robots=400")
@@ -427,14 +461,7 @@ def _add_eval_parser(commands: Any) -> None:
 
 
 def _add_report_parser(commands: Any) -> None:
-    report = commands.add_parser(
-        "report",
-        help="rebuild tables and plots from the finished runs of a results folder",
-        description=(
-            "Rebuild raw.csv, learning_curves.csv, runtime.csv, summary.csv/.md, marl_eval.json and plots/ "
-            "from the finished runs under runs/."
-        ),
-    )
+    report = _subcommand(commands, "report")
     report.add_argument("target", help="a results folder (holding manifest.json) or a suite name under --results")
     _add_results_option(report, "")
     report.add_argument("--no-plots", action="store_true", help="tables only")
@@ -443,16 +470,7 @@ def _add_report_parser(commands: Any) -> None:
 
 
 def _add_compare_parser(commands: Any) -> None:
-    compare = commands.add_parser(
-        "compare",
-        help="set a results folder's numbers beside the committed reference results",
-        description=(
-            "Per summary.csv row (algorithm, setting, train, scenario, metric): this folder's mean across seeds, "
-            "the reference's mean with its t-interval across seeds, and a verdict: exact (the same number), "
-            "within (inside the reference's interval) or outside. Learned policies differ across CPUs, static "
-            "ones reproduce exactly. Writes compare.csv and compare.md into FOLDER; exits 0 whatever the verdicts."
-        ),
-    )
+    compare = _subcommand(commands, "compare")
     compare.add_argument("folder", metavar="FOLDER", help=f"your results folder, e.g. {DEFAULT_RESULTS}/quick")
     compare.add_argument(
         "--reference", metavar="DIR", help="the results folder to compare with (default: results/<suite name of FOLDER>)"
@@ -464,15 +482,7 @@ def _add_compare_parser(commands: Any) -> None:
 def _add_render_parser(commands: Any) -> None:
     from swarm_marl.seeding import EVAL_SEED_BASE
 
-    render = commands.add_parser(
-        "render",
-        help="write a GIF or MP4 of one episode",
-        description=(
-            "Render one episode from reset(seed) of a saved policy (POLICY_DIR, in its training env unless --env "
-            "says otherwise) or of an algorithm's policy (--algorithm SPEC, default fixed_gains: the lab's "
-            "hand-tuned gains) to a GIF (Pillow) or MP4 (imageio-ffmpeg). Needs pygame (swarm_marl[render])."
-        ),
-    )
+    render = _subcommand(commands, "render")
     render.add_argument("policy", nargs="?", help="saved policy directory (omit to use --algorithm)")
     render.add_argument("--algorithm", help="algorithm spec whose policy to render (default fixed_gains)")
     render.add_argument("--trust-code", action="store_true", help=TRUST_HELP)
