@@ -17,23 +17,18 @@ import tempfile
 import time
 import traceback
 from collections.abc import Iterator
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
+from swarm_marl.algorithms import METADATA_FILE, read_policy_metadata
 from swarm_marl.api import EpisodeRecord, TrainingCallback
-from swarm_marl.benchmark.io import pack_dir, unpack_dir
+from swarm_marl.benchmark.io import pack_dir, unpack_dir, utc_now
 from swarm_marl.benchmark.plan import RunSpec
 from swarm_marl.benchmark.progress import ProgressSink, ThrottledSink
 from swarm_marl.benchmark.protocol import evaluate_policy
 from swarm_marl.benchmark.rows import RunOutcome
 from swarm_marl.benchmark.store import POLICY_DIR
 from swarm_marl.rollout import make_env
-
-
-def _now() -> str:
-    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 class RecordingCallback(TrainingCallback):
@@ -107,7 +102,7 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
     failing algorithm (the outcome holds the error)."""
     from swarm_marl.algorithms import get_algorithm
 
-    outcome = RunOutcome(run_id=spec.run_id, started=_now(), host=socket.gethostname())
+    outcome = RunOutcome(run_id=spec.run_id, started=utc_now(), host=socket.gethostname())
     try:
         with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_policy_") as folder:
             saved = Path(folder) / POLICY_DIR
@@ -134,7 +129,7 @@ def execute_run(spec: RunSpec, sink: ProgressSink | None = None) -> RunOutcome:
             evaluate_saved(spec, outcome, saved)
     except Exception:  # noqa: BLE001 - one failing run must not stop the sweep
         outcome.error = traceback.format_exc()
-    outcome.finished = _now()
+    outcome.finished = utc_now()
     return outcome
 
 

@@ -30,13 +30,12 @@ from typing import Any
 
 from swarm_marl.benchmark.execute import (
     RecordingCallback,
-    _now,
     evaluate_saved,
     execute_run,
     single_thread,
     write_missing_metadata,
 )
-from swarm_marl.benchmark.io import pack_dir
+from swarm_marl.benchmark.io import pack_dir, utc_now
 from swarm_marl.benchmark.plan import RunSpec
 from swarm_marl.benchmark.progress import ProgressSink
 from swarm_marl.benchmark.rows import RunOutcome
@@ -47,7 +46,7 @@ from swarm_marl.rollout import make_env
 def trains_seed_groups(spec: str) -> bool:
     """Whether the algorithm class named by ``spec`` defines ``train_seeds`` (False if it cannot be resolved:
     the run then fails on its own, through ``execute_run``)."""
-    from swarm_marl.algorithms.registry import resolve_algorithm_class
+    from swarm_marl.algorithms import resolve_algorithm_class
 
     try:
         return callable(getattr(resolve_algorithm_class(spec), "train_seeds", None))
@@ -102,7 +101,7 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
 
     first = specs[0]
     host = socket.gethostname()
-    outcomes = [RunOutcome(run_id=spec.run_id, started=_now(), host=host, group_size=len(specs)) for spec in specs]
+    outcomes = [RunOutcome(run_id=spec.run_id, started=utc_now(), host=host, group_size=len(specs)) for spec in specs]
     with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_group_") as folder:
         try:
             algorithm = get_algorithm(first.spec, **first.hyperparameters)
@@ -128,12 +127,12 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
         except Exception:  # noqa: BLE001 - a failing group must not stop the sweep
             error = traceback.format_exc()
             for outcome in outcomes:
-                outcome.error, outcome.finished = error, _now()
+                outcome.error, outcome.finished = error, utc_now()
             return outcomes
         for spec, outcome, path in zip(specs, outcomes, saved):
             try:
                 evaluate_saved(spec, outcome, path)
             except Exception:  # noqa: BLE001 - one failing evaluation fails only its run
                 outcome.error = traceback.format_exc()
-            outcome.finished = _now()
+            outcome.finished = utc_now()
     return outcomes

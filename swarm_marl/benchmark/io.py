@@ -21,6 +21,7 @@ import shutil
 import subprocess
 import tarfile
 from collections.abc import Iterable
+from datetime import UTC, datetime
 from pathlib import Path
 from typing import IO, Any, Self
 
@@ -36,6 +37,11 @@ from swarm_marl._atomic import (  # noqa: F401
     staging_name,
     temporary_name,
 )
+
+
+def utc_now() -> str:
+    """The time now, UTC, to the second, in ISO 8601 (what run.json and the manifest record)."""
+    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def atomic_write_json(path: str | Path, data: Any, sort_keys: bool = True) -> None:

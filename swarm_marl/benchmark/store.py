@@ -32,7 +32,7 @@ from typing import Any, Literal
 import numpy as np
 import pandas as pd
 
-from swarm_marl.algorithms.policy_io import METADATA_FILE, read_policy_metadata
+from swarm_marl.algorithms import METADATA_FILE, read_policy_metadata
 from swarm_marl.api import EpisodeRecord
 from swarm_marl.benchmark.io import fsync_tree, pack_dir, replace_dir, staging_name, unpack_dir
 from swarm_marl.benchmark.plan import ReusedTraining, RunSpec, training_key

@@ -42,12 +42,11 @@ import socket
 import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
-from datetime import UTC, datetime
 from pathlib import Path
 from typing import Any
 
 from swarm_marl.benchmark.executors import Executor, run_all
-from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_text, remove_stale_temporaries
+from swarm_marl.benchmark.io import SweepLock, atomic_write_json, atomic_write_text, remove_stale_temporaries, utc_now
 from swarm_marl.benchmark.plan import RunSpec, plan_runs, select_runs
 from swarm_marl.benchmark.progress import SweepProgress
 from swarm_marl.benchmark.report import MANIFEST_FILE, build_report
@@ -74,10 +73,6 @@ class SweepResult:
     skipped: int
     executed: list[str] = field(default_factory=list)
     failed: list[str] = field(default_factory=list)
-
-
-def _now() -> str:
-    return datetime.now(UTC).isoformat(timespec="seconds")
 
 
 def write_manifest(root: Path, suite: Suite, plan: Sequence[RunSpec], invocation: Mapping[str, Any]) -> None:
@@ -192,7 +187,7 @@ def run_sweep(
                     ray_address=ray_address, group_seeds=group_seeds)
         finally:
             progress.close()
-            invocation.update(finished=_now(), executed=list(result.executed), failed=list(result.failed))
+            invocation.update(finished=utc_now(), executed=list(result.executed), failed=list(result.failed))
             write_manifest(root, suite, plan, invocation)
         if report:
             build_report(root, suite, plan, quiet=quiet)
@@ -210,9 +205,9 @@ def _invocation(
     """The manifest's record of one invocation: its exact command and flags, what it set aside and
     will run, where it runs, and the code's provenance."""
     return {
-        "id": f"{_now()}-{os.getpid()}",
+        "id": f"{utc_now()}-{os.getpid()}",
         "command": shlex.join(command) if command is not None else "python API: swarm_marl.benchmark.run_sweep",
-        "started": _now(),
+        "started": utc_now(),
         **flags,
         "set_aside": {run_id: str(path.relative_to(root)) for run_id, path in set_aside_now.items()},
         "to_run": [spec.run_id for spec in todo],
