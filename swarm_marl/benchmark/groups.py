@@ -4,7 +4,7 @@ An algorithm opts in by defining ``train_seeds(env_factory, total_steps, seeds, 
 (see :mod:`swarm_marl.api`). The executors then hand each *group* of pending runs of
 one suite entry, training condition and budget (every field of their :class:`RunSpec` but the
 seed: :func:`group_key`) to :func:`execute_group`, which trains the seeds together and evaluates each seed's saved
-policy as :func:`~swarm_marl.benchmark.runs.execute_run` does. Each seed still becomes its own
+policy as :func:`~swarm_marl.benchmark.execute.execute_run` does. Each seed still becomes its own
 :class:`RunOutcome` and run folder; ``group_size`` records how many were trained together, and
 ``train_seconds`` is the group's wall-clock.
 
@@ -28,26 +28,25 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from swarm_marl.benchmark.io import pack_dir
-from swarm_marl.benchmark.progress import ProgressSink
-from swarm_marl.benchmark.runs import (
-    POLICY_DIR,
+from swarm_marl.benchmark.execute import (
     RecordingCallback,
-    RunOutcome,
-    RunSpec,
-    _now,
     evaluate_saved,
     execute_run,
     single_thread,
     write_missing_metadata,
 )
+from swarm_marl.benchmark.io import pack_dir, utc_now
+from swarm_marl.benchmark.plan import RunSpec
+from swarm_marl.benchmark.progress import ProgressSink
+from swarm_marl.benchmark.rows import RunOutcome
+from swarm_marl.benchmark.store import POLICY_DIR
 from swarm_marl.rollout import make_env
 
 
 def trains_seed_groups(spec: str) -> bool:
     """Whether the algorithm class named by ``spec`` defines ``train_seeds`` (False if it cannot be resolved:
     the run then fails on its own, through ``execute_run``)."""
-    from swarm_marl.algorithms.registry import resolve_algorithm_class
+    from swarm_marl.algorithms import resolve_algorithm_class
 
     try:
         return callable(getattr(resolve_algorithm_class(spec), "train_seeds", None))
@@ -102,7 +101,7 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
 
     first = specs[0]
     host = socket.gethostname()
-    outcomes = [RunOutcome(run_id=spec.run_id, started=_now(), host=host, group_size=len(specs)) for spec in specs]
+    outcomes = [RunOutcome(run_id=spec.run_id, started=utc_now(), host=host, group_size=len(specs)) for spec in specs]
     with single_thread(), tempfile.TemporaryDirectory(prefix="swarm_marl_group_") as folder:
         try:
             algorithm = get_algorithm(first.spec, **first.hyperparameters)
@@ -128,12 +127,12 @@ def execute_group(specs: Sequence[RunSpec], sink: ProgressSink | None = None) ->
         except Exception:  # noqa: BLE001 - a failing group must not stop the sweep
             error = traceback.format_exc()
             for outcome in outcomes:
-                outcome.error, outcome.finished = error, _now()
+                outcome.error, outcome.finished = error, utc_now()
             return outcomes
         for spec, outcome, path in zip(specs, outcomes, saved):
             try:
                 evaluate_saved(spec, outcome, path)
             except Exception:  # noqa: BLE001 - one failing evaluation fails only its run
                 outcome.error = traceback.format_exc()
-            outcome.finished = _now()
+            outcome.finished = utc_now()
     return outcomes
