@@ -1,6 +1,7 @@
 """The step cost of every env form with 30% of the robots failed against the intact swarm (issue 15's Speed).
 
     python benchmarks/failure_speed.py --baseline-root ../swarm_marl-main --out results/performance
+    python benchmarks/failure_speed.py --smoke --out DIR   # both measurements once, in seconds (the tests' run)
 
 Two measurements, both at N = 100 with episodes that never end while timed (``max_cycles`` = 10^9):
 
@@ -21,7 +22,9 @@ Two measurements, both at N = 100 with episodes that never end while timed (``ma
 
 Times are thread CPU time (``time.thread_time``) per step: the machine may be shared, and CPU time
 is less disturbed by other processes than wall time (both are recorded). Writes
-``OUT/failure_speed.{csv,md}`` with the command, machine and load averages.
+``OUT/failure_speed.{csv,md}`` with the command, machine and load averages, and nothing else.
+``--smoke``: one process, one round, one short block each; without ``--baseline-root`` the
+comparison runs against this same tree, so that both measurements run.
 """
 
 from __future__ import annotations
@@ -153,7 +156,7 @@ def off_vs_baseline(baseline: Path, rounds: int, repeats: int, block_s: float) -
     for round_ in range(rounds):
         for side, root in (("baseline", baseline), ("this", ROOT)):
             env = {**os.environ, "PYTHONPATH": str(root)}
-            if side == "baseline":
+            if root != ROOT:
                 env["NUMBA_CACHE_DIR"] = str(cache)  # nothing is written into the baseline's tree
             done = subprocess.run([sys.executable, str(HERE), "--worker", "--repeats", str(repeats),
                                    "--block-seconds", str(block_s)], env=env, cwd=root, capture_output=True,
@@ -245,11 +248,19 @@ def main(argv: list[str] | None = None) -> None:
                         help="a checkout to compare the failure-free steps with (e.g. the main branch's)")
     parser.add_argument("--processes", type=int, default=3, help="worker processes for failed vs intact")
     parser.add_argument("--rounds", type=int, default=3, help="worker runs per side for --baseline-root")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "performance")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
+    parser.add_argument("--smoke", action="store_true",
+                        help="one process, one round, tiny blocks (seconds); needs --out")
     parser.add_argument("--note", default="", help="a line about the machine's state (e.g. what else ran on it)")
     parser.add_argument("--worker", action="store_true", help=argparse.SUPPRESS)
     parser.add_argument("--worker-failed", action="store_true", help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.smoke:
+        if args.out is None:
+            parser.error("--smoke needs --out DIR (a smoke run must not replace the committed tables)")
+        args.repeats, args.block_seconds, args.processes, args.rounds = 1, 0.002, 1, 1
+        args.baseline_root = args.baseline_root or ROOT
+    out = ROOT / "results" / "performance" if args.out is None else args.out
     try:
         import torch
 
@@ -270,7 +281,7 @@ def main(argv: list[str] | None = None) -> None:
         print(f"failures off: this tree vs {args.baseline_root}", flush=True)
         rows += off_vs_baseline(args.baseline_root.resolve(), args.rounds, args.repeats, args.block_seconds)
     meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
-    write(rows, meta, args.out, args.note)
+    write(rows, meta, out, args.note)
 
 
 if __name__ == "__main__":

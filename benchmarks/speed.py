@@ -2,8 +2,10 @@
 """Simulation speed of swarm_marl, in one run, against a plain numpy implementation and VMAS.
 
     python benchmarks/speed.py                 # full table, writes results/performance/speed.{csv,md}
-    python benchmarks/speed.py --quick         # a smoke run (fewer cases, short timings)
+    python benchmarks/speed.py --quick         # fewer cases, short timings
+    python benchmarks/speed.py --smoke --out DIR           # every section once, in seconds (the tests' run)
     python benchmarks/speed.py --failures-only --out DIR   # the robot-failure rows only
+    python benchmarks/speed.py --baseline-root OLD --compare-only --out DIR   # before/after env steps only
 
 Measures (each figure the median of ``--repeats`` timed blocks; the machine may be shared, so the
 load average is recorded before and after):
@@ -22,7 +24,17 @@ load average is recorded before and after):
   through a sparse incidence matrix), the torch backend on CPU, and VMAS's "flocking" scenario at
   N = 100 when ``vmas`` is importable;
 * training environment steps/s of the baselines, through ``benchmarks/training_speed.py`` when that
-  file exists (hook: :func:`training_rows`).
+  file exists (hook: :func:`training_rows`; not in ``--smoke``, whose run would take minutes);
+* before/after (``--baseline-root``, a checkout of an older commit): the centralised env step, the
+  ParallelEnv step and the vector env step (B = 1 and 64) at N = 100, timed by worker processes that
+  import the package from the baseline tree and from this one, alternately, ``--rounds`` times each
+  (thread CPU time, the median of ``--repeats`` blocks per worker); a row's figure is the median of
+  the rounds' ratios this / baseline, target <= 1.05. The baseline's numba cache goes to a temporary
+  folder, so nothing is written into that tree. ``--compare-only`` runs just this, into
+  ``OUT/speed_compare.{csv,md}``; with ``--smoke`` and no baseline, this tree is compared with itself.
+
+Outputs: ``OUT/speed.{csv,md}``; ``--failures-only``: ``OUT/speed_failures.{csv,md}``;
+``--compare-only``: ``OUT/speed_compare.{csv,md}``. Nothing else is written.
 """
 
 from __future__ import annotations
@@ -31,12 +43,14 @@ import argparse
 import csv
 import datetime
 import importlib.util
+import json
 import math
 import os
 import platform
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -44,13 +58,76 @@ from typing import Any
 
 import numpy as np
 
-ROOT = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve()
+ROOT = HERE.parents[1]
+#: The env forms of the before/after comparison, all at N = 100.
+COMPARE_FORMS = ("AESFlockCentralisedEnv.step", "aes_flock_v0 ParallelEnv.step", "AESFlockVectorEnv.step B=1",
+                 "AESFlockVectorEnv.step B=64")
+
+
+def _compare_step(form: str) -> Callable[[], Any]:
+    """A closure stepping one env of ``form`` (public API only: it runs against older trees too)."""
+    from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
+    from swarm_marl.vector import AESFlockVectorEnv
+
+    options = {"n_robots": 100, "max_cycles": 10**9}  # episodes never end while timed
+    action = np.full(3, 0.5, dtype=np.float32)
+    if form == "AESFlockCentralisedEnv.step":
+        central = AESFlockCentralisedEnv(**options)
+        central.reset(seed=0)
+        return lambda: central.step(action)
+    if form == "aes_flock_v0 ParallelEnv.step":
+        par = aes_flock_v0.parallel_env(**options)
+        par.reset(seed=0)
+        actions = {agent: action for agent in par.possible_agents}
+        return lambda: par.step(actions)
+    batch = int(form.rsplit("=", 1)[1])
+    vector = AESFlockVectorEnv(batch, **options)
+    vector.reset(seed=0)
+    batch_actions = np.full((batch, 3), 0.5, dtype=np.float32)
+    return lambda: vector.step(batch_actions)
+
+
+def compare_worker(repeats: int, block_s: float) -> None:
+    """Time every form of COMPARE_FORMS with the package on ``sys.path`` (the worker's tree); print one JSON line.
+
+    Thread CPU time, in blocks of about ``block_s`` CPU seconds, the forms alternating block by block.
+    """
+    import swarm_marl
+
+    steps = {form: _compare_step(form) for form in COMPARE_FORMS}
+    calls = {}
+    for form, step in steps.items():
+        for _ in range(20):  # warm: compile, caches
+            step()
+        count, start = 0, time.thread_time()
+        while time.thread_time() - start < block_s:
+            step()
+            count += 1
+        calls[form] = max(1, count)
+    samples: dict[str, list[float]] = {form: [] for form in steps}
+    for _ in range(repeats):
+        for form, step in steps.items():
+            start = time.thread_time()
+            for _ in range(calls[form]):
+                step()
+            samples[form].append((time.thread_time() - start) / calls[form] * 1e6)
+    result = {"package": swarm_marl.__file__, **{form: statistics.median(samples[form]) for form in steps}}
+    print("RESULT " + json.dumps(result), flush=True)
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--compare-worker"]:
+    # A worker imports the package of the tree on its PYTHONPATH (this one or the baseline), so it
+    # stops here, before this tree is put on sys.path and its internals are imported.
+    compare_worker(int(sys.argv[2]), float(sys.argv[3]))
+    sys.exit(0)
+
 sys.path.insert(0, str(ROOT))
 
 import swarm_marl
 from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state
+from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state, metrics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.observations import centralised_image, local_observations
 
@@ -210,46 +287,63 @@ def env_steps(table: Table, timer: Timer) -> dict[str, float]:
 
     t_parallel = table.add("env", "aes_flock_v0 ParallelEnv.step", 100, 1, *timer(parallel_step), 100)["us_per_call"]
 
-    # Where the centralised step's time goes (the rest is Python in envs/_episode.py and centralised.py).
-    episode, config = central._episode, central.config
-    state, lattice = episode.state, episode.lattice
+    # Where the centralised step's time goes: the engine's step (B = 1, with the image the env
+    # observes), and the rest, the env adapter's Python (infos, the Gymnasium return).
+    from swarm_marl.engine import BatchedSwarms
+
+    config = AESFlockConfig(max_cycles=10**9)
+    engine = BatchedSwarms(config, 1)
+    engine.seed(0)
+    engine.reset()
+    results = np.empty(1, dtype=engine.results_dtype)
+    engine_actions = np.full((1, 3), 0.5)
+    t_engine = table.add("env-breakdown", "centralised step: BatchedSwarms.step (physics, metrics, reward, image)",
+                         100, 1, *timer(lambda: engine.step(engine_actions, want_images=True, out=results)),
+                         100)["us_per_call"]
+    table.rows.append({**table.rows[-1], "case": "centralised step: everything else (env adapter, Python)",
+                       "us_per_call": t_central - t_engine, "best_us_per_call": "", "calls_per_s": "",
+                       "robot_steps_per_s": "", "ns_per_robot_step": ""})
+    print(f"  {'env-breakdown':12s} centralised step: everything else (env adapter)  {t_central - t_engine:10.1f} us")
+    # The same work through the core's pure functions (new arrays each call), for comparison.
+    state, lattice = initial_state(engine.lattice, config, np.random.default_rng(0), 1), engine.lattice
     gains = np.array([[[0.5, 2.0, 0.05]]])
     rng = np.random.default_rng(0)
+    stiffness = np.full((1, 1), 0.5)
     parts = {
         "dynamics.step": lambda: dynamics.step(state, gains, lattice, config, rng),
-        "_kernels.swarm_summary": lambda: _kernels.swarm_summary(state.positions, state.headings, state.unit_forces,
-                                                                 episode.stiffness, lattice.bonds,
-                                                                 lattice.rest_lengths),
+        "metrics.swarm_summary": lambda: metrics.swarm_summary(state.positions, state.headings, state.unit_forces,
+                                                               stiffness, lattice),
         "observations.centralised_image": lambda: centralised_image(state.positions, state.headings, lattice),
         "dynamics.is_diverged": lambda: dynamics.is_diverged(state, lattice, config),
-        "_kernels.clip_unit_box": lambda: _kernels.clip_unit_box(np.full((1, 3), 0.5)),
     }
-    total = 0.0
     for name, fn in parts.items():
-        total += table.add("env-breakdown", f"centralised step: {name}", 100, 1, *timer(fn), None)["us_per_call"]
-    table.rows.append({**table.rows[-1], "case": "centralised step: everything else (Python)",
-                       "us_per_call": t_central - total, "best_us_per_call": "", "calls_per_s": ""})
-    print(f"  {'env-breakdown':12s} centralised step: everything else (Python)    {t_central - total:12.1f} us")
+        table.add("env-breakdown", f"pure core function: {name}", 100, 1, *timer(fn), None,
+                  note="not part of the step (the engine runs these in place, in one call)")
     return {"central_us": t_central, "parallel_us": t_parallel}
 
 
-def vector_envs(table: Table, timer: Timer, quick: bool) -> None:
+def sizes(mode: str, smoke: tuple, quick: tuple, full: tuple) -> tuple:
+    """The cases of one section for ``mode`` ("smoke", "quick" or "full")."""
+    return {"smoke": smoke, "quick": quick, "full": full}[mode]
+
+
+def vector_envs(table: Table, timer: Timer, mode: str) -> None:
     from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv, AESFlockVectorEnv
 
     print("vector envs, N = 100 (env-steps/s = calls/s x B)", flush=True)
-    for batch in (1, 16, 256) if quick else (1, 16, 256, 1024):
+    for batch in sizes(mode, (1,), (1, 16, 256), (1, 16, 256, 1024)):
         env = AESFlockVectorEnv(batch)
         env.reset(seed=0)
         actions = np.full((batch, 3), 0.5, dtype=np.float32)
         table.add("vector", "AESFlockVectorEnv.step (Gymnasium)", 100, batch,
                   *timer(lambda: env.step(actions)), 100 * batch, note=f"{batch} env-steps per call")
-    for batch in (16,) if quick else (16, 256):
+    for batch in sizes(mode, (2,), (16,), (16, 256)):
         sb3 = AESFlockSB3VecEnv(batch)
         sb3.reset()
         actions = np.full((batch, 3), 0.5, dtype=np.float32)
         table.add("vector", "AESFlockSB3VecEnv.step (SB3)", 100, batch, *timer(lambda: sb3.step(actions)),
                   100 * batch)
-    for batch in (1, 16) if quick else (1, 16, 64):
+    for batch in sizes(mode, (1,), (1, 16), (1, 16, 64)):
         robots = AESFlockRobotVecEnv(batch)
         robots.reset()
         actions = np.full((batch * 100, 3), 0.5, dtype=np.float32)
@@ -257,7 +351,7 @@ def vector_envs(table: Table, timer: Timer, quick: bool) -> None:
                   *timer(lambda: robots.step(actions)), 100 * batch, note=f"{batch * 100} agents")
 
 
-def failure_steps(table: Table, timer: Timer) -> None:
+def failure_steps(table: Table, timer: Timer, mode: str) -> None:
     """Env steps with 30% of the robots failed (at step 1) against the intact swarm, N = 100, B = 1 and 64."""
     from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockVectorEnv
 
@@ -274,7 +368,7 @@ def failure_steps(table: Table, timer: Timer) -> None:
         par.reset(seed=0)
         table.add("failures", "aes_flock_v0 ParallelEnv.step", 100, 1,
                   *timer(lambda: par.step({agent: ACTION for agent in par.agents})), 100, note=note)
-        for batch in (1, 64):
+        for batch in sizes(mode, (1,), (1, 64), (1, 64)):
             vector = AESFlockVectorEnv(batch, **options)
             vector.reset(seed=0)
             actions = np.full((batch, 3), 0.5, dtype=np.float32)
@@ -306,10 +400,10 @@ def _driver_case(n: int, batch: int, threshold: int | None = None):
     return step, (state, gains, lattice, config)
 
 
-def batched_core(table: Table, timer: Timer, quick: bool) -> dict[int, float]:
+def batched_core(table: Table, timer: Timer, mode: str) -> dict[int, float]:
     print("batched core, N = 100", flush=True)
     best: dict[int, float] = {}
-    for batch in (1, 16, 256, 1024) if quick else (1, 16, 256, 1024, 4096):
+    for batch in sizes(mode, (1, 256), (1, 16, 256, 1024), (1, 16, 256, 1024, 4096)):
         step, (state, gains, lattice, config) = _driver_case(100, batch)
         row = table.add("core-batched", "numba_batched.step_in_place", 100, batch, *timer(step), 100 * batch,
                         note="threads" if 100 * batch >= _kernels.PARALLEL_THRESHOLD else "serial")
@@ -325,10 +419,10 @@ def batched_core(table: Table, timer: Timer, quick: bool) -> dict[int, float]:
     return best
 
 
-def single_swarm(table: Table, timer: Timer, quick: bool) -> dict[int, float]:
+def single_swarm(table: Table, timer: Timer, mode: str) -> dict[int, float]:
     print("one swarm, N = 100 ... 100,000", flush=True)
     per_robot: dict[int, float] = {}
-    for n in (100, 1000, 10_000) if quick else (100, 1000, 10_000, 100_000):
+    for n in sizes(mode, (100, 1000), (100, 1000, 10_000), (100, 1000, 10_000, 100_000)):
         config = AESFlockConfig(n_robots=n)
         start = time.perf_counter()
         lattice = build_lattice(config)
@@ -348,17 +442,21 @@ def single_swarm(table: Table, timer: Timer, quick: bool) -> dict[int, float]:
         table.add("one-swarm", "centralised_image", n, 1,
                   *timer(lambda: centralised_image(state.positions, state.headings, lattice)), n)
         table.add("one-swarm", "swarm_summary (metrics)", n, 1,
-                  *timer(lambda: _kernels.swarm_summary(state.positions, state.headings, state.unit_forces,
-                                                        np.ones((1, 1)), lattice.bonds, lattice.rest_lengths)), n)
+                  *timer(lambda: metrics.swarm_summary(state.positions, state.headings, state.unit_forces,
+                                                       np.ones((1, 1)), lattice)), n)
     return per_robot
 
 
-def profile(table: Table, timer: Timer) -> None:
-    """Per-robot cost of the pieces of one step (serial, N = 10,000: in L2, no thread effects)."""
+def profile(table: Table, timer: Timer, mode: str) -> None:
+    """Per-robot cost of the pieces of one step (serial, N = 10,000: in L2, no thread effects).
+
+    The pieces are the batched driver's own compiled functions, called by keyword (their argument
+    lists change with the engine; a positional call would bind the wrong arrays or miss one).
+    """
     from numba import njit
 
-    print("profile of one step (serial, N = 10,000)", flush=True)
-    n = 10_000
+    n = 1000 if mode == "smoke" else 10_000
+    print(f"profile of one step (serial, N = {n:,})", flush=True)
     config = AESFlockConfig(n_robots=n)
     lattice = build_lattice(config)
     stencil = numba_batched.BondStencil(lattice)
@@ -377,31 +475,30 @@ def profile(table: Table, timer: Timer) -> None:
             out[0, i, 0] = math.cos(h[0, i])
             out[0, i, 1] = math.sin(h[0, i])
 
-    @njit(cache=False)
-    def integrate(p, h, c, f, g, prm):
-        numba_batched._integrate_range(0, 0, p.shape[1], 0, p, h, c, f, g, None, None, prm)
+    def integrate() -> None:
+        numba_batched._integrate_range(b=0, lo=0, hi=n, sub=0, positions=positions, headings=headings,
+                                       unit_headings=cache, unit_forces=forces, gains=gains, sensing_angles=None,
+                                       heading_eps=None, params=params, moving=None)
 
-    @njit(cache=False)
-    def bonds(x, y, o, w, r, tx, ty):
-        numba_batched._bond_phase(0, x.shape[0], o, w, r, x, y, tx, ty)
+    def bonds() -> None:
+        numba_batched._bond_phase(lo=0, hi=n, offsets=stencil.offsets, weight=stencil.weight, rest=stencil.rest,
+                                  x=x, y=y, tx=tx, ty=ty)
 
-    @njit(cache=False)
-    def accumulate(f, o, tx, ty, fx, fy):
-        numba_batched._accumulate_phase(0, 0, fx.shape[0], f, o, tx, ty, fx, fy)
+    def accumulate() -> None:
+        numba_batched._accumulate_phase(b=0, lo=0, hi=n, unit_forces=forces, offsets=stencil.offsets, tx=tx, ty=ty,
+                                        fx=fx, fy=fy)
 
     @njit(cache=False)
     def slot_forces(p, nb, rest, stiff, out):
         for i in range(p.shape[1]):
             _kernels._unit_force_on(p, 0, i, nb, rest, stiff, out)
 
-    numba_batched._load_xy(positions, 0, 0, n, x, y)
+    numba_batched._load_xy(positions=positions, b=0, lo=0, hi=n, x=x, y=y)
     pieces = {
         "libm cos + sin of every heading (floor of the heading update)": lambda: trig(headings, cache),
-        "integrate (advance_robot incl. one cos + sin)": lambda: integrate(positions, headings, cache, forces, gains,
-                                                                          params),
-        "forces: bond terms (SIMD sqrt/div, each bond once)": lambda: bonds(x, y, stencil.offsets, stencil.weight,
-                                                                           stencil.rest, tx, ty),
-        "forces: accumulate in slot order": lambda: accumulate(forces, stencil.offsets, tx, ty, fx, fy),
+        "integrate (advance_robot incl. one cos + sin)": integrate,
+        "forces: bond terms (SIMD sqrt/div, each bond once)": bonds,
+        "forces: accumulate in slot order": accumulate,
         "forces the core's way (slot loop, each bond twice)": lambda: slot_forces(
             positions, lattice.neighbours, lattice.slot_rest_lengths, lattice.slot_stiffness, forces),
     }
@@ -410,11 +507,11 @@ def profile(table: Table, timer: Timer) -> None:
         table.add("profile", name, n, 1, *timer(fn), n)
 
 
-def threshold_sweep(table: Table, timer: Timer) -> int | None:
+def threshold_sweep(table: Table, timer: Timer, mode: str) -> int | None:
     """Serial against threaded driver at N = 100: the smallest B x N from which threads win."""
     print("serial / threads crossover (N = 100)", flush=True)
     crossover = None
-    for batch in (1, 2, 4, 8, 16, 32, 64):
+    for batch in sizes(mode, (1, 2), (1, 2, 4, 8, 16, 32, 64), (1, 2, 4, 8, 16, 32, 64)):
         serial, _ = _driver_case(100, batch, threshold=10**12)
         threads, _ = _driver_case(100, batch, threshold=0)
         t_serial = table.add("threshold", "serial driver", 100, batch, *timer(serial), 100 * batch)["us_per_call"]
@@ -424,11 +521,11 @@ def threshold_sweep(table: Table, timer: Timer) -> int | None:
     return crossover
 
 
-def references(table: Table, timer: Timer, quick: bool) -> dict[str, float]:
+def references(table: Table, timer: Timer, mode: str) -> dict[str, float]:
     print("references: plain numpy, torch backend (CPU)", flush=True)
     out: dict[str, float] = {}
-    for n, batch in ([(100, 1), (100, 256), (10_000, 1)] if quick
-                     else [(100, 1), (100, 256), (100, 1024), (1000, 1), (10_000, 1), (100_000, 1)]):
+    for n, batch in sizes(mode, ((100, 1),), ((100, 1), (100, 256), (10_000, 1)),
+                          ((100, 1), (100, 256), (100, 1024), (1000, 1), (10_000, 1), (100_000, 1))):
         config = AESFlockConfig(n_robots=n)
         plain = PlainNumpyAES(config)
         state = initial_state(plain.lattice, config, np.random.default_rng(0), batch)
@@ -450,7 +547,7 @@ def references(table: Table, timer: Timer, quick: bool) -> dict[str, float]:
     # One torch thread: on this shared 2-core machine, 2 OpenMP threads spin-waiting for a busy core
     # made the torch step 40-100x slower (measured), which would say nothing about torch itself.
     torch.set_num_threads(1)
-    for batch in (256,) if quick else (256, 4096):
+    for batch in sizes(mode, (16,), (256,), (256, 4096)):
         config = AESFlockConfig()
         lattice = build_lattice(config)
         for dtype in (torch.float64, torch.float32):
@@ -464,7 +561,7 @@ def references(table: Table, timer: Timer, quick: bool) -> dict[str, float]:
     return out
 
 
-def vmas_flocking(table: Table, repeats: int, quick: bool) -> dict[str, float]:
+def vmas_flocking(table: Table, repeats: int, mode: str) -> dict[str, float]:
     try:
         import torch
         import vmas
@@ -473,7 +570,7 @@ def vmas_flocking(table: Table, repeats: int, quick: bool) -> dict[str, float]:
         return {}
     print(f"VMAS {vmas.__version__} flocking, N = 100 (few steps: each takes about a second)", flush=True)
     out: dict[str, float] = {}
-    for batch in (1, 32) if quick else (1, 256):
+    for batch in sizes(mode, (1,), (1, 32), (1, 256)):
         env = vmas.make_env("flocking", num_envs=batch, n_agents=100, device="cpu", continuous_actions=True,
                             seed=0)
         env.reset()
@@ -490,7 +587,7 @@ def vmas_flocking(table: Table, repeats: int, quick: bool) -> dict[str, float]:
     return out
 
 
-def training_rows(table: Table, quick: bool) -> None:
+def training_rows(table: Table, mode: str) -> None:
     """Hook: training environment steps/s of each baseline, from ``benchmarks/training_speed.py``.
 
     That script belongs to the baselines; when it exists and defines ``benchmark_rows(quick: bool)``
@@ -498,6 +595,13 @@ def training_rows(table: Table, quick: bool) -> None:
     join this table. Until then a row says that the figure is missing.
     """
     path = ROOT / "benchmarks" / "training_speed.py"
+    if mode == "smoke":
+        print("training speed: not in a smoke run (benchmarks/training_speed.py has its own)")
+        table.rows.append({"section": "training", "case": "baselines' training env-steps/s", "n_robots": 100,
+                           "batch": "", "us_per_call": "", "best_us_per_call": "", "calls_per_s": "",
+                           "robot_steps_per_s": "", "ns_per_robot_step": "", "note": "not measured: --smoke",
+                           "version": table.meta["swarm_marl"], "commit": table.meta["commit"]})
+        return
     if not path.exists():
         print("training speed: benchmarks/training_speed.py does not exist yet; no training rows")
         table.rows.append({"section": "training", "case": "baselines' training env-steps/s", "n_robots": 100,
@@ -514,10 +618,47 @@ def training_rows(table: Table, quick: bool) -> None:
         print("training speed: benchmarks/training_speed.py has no benchmark_rows(quick); run it on its own")
         return
     print("training speed (benchmarks/training_speed.py)", flush=True)
-    for item in module.benchmark_rows(quick=quick):
+    for item in module.benchmark_rows(quick=mode == "quick"):
         rate = float(item["steps_per_s"])
         table.add("training", str(item["case"]), item.get("n_robots", 100), item.get("batch", 1), 1.0 / rate,
                   1.0 / rate, None, note=str(item.get("note", "")))
+
+
+def before_after(table: Table, baseline: Path, rounds: int, repeats: int, block_s: float) -> list[tuple]:
+    """COMPARE_FORMS timed by worker processes of ``baseline`` and of this tree, alternating; rows and targets."""
+    print(f"before/after: this tree vs {baseline} (worker processes alternating, {rounds} round(s))", flush=True)
+    cache = Path(tempfile.mkdtemp(prefix="speed_numba_"))
+    samples: dict[str, dict[str, list[float]]] = {side: {form: [] for form in COMPARE_FORMS}
+                                                  for side in ("baseline", "this")}
+    for round_ in range(rounds):
+        for side, root in (("baseline", baseline), ("this", ROOT)):
+            env = {**os.environ, "PYTHONPATH": str(root)}
+            if root != ROOT:
+                env["NUMBA_CACHE_DIR"] = str(cache)  # nothing is written into the baseline's tree
+            done = subprocess.run([sys.executable, str(HERE), "--compare-worker", str(repeats), str(block_s)], env=env,
+                                  cwd=root, capture_output=True, text=True, check=False)
+            if done.returncode != 0 or "RESULT " not in done.stdout:
+                raise RuntimeError(f"the {side} worker ({root}) failed:\n{done.stdout}\n{done.stderr}")
+            result = json.loads(done.stdout.split("RESULT ", 1)[1])
+            expected = (root / "swarm_marl" / "__init__.py").resolve()
+            if Path(result["package"]).resolve() != expected:
+                raise RuntimeError(f"the {side} worker imported {result['package']}, not {expected}")
+            for form in COMPARE_FORMS:
+                samples[side][form].append(result[form])
+            print(f"  round {round_ + 1}/{rounds} {side}: " + ", ".join(f"{form} {result[form]:.1f} us"
+                                                                      for form in COMPARE_FORMS), flush=True)
+    summary = []
+    for form in COMPARE_FORMS:
+        ratios = [a / b for a, b in zip(samples["this"][form], samples["baseline"][form])]
+        ratio = statistics.median(ratios)
+        case, _, batch = form.partition(" B=")
+        this_us = statistics.median(samples["this"][form]) * 1e-6
+        baseline_us = statistics.median(samples["baseline"][form])
+        table.add("before-after", case, 100, int(batch or 1), this_us, min(samples["this"][form]) * 1e-6,
+                  100 * int(batch or 1), note=(f"thread CPU time; baseline {baseline_us:.1f} us; ratio {ratio:.3f} "
+                                               f"(median of rounds: {' '.join(f'{r:.3f}' for r in ratios)})"))
+        summary.append((f"{form} within 5% of the baseline", f"{ratio:.3f}x", "yes" if ratio <= 1.05 else "no", ""))
+    return summary
 
 
 # ------------------------------------------------------------------------------ output
@@ -554,40 +695,65 @@ def write(table: Table, summary: list[tuple[str, str, str, str]], out_dir: Path,
 def main(argv: list[str] | None = None) -> None:
     argv = sys.argv[1:] if argv is None else argv
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    parser.add_argument("--quick", action="store_true", help="smoke run: fewer cases, short blocks")
+    parser.add_argument("--quick", action="store_true", help="fewer cases, short blocks")
+    parser.add_argument("--smoke", action="store_true",
+                        help="every section once with the fewest cases and tiny blocks (seconds); needs --out")
     parser.add_argument("--repeats", type=int, default=None, help="timed blocks per figure (median reported)")
     parser.add_argument("--block-seconds", type=float, default=None, help="length of one timed block")
     parser.add_argument("--no-vmas", action="store_true", help="skip VMAS even when installed")
     parser.add_argument("--threading-layer", choices=("default", "omp", "workqueue", "tbb"), default="default",
                         help="numba threading layer (set before any threaded kernel runs)")
-    parser.add_argument("--out", type=Path, default=ROOT / "results" / "performance")
+    parser.add_argument("--out", type=Path, default=None, help="output folder (default results/performance)")
     parser.add_argument("--failures-only", action="store_true",
                         help="only the robot-failure rows, written to OUT/speed_failures.{csv,md}")
+    parser.add_argument("--baseline-root", type=Path, default=None,
+                        help="a checkout of an older commit: time the env steps there and here, alternately")
+    parser.add_argument("--rounds", type=int, default=None, help="worker runs per tree for --baseline-root (default 5)")
+    parser.add_argument("--compare-only", action="store_true",
+                        help="only the before/after rows (needs --baseline-root), written to OUT/speed_compare.{csv,md}")
     args = parser.parse_args(argv)
+    if args.smoke and args.out is None:
+        parser.error("--smoke needs --out DIR (a smoke run must not replace the committed tables)")
+    if args.compare_only and args.baseline_root is None and not args.smoke:
+        parser.error("--compare-only needs --baseline-root")
+    out = ROOT / "results" / "performance" if args.out is None else args.out
+    mode = "smoke" if args.smoke else "quick" if args.quick else "full"
     if args.threading_layer != "default":
         import numba
 
         numba.config.THREADING_LAYER = args.threading_layer
-    repeats = args.repeats or (3 if args.quick else 5)
-    timer = Timer(repeats, args.block_seconds or (0.05 if args.quick else 0.25))
+    repeats = args.repeats or {"smoke": 1, "quick": 3, "full": 5}[mode]
+    block_s = args.block_seconds or {"smoke": 0.002, "quick": 0.05, "full": 0.25}[mode]
+    timer = Timer(repeats, block_s)
     table = Table(machine_meta(["benchmarks/speed.py"] + argv))
     print("machine:", {k: table.meta[k] for k in ("cpu", "cpu_count", "numba_threads", "load_average_start")})
+    # A smoke run without a baseline compares this tree with itself, so that the section runs.
+    baseline = args.baseline_root or (ROOT if args.smoke else None)
+    rounds = args.rounds or (1 if args.smoke else 5)
+    compare_repeats, compare_block = (1, 0.002) if args.smoke else (repeats, min(block_s, 0.05))
 
     if args.failures_only:
-        failure_steps(table, timer)
+        failure_steps(table, timer, mode)
         table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
-        write(table, [], args.out, stem="speed_failures")
+        write(table, [], out, stem="speed_failures")
+        return
+    if args.compare_only:
+        summary = before_after(table, baseline.resolve(), rounds, compare_repeats, compare_block)
+        table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+        write(table, summary, out, stem="speed_compare")
         return
     envs = env_steps(table, timer)
-    vector_envs(table, timer, args.quick)
-    failure_steps(table, timer)
-    core = batched_core(table, timer, args.quick)
-    swarm = single_swarm(table, timer, args.quick)
-    profile(table, timer)
-    crossover = threshold_sweep(table, timer)
-    refs = references(table, timer, args.quick)
-    vmas_rates = {} if args.no_vmas else vmas_flocking(table, repeats, args.quick)
-    training_rows(table, args.quick)
+    vector_envs(table, timer, mode)
+    failure_steps(table, timer, mode)
+    core = batched_core(table, timer, mode)
+    swarm = single_swarm(table, timer, mode)
+    profile(table, timer, mode)
+    crossover = threshold_sweep(table, timer, mode)
+    refs = references(table, timer, mode)
+    vmas_rates = {} if args.no_vmas else vmas_flocking(table, repeats, mode)
+    training_rows(table, mode)
+    compared = [] if baseline is None else before_after(table, baseline.resolve(), rounds, compare_repeats,
+                                                        compare_block)
     table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
     try:
         import numba
@@ -595,17 +761,25 @@ def main(argv: list[str] | None = None) -> None:
         table.meta["numba_threading_layer"] = numba.threading_layer()
     except ValueError:
         pass
+    write(table, targets(envs, core, swarm, refs, vmas_rates, crossover) + compared, out)
 
+
+def targets(envs: dict[str, float], core: dict[int, float], swarm: dict[int, float], refs: dict[str, float],
+            vmas_rates: dict[str, float], crossover: int | None) -> list[tuple[str, str, str, str]]:
+    """The summary table's rows (the N = 10,000 rows only when that size was run)."""
     best_batch = max(core, key=core.get)
     best = core[best_batch]
-    ratio_10k = swarm[10_000] / swarm[1000]
-    summary = [
-        ("batched core at N = 100 >= 50 M robot-steps/s", f"{best / 1e6:.1f} M (B = {best_batch})",
-         "yes" if best >= 50e6 else "no", ""),
-        ("one swarm at N = 10,000 <= 5 ms/step", f"{swarm[10_000] * 1e4 / 1e6:.2f} ms",
-         "yes" if swarm[10_000] * 1e4 <= 5e6 else "no", ""),
-        ("ns/robot-step at N = 10,000 within 1.5x of N = 1,000", f"{ratio_10k:.2f}x",
-         "yes" if ratio_10k <= 1.5 else "no", ""),
+    summary = [("batched core at N = 100 >= 50 M robot-steps/s", f"{best / 1e6:.1f} M (B = {best_batch})",
+                "yes" if best >= 50e6 else "no", "")]
+    if 10_000 in swarm:
+        ratio_10k = swarm[10_000] / swarm[1000]
+        summary += [
+            ("one swarm at N = 10,000 <= 5 ms/step", f"{swarm[10_000] * 1e4 / 1e6:.2f} ms",
+             "yes" if swarm[10_000] * 1e4 <= 5e6 else "no", ""),
+            ("ns/robot-step at N = 10,000 within 1.5x of N = 1,000", f"{ratio_10k:.2f}x",
+             "yes" if ratio_10k <= 1.5 else "no", ""),
+        ]
+    summary += [
         ("centralised env step <= 30 us", f"{envs['central_us']:.1f} us", "yes" if envs["central_us"] <= 30 else "no",
          ""),
         ("ParallelEnv step <= 150 us", f"{envs['parallel_us']:.1f} us", "yes" if envs["parallel_us"] <= 150 else "no",
@@ -621,12 +795,12 @@ def main(argv: list[str] | None = None) -> None:
     if vmas_rates:
         summary.append(("ratio to VMAS flocking (best B each)", f"{best / max(vmas_rates.values()):,.0f}x", "", ""))
     summary.append(("serial/thread crossover (threads >= 1.25x faster from)",
-                    f"B x N = {crossover}" if crossover else "not within B x N <= 6400",
+                    f"B x N = {crossover}" if crossover else "not within the B swept",
                     f"PARALLEL_THRESHOLD = {_kernels.PARALLEL_THRESHOLD}", ""))
     print("\nsummary")
     for a, b, c, _ in summary:
         print(f"  {a:58s} {b:28s} {c}")
-    write(table, summary, args.out)
+    return summary
 
 
 if __name__ == "__main__":

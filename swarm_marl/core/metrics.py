@@ -37,6 +37,21 @@ def mean_force_magnitude(forces: np.ndarray, stiffness: np.ndarray | None = None
     return _kernels.mean_force_magnitude(forces, stiffness)
 
 
+def swarm_summary(positions: np.ndarray, headings: np.ndarray, unit_forces: np.ndarray, stiffness: np.ndarray,
+                  lattice: Lattice) -> np.ndarray:
+    """(B, 5): polarisation, mean force at the gains ``stiffness`` ((B, 1) or (B, N)) and at unit
+    stiffness, mean |strain| and radius of gyration in one pass (``SUMMARY_COLUMNS``): the per-step
+    summary the engine reports, a non-finite metric reported as ``METRIC_BOUND``."""
+    return _kernels.swarm_summary(positions, headings, unit_forces, np.ascontiguousarray(stiffness, dtype=np.float64),
+                                  lattice.bonds, lattice.rest_lengths)
+
+
+#: The columns of :func:`swarm_summary`.
+SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
+#: What a summary metric that overflowed reports instead (every metric is a magnitude >= 0).
+METRIC_BOUND = _kernels.METRIC_BOUND
+
+
 def bond_strains(positions: np.ndarray, lattice: Lattice) -> np.ndarray:
     """(B, E) strain (|r_ij| - l_ij) / l_ij of every bond."""
     offsets = positions[:, lattice.bonds[:, 0]] - positions[:, lattice.bonds[:, 1]]
