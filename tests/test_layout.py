@@ -1,26 +1,38 @@
-"""The package's import graph: no import cycles, and no import from the lower layers up into the
-algorithms or the benchmark (the rules both sides share live below both: swarm_marl.api,
-swarm_marl.seeding); within the lower layers, the physics, the task and the config below the episode
-engine, and the engine below the adapters over it. Read from the source with ``ast``, every runtime
-import counted, those inside functions too; imports under ``if TYPE_CHECKING:`` never run and are
-left out."""
+"""The package's layers (``docs/architecture.md``): no import cycle and no import up the layers.
+
+Read from the source with ``ast``. Every import counts: those inside functions, and those under
+``if TYPE_CHECKING:`` too (an import only a type checker runs still ties the two modules together,
+and hides a cycle that a later runtime import would close). A package's ``__init__`` importing its
+modules counts (importing the package runs it); a module importing its own package (or the root)
+does not: the package is always imported before its modules, so that is how packages are built.
+The layers are packages (and module-name patterns), so sub-packages made under any of them, or
+modules moved between them, keep their layer without an edit here.
+"""
 
 from __future__ import annotations
 
 import ast
+import fnmatch
 from pathlib import Path
 
 import swarm_marl
 
 PACKAGE = Path(swarm_marl.__file__).parent
-#: Modules and packages that the algorithms, the benchmark and the integrations build on.
-LOWER = ("swarm_marl.api", "swarm_marl.seeding", "swarm_marl.config", "swarm_marl.rollout", "swarm_marl.core",
-         "swarm_marl.tasks", "swarm_marl.engine", "swarm_marl.envs", "swarm_marl.vector")
-UPPER = ("swarm_marl.algorithms", "swarm_marl.benchmark", "swarm_marl.integrations")
-#: The lower layers from the bottom up: a module imports from its own layer or the ones below it.
-#: ``core.torch_backend`` reads the config, so the config shares the bottom layer with what it holds.
-ENGINE_LAYERS = (("swarm_marl.core", "swarm_marl.tasks", "swarm_marl.config"), ("swarm_marl.engine",),
-                 ("swarm_marl.envs", "swarm_marl.vector"))
+#: The layers from the bottom up: a module imports only from its own layer and the ones below.
+#: Each entry is a package or module (with everything under it) or an fnmatch pattern.
+LAYERS: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("rules", ("swarm_marl.api", "swarm_marl.seeding", "swarm_marl._atomic")),
+    ("core", ("swarm_marl.core",)),
+    ("tasks", ("swarm_marl.tasks",)),
+    ("config", ("swarm_marl.config",)),
+    ("engine", ("swarm_marl.engine",)),
+    ("envs", ("swarm_marl.envs", "swarm_marl.vector", "swarm_marl._registration", "swarm_marl.aes_flock_v*",
+              "swarm_marl")),
+    ("rollout", ("swarm_marl.rollout",)),
+    ("integrations", ("swarm_marl.integrations",)),
+    ("algorithms", ("swarm_marl.algorithms",)),
+    ("benchmark", ("swarm_marl.benchmark", "swarm_marl.__main__")),
+)
 
 
 def _modules() -> dict[str, Path]:
@@ -32,7 +44,26 @@ def _modules() -> dict[str, Path]:
     return modules
 
 
-def _import_graph() -> dict[str, set[str]]:
+def _imported(name: str, file: Path, tree: ast.Module) -> set[str]:
+    """Every module name an import statement of ``tree`` names (absolute and relative, anywhere)."""
+    package = name if file.name == "__init__.py" else name.rpartition(".")[0]
+    targets: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            targets.update(alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            if node.level:
+                base = package.split(".")[: len(package.split(".")) - (node.level - 1)]
+                module = ".".join([*base, node.module] if node.module else base)
+            else:
+                module = node.module or ""
+            targets.add(module)
+            targets.update(f"{module}.{alias.name}" for alias in node.names)
+    return targets
+
+
+def _import_graph(sources: dict[str, str] | None = None) -> dict[str, set[str]]:
+    """module -> the package's modules it imports; ``sources`` replaces files' text (the tests' own checks)."""
     modules = _modules()
 
     def resolve(target: str) -> str | None:
@@ -42,27 +73,10 @@ def _import_graph() -> dict[str, set[str]]:
 
     graph: dict[str, set[str]] = {}
     for name, file in modules.items():
-        tree = ast.parse(file.read_text(encoding="utf-8"))
-        typing_only = {
-            id(inner)
-            for node in ast.walk(tree)
-            if isinstance(node, ast.If) and "TYPE_CHECKING" in ast.unparse(node.test)
-            for statement in node.body
-            for inner in ast.walk(statement)
-        }
-        targets: set[str] = set()
-        for node in ast.walk(tree):
-            if id(node) in typing_only:
-                continue
-            if isinstance(node, ast.Import):
-                targets.update(alias.name for alias in node.names)
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                targets.add(node.module)
-                targets.update(f"{node.module}.{alias.name}" for alias in node.names)
-        resolved = {resolve(t) for t in targets if t.startswith("swarm_marl")}
-        # a package importing its own modules (or a module its package) is how packages are built
-        graph[name] = {t for t in resolved if t and t != name and not t.startswith(name + ".")
-                       and not name.startswith(t + ".")}
+        text = (sources or {}).get(name) or file.read_text(encoding="utf-8")
+        targets = _imported(name, file, ast.parse(text))
+        resolved = {resolve(t) for t in targets if t == "swarm_marl" or t.startswith("swarm_marl.")}
+        graph[name] = {t for t in resolved if t and t != name and not name.startswith(t + ".")}
     return graph
 
 
@@ -98,32 +112,81 @@ def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
     return found
 
 
-def _within(name: str, prefixes: tuple[str, ...]) -> bool:
-    return any(name == prefix or name.startswith(prefix + ".") for prefix in prefixes)
+def _matches(name: str, entry: str) -> bool:
+    if any(c in entry for c in "*?["):
+        return fnmatch.fnmatchcase(name, entry)
+    if entry == "swarm_marl":  # the root package alone, not everything under it
+        return name == entry
+    return name == entry or name.startswith(entry + ".")
+
+
+def layer_of(name: str) -> int | None:
+    """The index in LAYERS of the most specific entry that holds ``name`` (None: no layer)."""
+    best: tuple[int, int] | None = None
+    for level, (_, entries) in enumerate(LAYERS):
+        for entry in entries:
+            if _matches(name, entry) and (best is None or len(entry) > best[1]):
+                best = (level, len(entry))
+    return None if best is None else best[0]
+
+
+def _upward(graph: dict[str, set[str]]) -> list[tuple[str, str, str, str]]:
+    found = []
+    for name, targets in graph.items():
+        for target in targets:
+            level, other = layer_of(name), layer_of(target)
+            if level is not None and other is not None and other > level:
+                found.append((name, LAYERS[level][0], target, LAYERS[other][0]))
+    return sorted(found)
+
+
+def test_every_module_has_a_layer() -> None:
+    assert [name for name in _modules() if layer_of(name) is None] == []
 
 
 def test_no_import_cycles() -> None:
     graph = _import_graph()
-    assert "swarm_marl.algorithms.registry" in graph.get("swarm_marl.algorithms.policy_io", set())  # read it
+    assert "swarm_marl.core" in graph["swarm_marl.tasks.base"]  # read it (imports of the package's API)
     assert _cycles(graph) == []
 
 
 def test_no_upward_imports() -> None:
-    upward = sorted((name, target) for name, targets in _import_graph().items() if _within(name, LOWER)
-                    for target in targets if _within(target, UPPER))
-    assert upward == []
-
-
-def _layer(name: str) -> int | None:
-    return next((level for level, layer in enumerate(ENGINE_LAYERS) if _within(name, layer)), None)
-
-
-def test_engine_between_physics_and_adapters() -> None:
     graph = _import_graph()
-    assert "swarm_marl.engine" in graph.get("swarm_marl.vector", set())  # read it
-    upward = sorted((name, target) for name, targets in graph.items() if (level := _layer(name)) is not None
-                    for target in targets if (other := _layer(target)) is not None and other > level)
-    assert upward == []
+    assert "swarm_marl.engine" in graph["swarm_marl.vector"]  # read it
+    assert _upward(graph) == []
+
+
+def test_the_checks_see_hidden_and_late_imports() -> None:
+    """The two rules catch what the old ones let through: a ``TYPE_CHECKING`` import of the engine
+    from a task (the old circle config <-> engine <-> tasks), a function-level import up the layers,
+    and a relative one."""
+    base = (PACKAGE / "tasks" / "base.py").read_text(encoding="utf-8")
+    typing_only = base + "\nfrom typing import TYPE_CHECKING\nif TYPE_CHECKING:\n    from swarm_marl.engine import BatchedSwarms\n"
+    graph = _import_graph({"swarm_marl.tasks.base": typing_only})
+    assert ("swarm_marl.tasks.base", "tasks", "swarm_marl.engine", "engine") in _upward(graph)
+    assert any("swarm_marl.tasks.base" in cycle and "swarm_marl.engine.batched" in cycle for cycle in _cycles(graph))
+    params = (PACKAGE / "core" / "params.py").read_text(encoding="utf-8")
+    late = params + "\ndef _late():\n    from ..config import AESFlockConfig\n    return AESFlockConfig\n"
+    assert ("swarm_marl.core.params", "core", "swarm_marl.config", "config") in _upward(
+        _import_graph({"swarm_marl.core.params": late}))
+
+
+def test_tasks_build_on_the_public_core_only() -> None:
+    """A task version imports the core's API (``swarm_marl.core`` and its public modules), never its
+    compiled internals (``_kernels``, ``backends``) nor anything above the tasks."""
+    graph = _import_graph()
+    reached = sorted({(name, target) for name, targets in graph.items() if name.startswith("swarm_marl.tasks")
+                      for target in targets if target.startswith("swarm_marl.core.")
+                      and any(part.startswith("_") or part == "backends" for part in target.split(".")[2:])})
+    assert reached == []
+
+
+def test_the_layers_documented_are_the_tested_ones() -> None:
+    doc = (PACKAGE.parent / "docs" / "architecture.md").read_text(encoding="utf-8")
+    section = doc.split("## Layers", 1)[1].split("\n## ", 1)[0]
+    listed = [line.split("|")[1].strip() for line in section.splitlines()
+              if line.startswith("| ") and not line.startswith("| layer") and not line.startswith("|--")]
+    assert listed == [name for name, _ in reversed(LAYERS)]
 
 
 def test_report_keeps_the_names_split_out_of_it() -> None:

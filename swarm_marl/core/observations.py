@@ -105,19 +105,24 @@ def image_bound(n_robots: int) -> float:
     return float(np.sqrt(n_robots))
 
 
-def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Lattice, channels: int = 3) -> np.ndarray:
+def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Lattice, channels: int = 3,
+                      members: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """(B, C, side, side) float32: the paper's image of the swarm, each robot in its lattice cell.
 
     ``channels=3``: x, y, theta (wrapped to (-pi, pi]), each z-scored per swarm with its own mean
     and population standard deviation, (c - mean) / (std + 1e-6). ``channels=4``: z-scored x and y,
     then cos theta and sin theta unscaled (already in [-1, 1]; z-scoring them would blow up noise
     once the swarm is aligned). Cells beyond N are zero. Invariant to translating the swarm.
+    ``members``: None (every robot), or the robots imaged, (index (B, N) int64, count (B,) int64):
+    swarm b's are ``index[b, :count[b]]`` in increasing order, the others ``index[b, count[b]:]``;
+    the z-scores run over the members and the others' cells are zero (failed robots).
     """
     if channels not in (3, 4):
         raise ValueError(f"channels={channels!r} is invalid: expected 3 or 4")
     positions = np.ascontiguousarray(positions, dtype=np.float64)
     headings = np.ascontiguousarray(headings, dtype=np.float64)
     batch, n = headings.shape
+    index, count = (None, None) if members is None else members
     flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n),
-                                      None, None)
+                                      index, count)
     return flat.reshape(batch, channels, lattice.side, lattice.side)

@@ -1,8 +1,8 @@
 """What every task's reward is built from: the bound on rewards and the per-robot quantities.
 
 The reward formulas themselves belong to the task versions (:mod:`swarm_marl.tasks`); the bound is
-written once, as the compiled scalar function ``_kernels._bounded_reward`` that the tasks' step
-kernels call, and applied here to floats or arrays.
+written once, as the compiled scalar function :func:`clip_reward` that the tasks' step kernels
+call (with :func:`finite_term` for the terms they report), and applied here to floats or arrays.
 """
 
 from __future__ import annotations
@@ -18,6 +18,12 @@ from swarm_marl.core.lattice import Lattice
 #: Normal episodes stay far inside (|r| < 100 per step); only a swarm that has blown apart reaches it.
 REWARD_BOUND = _kernels.REWARD_BOUND
 
+#: Compiled (callable from the tasks' kernels and from Python): one reward clipped into
+#: [-REWARD_BOUND, REWARD_BOUND]; NaN -> -REWARD_BOUND, +-inf -> the bound of its sign.
+clip_reward = _kernels._bounded_reward
+#: Compiled: a reward term as reported in the infos, itself when finite, else ``clip_reward`` of it.
+finite_term = _kernels._finite_term
+
 
 def bounded_reward(value: Any) -> Any:
     """Clip a reward (float or array) into the finite bound so no inf or NaN reaches a learner.
@@ -27,7 +33,7 @@ def bounded_reward(value: Any) -> Any:
     """
     array = np.asarray(value, dtype=np.float64)
     if array.ndim == 0:
-        return np.float64(_kernels._bounded_reward(float(array)))
+        return np.float64(clip_reward(float(array)))
     return _kernels.bounded_rewards(np.ascontiguousarray(array))
 
 

@@ -24,12 +24,11 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 import torch
 
-from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.core.observations import (
@@ -41,6 +40,7 @@ from swarm_marl.core.observations import (
     local_observation_size,
     sensing_noise_scale,
 )
+from swarm_marl.core.params import PhysicsConfig
 
 _spring_pull = _kernels._spring_pull.py_func
 _turn_rate = _kernels._turn_rate.py_func
@@ -66,12 +66,26 @@ class TorchState:
                                      (self.positions, self.headings, self.unit_forces)))
 
 
-class TorchCore:
-    """One lattice and configuration on a torch device; the core's functions as methods on tensors."""
+class Configured(Protocol):
+    """What the torch core reads of a configuration (``swarm_marl.config.AESFlockConfig`` has both)."""
 
-    def __init__(self, lattice: Lattice, config: AESFlockConfig, device: str | torch.device | None = None,
+    @property
+    def physics(self) -> PhysicsConfig: ...
+
+    @property
+    def image_channels(self) -> int: ...
+
+
+class TorchCore:
+    """One lattice and configuration on a torch device; the core's functions as methods on tensors.
+
+    ``config``: the physics and the image's channel count, e.g. an ``AESFlockConfig``.
+    """
+
+    def __init__(self, lattice: Lattice, config: Configured, device: str | torch.device | None = None,
                  dtype: torch.dtype = torch.float64) -> None:
-        self.lattice, self.config = lattice, config
+        self.lattice, self.config = lattice, config.physics
+        self.image_channels = config.image_channels
         self.device = torch.device(device) if device is not None else torch.device("cpu")
         self.dtype = dtype
 
@@ -86,9 +100,9 @@ class TorchCore:
         self.rest_lengths = tensor(lattice.rest_lengths)
         self.nominal_positions = tensor(lattice.nominal_positions)
         (self.h, self.v0, self.sensing_scale, self.heading_scale, self.max_speed, self.max_turn_rate,
-         semi_implicit) = dynamics.step_params(config.physics)
+         semi_implicit) = dynamics.step_params(self.config)
         self.semi_implicit = semi_implicit > 0.0
-        self.divergence_radius = config.divergence_factor * lattice.nominal_radius_of_gyration
+        self.divergence_radius = self.config.divergence_factor * lattice.nominal_radius_of_gyration
 
     # ------------------------------------------------------------------------- state
     def from_numpy(self, state: dynamics.SwarmState) -> TorchState:
@@ -195,7 +209,7 @@ class TorchCore:
     # ------------------------------------------------------------------ observations
     def centralised_image(self, state: TorchState, channels: int | None = None) -> torch.Tensor:
         """(B, C, side, side) float32, as :func:`swarm_marl.core.observations.centralised_image`."""
-        channels = channels or self.config.image_channels
+        channels = channels or self.image_channels
         batch, n = state.headings.shape
         side = self.lattice.side
         bound = image_bound(n)

@@ -67,6 +67,7 @@ from swarm_marl.engine.validation import (
     readonly,
 )
 from swarm_marl.tasks import Task
+from swarm_marl.tasks.base import RewardMemory, StepView
 
 RNG_MODES = ("per_swarm", "shared")
 SeedLike = int | Sequence[int | None] | None
@@ -407,7 +408,8 @@ class BatchedSwarms:
         self.stencil = numba_batched.BondStencil(self.lattice)
         self.params = dynamics.step_params(physics)
         self.action_bounds = config.action_bounds  # (3,) float64; the config builds a new array per access
-        self.reward_weights = config.reward_preset.kernel_weights()
+        #: The preset's reward weights, named (``Preset.reward_weights``).
+        self.reward_weights = config.reward_preset.reward_weights()
         self.results_dtype = self.task.results_dtype()
         self._divergence_radius = config.divergence_factor * self.lattice.nominal_radius_of_gyration
         self.noise_scale = sensing_noise_scale(config.sensing_noise, config.substep_length)
@@ -466,6 +468,7 @@ class BatchedSwarms:
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
+        self._set_failure_views()  # the view's read-only arrays are views of the engine's, made again
 
     # ------------------------------------------------------------------------------ reset
     def seed(self, seed: SeedLike) -> None:
@@ -547,7 +550,7 @@ class BatchedSwarms:
             self._weights[index] = self.stencil.weight
         self._failing = bool((self.failure_steps <= self.config.max_cycles).any())
         self._set_failure_views()
-        self.task.reset_memory(self, index)
+        self.task.reset_memory(self.view, index)
         return index
 
     def _failure_schedules(self, index: np.ndarray, exact: list[np.ndarray | None] | None) -> np.ndarray:
@@ -590,6 +593,19 @@ class BatchedSwarms:
             (self.failure_steps, self._masks, self._events, self._weights, self._member_index,
              self.stencil.weight if self._vanish else None, self._alive if self.per_robot_gains else None)
             if failing else None)
+        config = self.config
+        #: What the task reads of the swarms (``tasks.base.StepView``): the engine's arrays, in place.
+        self.view = StepView(
+            positions=readonly(self.positions), headings=readonly(self.headings),
+            unit_headings=readonly(self.unit_headings), unit_forces=readonly(self.unit_forces),
+            stiffness=readonly(self.stiffness), mean_action=readonly(self.robot_mean_action),
+            steps=readonly(self.steps), moving=None if self.moving_mask is None else readonly(self.moving_mask),
+            present=None if self.present_mask is None else readonly(self.present_mask),
+            members=self.moving_members, lattice=self.lattice, preset=config.reward_preset,
+            weights=tuple(self.reward_weights), max_cycles=config.max_cycles, noise_scale=self.noise_scale,
+            image_channels=config.image_channels, ended=self.ended,
+            memory=RewardMemory(force=self.previous_force, robot_force=self.previous_robot_force),
+        )
 
     # ------------------------------------------------------------------------------- step
     def check_can_step(self, active: np.ndarray | None = None) -> None:
@@ -680,15 +696,15 @@ class BatchedSwarms:
             if failures is not None:
                 self.failed_in_last_step = _after_failures(results, active, self.failure_steps, self.steps,
                                                            self._masks, self._events)
-        self._unready += self.task.finish_step(results, active, self)
-        local = self.task.local_rewards(self, active) if want_local_reward else None
+        self._unready += self.task.finish_step(results, active, self.view)
+        local = self.task.local_rewards(self.view, active) if want_local_reward else None
         if local is not None and failures is not None:
             local[~self._moving] = 0.0  # failed robots are left out of the reward
         images = None
         if kernel_images is not None:
             images = kernel_images.reshape(self._image_shape[0], self._image_shape[1], lattice.side, lattice.side)
         elif want_images:
-            images = self.task.centralised_images(self)
+            images = self.task.centralised_images(self.view)
         return StepOutcome(results, local, images)
 
     def _non_finite_action(self, actions: np.ndarray, bad: int) -> ValueError:
@@ -730,7 +746,7 @@ class BatchedSwarms:
 
     def centralised_images(self) -> np.ndarray:
         """(B, C, side, side) float32, the task's centralised image of every swarm."""
-        return self.task.centralised_images(self)
+        return self.task.centralised_images(self.view)
 
     def local_observations(self, index: np.ndarray | None = None) -> np.ndarray:
         """(B, N, obs) float32, the task's per-robot observations; draws each swarm's sensing noise
@@ -750,7 +766,7 @@ class BatchedSwarms:
                 angles = np.zeros((batch, n))
                 for b in range(batch) if index is None else index:
                     angles[b] = self.rngs[b].uniform(-np.pi, np.pi, size=(1, n))[0]
-        return self.task.local_observations(self, angles)
+        return self.task.local_observations(self.view, angles)
 
     # ------------------------------------------------------------------------------ infos
     def info_columns(self, results: np.ndarray) -> dict[str, np.ndarray]:

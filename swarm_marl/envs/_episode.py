@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core import _kernels, dynamics
+from swarm_marl.core import SUMMARY_COLUMNS, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.engine import BatchedSwarms
 from swarm_marl.engine.validation import checked_failures, checked_option, readonly, reset_options
@@ -24,7 +24,7 @@ from swarm_marl.engine.validation import checked_failures, checked_option, reado
 if TYPE_CHECKING:  # pygame is imported only when rendering
     from swarm_marl.envs.rendering import SwarmRenderer
 
-_SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
+_SUMMARY_COLUMNS = SUMMARY_COLUMNS
 
 #: The keys ``reset(options=...)`` of the single envs accepts.
 RESET_OPTION_KEYS = ("positions", "headings", "failures")

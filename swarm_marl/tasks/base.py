@@ -18,6 +18,11 @@ by name. The envs' infos are these fields (less ``terminated`` and ``truncated``
 returns) plus ``step`` (:meth:`Task.info_keys`): flat, numeric, the same keys at reset and at
 every step.
 
+A task never sees the engine: it reads the swarms through a :class:`StepView`, named arrays that
+the engine fills in place (the state after the step, the gains applied, the failure masks, the
+step counts), and writes only what the view marks writable (the ended flags and the reward's
+memory). So the tasks sit below the config and the engine, on the core alone.
+
 Adding a task version: a module ``swarm_marl/tasks/vN.py`` with a :class:`Task` subclass and one
 instance of it, registered in :data:`swarm_marl.tasks.TASKS`.
 """
@@ -28,28 +33,18 @@ import abc
 import functools
 from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import Any, ClassVar, NamedTuple
 
 import numpy as np
 from gymnasium import spaces
 
-from swarm_marl.core import _kernels
-from swarm_marl.core.lattice import Lattice
-from swarm_marl.core.observations import (
-    ZSCORE_EPSILON,
-    image_bound,
-    local_observation_bounds,
-    local_observations_with_noise,
-)
-
-if TYPE_CHECKING:
-    from swarm_marl.engine import BatchedSwarms
+from swarm_marl.core import SUMMARY_COLUMNS, Lattice, observations
 
 #: The float64 step fields every task's results start with, written by the engine: the swarm
-#: summary (``_kernels.SUMMARY_COLUMNS``, on the new state at the gains just applied), the mean
-#: clipped normalised action and the gains it maps to.
+#: summary (``swarm_marl.core.SUMMARY_COLUMNS``, on the new state at the gains just applied), the
+#: mean clipped normalised action and the gains it maps to.
 ENGINE_FLOAT_FIELDS: tuple[str, ...] = (
-    *_kernels.SUMMARY_COLUMNS,
+    *SUMMARY_COLUMNS,
     "mean_action_k", "mean_action_beta", "mean_action_alpha",
     "mean_gain_k", "mean_gain_beta", "mean_gain_alpha",
 )
@@ -86,9 +81,65 @@ class Preset:
     action_bounds: tuple[float, float, float]
     """An action a in [0, 1]^3 maps to the gains ``a * action_bounds``."""
 
-    def kernel_weights(self) -> tuple[float, ...]:
-        """The reward weights, in the order the task's compiled reward takes them."""
+    def reward_weights(self) -> tuple[float, ...]:
+        """The reward weights as a NamedTuple of floats (its fields named as the preset's), the form
+        the task's compiled reward takes them in (default: none)."""
         return ()
+
+
+class RewardMemory(NamedTuple):
+    """What a reward remembers between steps, one entry per swarm (writable: the task keeps it)."""
+
+    force: np.ndarray
+    """(B,) float64: the swarm's F after the last step (after a reset: what the task sets)."""
+    robot_force: np.ndarray
+    """(B, N) float64: each robot's force after the last step, for the local reward."""
+
+
+class StepView(NamedTuple):
+    """B swarms as a task reads them: the engine's arrays, updated in place by every step and reset.
+
+    Arrays are read-only except ``ended`` and ``memory``, the two things a task writes. A swarm's
+    row holds the state after its last step (or its reset); inactive swarms' rows are meaningless
+    to a step's results.
+    """
+
+    positions: np.ndarray
+    """(B, N, 2) float64."""
+    headings: np.ndarray
+    """(B, N) float64, in (-pi, pi]."""
+    unit_headings: np.ndarray
+    """(B, N, 2) float64: cos and sin of the headings (bitwise ``np.cos``, ``np.sin`` of them)."""
+    unit_forces: np.ndarray
+    """(B, N, 2) float64: the spring forces at unit stiffness."""
+    stiffness: np.ndarray
+    """(B, 1) or (B, N) float64: the k applied in the last step (1 after a reset)."""
+    mean_action: np.ndarray
+    """(B, 1) or (B, N) float64: each gain set's mean clipped normalised action in the last step
+    (0 for a failed robot, whose action is ignored)."""
+    steps: np.ndarray
+    """(B,) int64: steps taken in the current episodes."""
+    moving: np.ndarray | None
+    """(B, N) bool: the robots that took part in the last step (or will in the next); None: all (no
+    failure in these episodes)."""
+    present: np.ndarray | None
+    """(B, N) bool: the robots in the bond graph (failure mode "vanish": the moving ones); None: all."""
+    members: tuple[np.ndarray, np.ndarray] | tuple[None, None]
+    """The moving robots as (index (B, N), count (B,)) int64 (see ``core.observations.centralised_image``),
+    or (None, None) without failures."""
+    lattice: Lattice
+    preset: Preset
+    weights: tuple[float, ...]
+    """``preset.reward_weights()`` as a plain tuple: the form a compiled reward takes as an argument
+    (numba types a plain tuple in C, a NamedTuple in Python, about 1.5 us a call); the kernel names
+    them again with the preset's NamedTuple (``Weights(*weights)``)."""
+    max_cycles: int
+    noise_scale: float
+    """D_r / sqrt(h), the magnitude of the sensing noise added to an observed force (0: off)."""
+    image_channels: int
+    ended: np.ndarray
+    """(B,) bool, writable: the task marks the episodes that its step ended."""
+    memory: RewardMemory
 
 
 class Task(abc.ABC):
@@ -138,25 +189,26 @@ class Task(abc.ABC):
 
     # ------------------------------------------------------------------------ rewards and episode end
     @abc.abstractmethod
-    def finish_step(self, results: np.ndarray, active: np.ndarray, engine: BatchedSwarms) -> int:
+    def finish_step(self, results: np.ndarray, active: np.ndarray, view: StepView) -> int:
         """After the engine's part of a step: fill the reward fields and the episode flags.
 
         ``results`` (B,) holds the engine's fields of the step; ``active`` (B,) the swarms that
-        stepped. Marks their ended episodes in ``engine.ended`` and returns how many ended. Rows of
+        stepped. Marks their ended episodes in ``view.ended`` and returns how many ended. Rows of
         inactive swarms are computed but meaningless; their flags are False.
         """
 
     @abc.abstractmethod
-    def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
+    def local_rewards(self, view: StepView, active: np.ndarray) -> np.ndarray:
         """(B, N) bounded per-robot rewards of the step just taken (``reward_mode="local"``)."""
 
-    def reset_memory(self, engine: BatchedSwarms, index: np.ndarray) -> None:
-        """Set what the reward remembers between steps for the swarms just reset (default: nothing)."""
+    def reset_memory(self, view: StepView, index: np.ndarray) -> None:
+        """Set what the reward remembers between steps (``view.memory``) for the swarms just reset
+        (default: nothing)."""
 
     # ------------------------------------------------------------------------ observations
     def local_observation_space(self, lattice: Lattice) -> spaces.Box:
         """One robot's observation space (the same object is reused by the envs)."""
-        low, high = local_observation_bounds(lattice.max_degree)
+        low, high = observations.local_observation_bounds(lattice.max_degree)
         return spaces.Box(low, high, dtype=np.float32)
 
     def action_space(self) -> spaces.Box:
@@ -167,21 +219,20 @@ class Task(abc.ABC):
 
     def image_space(self, n_robots: int, channels: int, side: int) -> spaces.Box:
         """The centralised observation / global state space, (C, side, side)."""
-        bound = image_bound(n_robots)
+        bound = observations.image_bound(n_robots)
         return spaces.Box(-bound, bound, shape=(channels, side, side), dtype=np.float32)
 
-    def local_observations(self, engine: BatchedSwarms, noise_angles: np.ndarray | None) -> np.ndarray:
+    def local_observations(self, view: StepView, noise_angles: np.ndarray | None) -> np.ndarray:
         """(B, N, obs) float32 per-robot observations; ``noise_angles`` (B, N) drawn by the engine or None."""
-        return local_observations_with_noise(engine.positions, engine.headings, engine.unit_forces, engine.lattice,
-                                             engine.noise_scale, noise_angles, engine.unit_headings,
-                                             engine.present_mask, engine.moving_mask)
+        return observations.local_observations_with_noise(view.positions, view.headings, view.unit_forces,
+                                                          view.lattice, view.noise_scale, noise_angles,
+                                                          view.unit_headings, view.present, view.moving)
 
-    def centralised_images(self, engine: BatchedSwarms) -> np.ndarray:
-        """(B, C, side, side) float32 centralised images of every swarm."""
-        config, lattice = engine.config, engine.lattice
-        flat = _kernels.centralised_image(engine.positions, engine.headings, config.image_channels, lattice.side**2,
-                                          ZSCORE_EPSILON, image_bound(config.n_robots), *engine.moving_members)
-        return flat.reshape(engine.num_swarms, config.image_channels, lattice.side, lattice.side)
+    def centralised_images(self, view: StepView) -> np.ndarray:
+        """(B, C, side, side) float32 centralised images of every swarm (failed robots' cells zero)."""
+        members = None if view.members[0] is None else view.members
+        return observations.centralised_image(view.positions, view.headings, view.lattice, view.image_channels,
+                                              members)
 
     def __repr__(self) -> str:
         return f"<task {self.name}>"

@@ -21,19 +21,23 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING, Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit
 
-from swarm_marl.core import _kernels
+from swarm_marl.core import JIT_OPTIONS, clip_reward, finite_term, metrics
 from swarm_marl.core.rewards import bounded_reward, local_alignment, robot_force_magnitude
-from swarm_marl.tasks.base import Preset, Task
+from swarm_marl.tasks.base import Preset, StepView, Task
 
-if TYPE_CHECKING:
-    from swarm_marl.engine import BatchedSwarms
 
-_JIT = _kernels._JIT
+class Weights(NamedTuple):
+    """The weights of v0's reward, as its compiled reward names them."""
+
+    w_force: float
+    w_polarisation: float
+    w_force_change: float
+    w_action: float
 
 
 @dataclass(frozen=True)
@@ -46,8 +50,9 @@ class RewardPreset(Preset):
     w_force_change: float = 0.0
     w_action: float = 0.0
 
-    def kernel_weights(self) -> tuple[float, ...]:
-        return (float(self.w_force), float(self.w_polarisation), float(self.w_force_change), float(self.w_action))
+    def reward_weights(self) -> Weights:
+        return Weights(w_force=float(self.w_force), w_polarisation=float(self.w_polarisation),
+                       w_force_change=float(self.w_force_change), w_action=float(self.w_action))
 
 
 PRESETS: Mapping[str, RewardPreset] = MappingProxyType({
@@ -59,7 +64,7 @@ REWARD_TERMS = ("force", "polarisation", "force_change", "action")
 
 
 # ------------------------------------------------------------------------------ compiled rules
-@njit(**_JIT)
+@njit(**JIT_OPTIONS)
 def _terms(force, previous_force, alignment, mean_action, w_force, w_polarisation, w_force_change, w_action):
     """The weighted terms of -w_f F + w_psi psi + w_d (F_prev - F) + w_a mean(a) and their total.
 
@@ -73,7 +78,7 @@ def _terms(force, previous_force, alignment, mean_action, w_force, w_polarisatio
     return force_term, polarisation_term, change_term, action_term, force_term + polarisation_term + change_term + action_term
 
 
-@njit(**_JIT)
+@njit(**JIT_OPTIONS)
 def end_episode(results, b, active, steps, ended, max_cycles):
     """The episode end of swarm b: terminated = diverged or too few active robots (``too_few_active``,
     robot failures); truncated after ``max_cycles`` steps unless terminated.
@@ -93,23 +98,23 @@ def end_episode(results, b, active, steps, ended, max_cycles):
     return 0
 
 
-@njit(**_JIT)
+@njit(**JIT_OPTIONS)
 def _finish(results, active, steps, previous_force, ended, max_cycles, weights):
     """Team reward terms and bounded total of every swarm, then the episode end; returns episodes ended."""
-    w_force, w_polarisation, w_force_change, w_action = weights
+    w = Weights(*weights)  # (a plain tuple as the argument: see StepView.weights)
     newly_ended = 0
     for b in range(results.shape[0]):
         row = results[b]
         force = row["mean_force"]
         mean_action = (((0.0 + row["mean_action_k"]) + row["mean_action_beta"]) + row["mean_action_alpha"]) / 3.0
         force_term, polarisation_term, change_term, action_term, total = _terms(
-            force, previous_force[b], row["polarisation"], mean_action, w_force, w_polarisation, w_force_change,
-            w_action)
-        row["reward_force"] = _kernels._finite_term(force_term)  # (the total is bounded from the raw terms)
-        row["reward_polarisation"] = _kernels._finite_term(polarisation_term)
-        row["reward_force_change"] = _kernels._finite_term(change_term)
-        row["reward_action"] = _kernels._finite_term(action_term)
-        row["reward_total"] = _kernels._bounded_reward(total)
+            force, previous_force[b], row["polarisation"], mean_action, w.w_force, w.w_polarisation, w.w_force_change,
+            w.w_action)
+        row["reward_force"] = finite_term(force_term)  # (the total is bounded from the raw terms)
+        row["reward_polarisation"] = finite_term(polarisation_term)
+        row["reward_force_change"] = finite_term(change_term)
+        row["reward_action"] = finite_term(action_term)
+        row["reward_total"] = clip_reward(total)
         newly_ended += end_episode(results, b, active, steps, ended, max_cycles)
         if active[b]:
             previous_force[b] = force
@@ -122,7 +127,9 @@ def reward_terms(force: Any, previous_force: Any, alignment: Any, mean_action: A
     Per swarm for the team reward (F the mean force magnitude, psi the polarisation), per robot
     for the local one. Returns ``{"force", "polarisation", "force_change", "action", "total"}``.
     """
-    values = _terms.py_func(force, previous_force, alignment, mean_action, *preset.kernel_weights())
+    w = preset.reward_weights()
+    values = _terms.py_func(force, previous_force, alignment, mean_action, w.w_force, w.w_polarisation,
+                            w.w_force_change, w.w_action)
     return dict(zip((*REWARD_TERMS, "total"), values))
 
 
@@ -134,24 +141,25 @@ class TaskV0(Task):
     default_preset = "ddpg"
     reward_terms = REWARD_TERMS
 
-    def finish_step(self, results: np.ndarray, active: np.ndarray, engine: BatchedSwarms) -> int:
-        return _finish(results, active, engine.steps, engine.previous_force, engine.ended, engine.config.max_cycles,
-                       engine.reward_weights)
+    def finish_step(self, results: np.ndarray, active: np.ndarray, view: StepView) -> int:
+        return _finish(results, active, view.steps, view.memory.force, view.ended, view.max_cycles, view.weights)
 
-    def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
-        preset = engine.config.reward_preset
+    def local_rewards(self, view: StepView, active: np.ndarray) -> np.ndarray:
+        preset = view.preset
         assert isinstance(preset, RewardPreset)  # every v0 preset is
-        robot_force = robot_force_magnitude(engine.unit_forces, engine.stiffness)
-        alignment = local_alignment(engine.headings, engine.lattice, engine.moving_mask)
-        terms = reward_terms(robot_force, engine.previous_robot_force, alignment, engine.robot_mean_action, preset)
-        engine.previous_robot_force[active] = robot_force[active]
+        robot_force = robot_force_magnitude(view.unit_forces, view.stiffness)
+        alignment = local_alignment(view.headings, view.lattice, view.moving)
+        terms = reward_terms(robot_force, view.memory.robot_force, alignment, view.mean_action, preset)
+        view.memory.robot_force[active] = robot_force[active]
         return bounded_reward(terms["total"])
 
-    def reset_memory(self, engine: BatchedSwarms, index: np.ndarray) -> None:
+    def reset_memory(self, view: StepView, index: np.ndarray) -> None:
         # F_prev before the first step: the reset state's F at unit stiffness (k = 1 after a reset).
-        engine.previous_force[index] = engine.summary(index)[:, 1]
+        view.memory.force[index] = metrics.swarm_summary(view.positions[index], view.headings[index],
+                                                         view.unit_forces[index], view.stiffness[index],
+                                                         view.lattice)[:, 1]
         unit = np.ones((len(index), 1))
-        engine.previous_robot_force[index] = robot_force_magnitude(engine.unit_forces[index], unit)
+        view.memory.robot_force[index] = robot_force_magnitude(view.unit_forces[index], unit)
 
 
 TASK = TaskV0()

@@ -21,20 +21,22 @@ from __future__ import annotations
 from collections.abc import Mapping
 from dataclasses import dataclass
 from types import MappingProxyType
-from typing import TYPE_CHECKING
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit
 
-from swarm_marl.core import _kernels
+from swarm_marl.core import JIT_OPTIONS, clip_reward, finite_term
 from swarm_marl.core.rewards import bounded_reward, local_alignment
-from swarm_marl.tasks.base import Preset, Task
+from swarm_marl.tasks.base import Preset, StepView, Task
 from swarm_marl.tasks.v0 import end_episode
 
-if TYPE_CHECKING:
-    from swarm_marl.engine import BatchedSwarms
 
-_JIT = _kernels._JIT
+class Weights(NamedTuple):
+    """The weights of v1's reward, as its compiled reward names them."""
+
+    w_force: float
+    w_polarisation: float
 
 
 @dataclass(frozen=True)
@@ -44,8 +46,8 @@ class V1Preset(Preset):
     w_force: float = 10.0
     w_polarisation: float = 3.0
 
-    def kernel_weights(self) -> tuple[float, ...]:
-        return (float(self.w_force), float(self.w_polarisation))
+    def reward_weights(self) -> Weights:
+        return Weights(w_force=float(self.w_force), w_polarisation=float(self.w_polarisation))
 
 
 PRESETS: Mapping[str, V1Preset] = MappingProxyType({
@@ -55,18 +57,18 @@ PRESETS: Mapping[str, V1Preset] = MappingProxyType({
 REWARD_TERMS = ("force", "polarisation")
 
 
-@njit(**_JIT)
+@njit(**JIT_OPTIONS)
 def _finish(results, active, steps, ended, max_cycles, weights):
     """Team reward terms and bounded total of every swarm, then v0's episode end; returns episodes ended."""
-    w_force, w_polarisation = weights
+    w = Weights(*weights)  # (a plain tuple as the argument: see StepView.weights)
     newly_ended = 0
     for b in range(results.shape[0]):
         row = results[b]
-        force_term = -w_force * row["mean_force_unit"]
-        polarisation_term = w_polarisation * row["polarisation"]
-        row["reward_force"] = _kernels._finite_term(force_term)  # (the total is bounded from the raw terms)
-        row["reward_polarisation"] = _kernels._finite_term(polarisation_term)
-        row["reward_total"] = _kernels._bounded_reward(force_term + polarisation_term)
+        force_term = -w.w_force * row["mean_force_unit"]
+        polarisation_term = w.w_polarisation * row["polarisation"]
+        row["reward_force"] = finite_term(force_term)  # (the total is bounded from the raw terms)
+        row["reward_polarisation"] = finite_term(polarisation_term)
+        row["reward_total"] = clip_reward(force_term + polarisation_term)
         newly_ended += end_episode(results, b, active, steps, ended, max_cycles)
     return newly_ended
 
@@ -79,14 +81,14 @@ class TaskV1(Task):
     default_preset = "v1"
     reward_terms = REWARD_TERMS
 
-    def finish_step(self, results: np.ndarray, active: np.ndarray, engine: BatchedSwarms) -> int:
-        return _finish(results, active, engine.steps, engine.ended, engine.config.max_cycles, engine.reward_weights)
+    def finish_step(self, results: np.ndarray, active: np.ndarray, view: StepView) -> int:
+        return _finish(results, active, view.steps, view.ended, view.max_cycles, view.weights)
 
-    def local_rewards(self, engine: BatchedSwarms, active: np.ndarray) -> np.ndarray:
-        w_force, w_polarisation = engine.reward_weights
-        unit_force = np.hypot(engine.unit_forces[..., 0], engine.unit_forces[..., 1])
-        return bounded_reward(-w_force * unit_force + w_polarisation * local_alignment(engine.headings, engine.lattice,
-                                                                                     engine.moving_mask))
+    def local_rewards(self, view: StepView, active: np.ndarray) -> np.ndarray:
+        w = Weights(*view.weights)
+        unit_force = np.hypot(view.unit_forces[..., 0], view.unit_forces[..., 1])
+        alignment = local_alignment(view.headings, view.lattice, view.moving)
+        return bounded_reward(-w.w_force * unit_force + w.w_polarisation * alignment)
 
 
 TASK = TaskV1()
