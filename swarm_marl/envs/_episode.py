@@ -52,7 +52,6 @@ class SwarmEpisode:
         self.engine = BatchedSwarms(config, 1, per_robot_gains=per_robot_gains, action_names=action_names)
         task = self.engine.task
         self._float_keys = task.float_fields()
-        self._reward_index = self._float_keys.index("reward_total")
         self._results = np.zeros(1, dtype=self.engine.results_dtype)  # refilled by every step
         self._bind_views()
         neutral = self.engine.reset_info_columns()  # (the keys and dtypes; the summary is set per reset)
