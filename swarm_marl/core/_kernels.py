@@ -20,6 +20,8 @@ import numpy as np
 from numba import njit, prange, types
 from numba.extending import overload
 
+from swarm_marl.core.params import StepParams
+
 #: The compile options of every kernel (numba.njit keywords).
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: (swarms x robots) above which the threaded drivers are used; below, thread start-up dominates.
@@ -98,8 +100,8 @@ def _integrate_robot(
 ):
     """One sub-step of robot i of swarm b, in place (semi-implicit or explicit Euler).
 
-    params = (h, v0, sensing_noise / sqrt(h), heading_noise * sqrt(h), max_speed, max_turn_rate,
-    semi_implicit); limits are +inf when off; the noise arrays are None when that noise is off.
+    ``params``: :class:`swarm_marl.core.params.StepParams` as a plain tuple (named again here);
+    limits are +inf when off; the noise arrays are None when that noise is off.
     """
     theta = headings[b, i]
     _advance_robot(b, i, sub, math.cos(theta), math.sin(theta), positions, headings, unit_forces, gains,
@@ -115,7 +117,7 @@ def _advance_robot(
     Returns (new heading before wrapping, cos, sin used to move): the batched driver caches the
     heading's cos and sin between steps with it (bitwise the same values, half the trig calls).
     """
-    h, v0, sensing_scale, heading_scale, max_speed, max_turn_rate, semi_implicit = params
+    p = StepParams(*params)
     g = i if gains.shape[1] > 1 else 0
     k = gains[b, g, 0]
     beta = gains[b, g, 1]
@@ -124,21 +126,21 @@ def _advance_robot(
     gy = k * unit_forces[b, i, 1]
     if sensing_angles is not None:  # None when off: numba then compiles the branch away
         angle = sensing_angles[sub, b, i]
-        gx += sensing_scale * math.cos(angle)
-        gy += sensing_scale * math.sin(angle)
+        gx += p.sensing_scale * math.cos(angle)
+        gy += p.sensing_scale * math.sin(angle)
     theta = headings[b, i]
     turn_rate = _turn_rate(beta, cos, sin, gx, gy)
-    turn_rate = min(max(turn_rate, -max_turn_rate), max_turn_rate)
-    theta = theta + h * turn_rate
+    turn_rate = min(max(turn_rate, -p.max_turn_rate), p.max_turn_rate)
+    theta = theta + p.h * turn_rate
     if heading_eps is not None:
-        theta += heading_scale * heading_eps[sub, b, i]
-    if semi_implicit > 0.0:
+        theta += p.heading_scale * heading_eps[sub, b, i]
+    if p.semi_implicit > 0.0:
         cos = math.cos(theta)
         sin = math.sin(theta)
-    speed = _speed(v0, alpha, cos, sin, gx, gy)
-    speed = min(max(speed, -max_speed), max_speed)
-    positions[b, i, 0] += h * speed * cos
-    positions[b, i, 1] += h * speed * sin
+    speed = _speed(p.v0, alpha, cos, sin, gx, gy)
+    speed = min(max(speed, -p.max_speed), p.max_speed)
+    positions[b, i, 0] += p.h * speed * cos
+    positions[b, i, 1] += p.h * speed * sin
     headings[b, i] = _wrap(theta)
     return theta, cos, sin
 

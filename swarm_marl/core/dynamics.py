@@ -16,7 +16,7 @@ import numpy as np
 
 from swarm_marl.core import _kernels
 from swarm_marl.core.lattice import Lattice
-from swarm_marl.core.params import PhysicsConfig
+from swarm_marl.core.params import PhysicsConfig, StepParams
 
 
 @dataclass(frozen=True, eq=False)
@@ -121,7 +121,7 @@ def step(
     if gains.shape[0] != batch:
         gains = np.ascontiguousarray(np.broadcast_to(gains, (batch,) + gains.shape[1:]))
     angles, eps = draw_step_noise(config, rng, batch, n)
-    params = step_params(config)
+    params = tuple(step_params(config))  # (a plain tuple: numba types it in C)
     positions = state.positions.copy()
     headings = state.headings.copy()
     unit_forces = state.unit_forces.copy()
@@ -144,18 +144,18 @@ def draw_step_noise(
     return angles, eps
 
 
-def step_params(config: PhysicsConfig) -> tuple[float, float, float, float, float, float, float]:
-    """The scalar parameters of the step kernels: (h, v0, D_r / sqrt h, D_theta sqrt h, max speed,
-    max turn rate, 1.0 for semi-implicit Euler else 0.0); limits are +inf when off."""
+def step_params(config: PhysicsConfig) -> StepParams:
+    """The scalar parameters of the step kernels (:class:`swarm_marl.core.params.StepParams`); the
+    kernels take them as a plain tuple (``tuple(step_params(config))``) and name them again."""
     h = config.substep_length
-    return (
-        h,
-        config.v0,
-        config.sensing_noise / np.sqrt(h),
-        config.heading_noise * np.sqrt(h),
-        np.inf if config.max_speed is None else float(config.max_speed),
-        np.inf if config.max_turn_rate is None else float(config.max_turn_rate),
-        1.0 if config.integrator == "semi_implicit" else 0.0,
+    return StepParams(
+        h=h,
+        v0=config.v0,
+        sensing_scale=config.sensing_noise / np.sqrt(h),
+        heading_scale=config.heading_noise * np.sqrt(h),
+        max_speed=np.inf if config.max_speed is None else float(config.max_speed),
+        max_turn_rate=np.inf if config.max_turn_rate is None else float(config.max_turn_rate),
+        semi_implicit=1.0 if config.integrator == "semi_implicit" else 0.0,
     )
 
 

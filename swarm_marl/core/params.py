@@ -9,6 +9,7 @@ rewards, episode rules) cannot leak into the physics.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import NamedTuple
 
 
 @dataclass(frozen=True)
@@ -37,3 +38,21 @@ class PhysicsConfig:
 
 
 PHYSICS_FIELDS = tuple(PhysicsConfig.__dataclass_fields__)
+
+
+class StepParams(NamedTuple):
+    """The scalar parameters of the step kernels (``core.dynamics.step_params`` builds them)."""
+
+    h: float
+    """The sub-step length dt / substeps."""
+    v0: float
+    sensing_scale: float
+    """D_r / sqrt(h): the magnitude of the sensing-noise vector added to the sensed force."""
+    heading_scale: float
+    """D_theta sqrt(h): the standard deviation of a sub-step's heading noise."""
+    max_speed: float
+    """+inf when off."""
+    max_turn_rate: float
+    """+inf when off."""
+    semi_implicit: float
+    """1.0 for semi-implicit Euler (move along the new heading), 0.0 for explicit."""

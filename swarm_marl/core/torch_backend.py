@@ -99,9 +99,11 @@ class TorchCore:
         self.bonds = tensor(lattice.bonds, torch.long)
         self.rest_lengths = tensor(lattice.rest_lengths)
         self.nominal_positions = tensor(lattice.nominal_positions)
-        (self.h, self.v0, self.sensing_scale, self.heading_scale, self.max_speed, self.max_turn_rate,
-         semi_implicit) = dynamics.step_params(self.config)
-        self.semi_implicit = semi_implicit > 0.0
+        params = dynamics.step_params(self.config)
+        self.h, self.v0, self.sensing_scale, self.heading_scale = (params.h, params.v0, params.sensing_scale,
+                                                                   params.heading_scale)
+        self.max_speed, self.max_turn_rate = params.max_speed, params.max_turn_rate
+        self.semi_implicit = params.semi_implicit > 0.0
         self.divergence_radius = self.config.divergence_factor * lattice.nominal_radius_of_gyration
 
     # ------------------------------------------------------------------------- state

@@ -7,6 +7,8 @@ search (:mod:`swarm_marl.algorithms.references`) all hold a :class:`BatchedSwarm
 
 * :mod:`swarm_marl.engine.batched` — :class:`BatchedSwarms`: B swarms' episodes as one set of arrays
   (reset, action checks and clipping, step, divergence, failures, seeds);
+* :mod:`swarm_marl.engine.kernels` — the compiled phases of a step (prepare, finish, and the two
+  with the serial driver in one call), over named groups of arrays; failed robots as masks;
 * :mod:`swarm_marl.engine.validation` — the checks of what a user hands any env (reset options,
   actions) and of the memory a config needs, shared by the engine and every adapter so that all of
   them word an error the same way.

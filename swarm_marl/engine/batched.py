@@ -24,10 +24,14 @@ What is not physics and not bookkeeping belongs to the task (:mod:`swarm_marl.ta
 receives only ``config.physics``. One step's per-swarm results are one structured array (B,) of
 the task's ``results_dtype``, written by name by the engine's kernels and then the task's.
 
-The engine's part of a step (action check and clip, driver, divergence, keep-last-finite, step
-count, gains applied, summary) is one compiled call for small noise-free batches
-(:func:`_advance_serial`) and the task's (rewards, episode flags) one more, so a B = 1 env pays a
-few kernel calls per step, not dozens of numpy calls.
+The engine's part of a step is one path for every configuration (:mod:`swarm_marl.engine.kernels`):
+prepare (action check and clip, the last finite state, the robots failed in the previous step
+leave), the core's driver, finish (divergence, keep-last-finite, step count, gains applied,
+summary, the robots whose failure step it is). Failed robots are masks in those phases; while no
+failure is due the failure state is None and every failure branch compiles away. For small
+noise-free batches the three phases are one compiled call (``kernels.advance_serial``) and the
+task's (rewards, episode flags) one more, so a B = 1 env pays a few kernel calls per step, not
+dozens of numpy calls.
 
 Randomness and seeds. ``rng_mode="per_swarm"`` (default): swarm b owns a ``np.random.Generator``
 ``rngs[b]``, made exactly as a single env makes its own, ``gymnasium.utils.seeding.np_random(seed_b)``,
@@ -43,22 +47,23 @@ reproducible under the vector seed, but not equal to single envs.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import numpy as np
 from gymnasium.error import ResetNeeded
 from gymnasium.utils import seeding
-from numba import njit
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, dynamics
 from swarm_marl.core.backends import numba_batched
 from swarm_marl.core.lattice import Lattice, build_lattice
-from swarm_marl.core.observations import ZSCORE_EPSILON, image_bound, sensing_noise_scale
+from swarm_marl.core.observations import image_bound, sensing_noise_scale
+from swarm_marl.engine import kernels
+from swarm_marl.engine.kernels import BONDS, COUNT, MEMBERS, NEVER, NEWLY, NEXT, EngineArrays, FailureState, StepRules
 from swarm_marl.engine.validation import (
     NUMERIC_KINDS,
+    FailureSchedule,
     check_memory,
     checked_failures,
     checked_option,
@@ -71,10 +76,6 @@ from swarm_marl.tasks.base import RewardMemory, StepView
 
 RNG_MODES = ("per_swarm", "shared")
 SeedLike = int | Sequence[int | None] | None
-
-#: The failure step of a robot that does not fail.
-NEVER = np.iinfo(np.int64).max
-_NEVER = NEVER  # (a global the kernels read as a constant)
 
 NOT_RESET = "Cannot call step() before calling reset()"
 ENDED = "The episode has ended (terminated or truncated); call reset() before step()"
@@ -92,266 +93,6 @@ def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
     if len(seeds) != num_swarms:
         raise ValueError(f"seed must be None, an int or {num_swarms} seeds; got {len(seeds)} seeds")
     return seeds
-
-
-# ------------------------------------------------------------------------------ compiled rules
-@njit(**_kernels._JIT)
-def _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                  robot_mean_action, backup, moving):
-    """Check and clip actions (B, G, 3) into gains; save the active swarms' state for keep-last-finite.
-
-    Returns the flat index of the first non-finite action component (nothing is then meaningful,
-    and no state has changed) or -1. Fills gains = clip(a) x bounds; per swarm, the results'
-    ``n_clipped_actions``, ``mean_action_*`` (the mean clipped action over G) and ``mean_gain_*``
-    (the gains it maps to); each robot's mean over its 3 components into ``robot_mean_action``
-    (B, G); and ``backup`` (B, N, 7) = (x, y, theta, cos theta, sin theta, f_x, f_y) of the active
-    swarms. Sums run from 0.0 in index order, as numpy's sums over these axes do, so the means are
-    bitwise those of ``clipped.mean(axis=...)``; with G = 1 the mean is the clipped action itself.
-    ``moving``: None, or (B, N) bool with per-robot gains: a failed robot's action is ignored (not
-    checked, clipped, counted or averaged; it keeps the gains it applied last); the means run over the others.
-    """
-    batch, count = actions.shape[0], actions.shape[1]
-    sums = np.empty(3)
-    means = np.empty(3)
-    for b in range(batch):
-        clipped = 0
-        sums[:] = 0.0
-        taking_part = count
-        for g in range(count):
-            if moving is not None and not moving[b, g]:  # (None: compiled away)
-                taking_part -= 1  # its gains stay those it applied last (its k still weighs its force in F)
-                robot_mean_action[b, g] = 0.0
-                continue
-            robot_sum = 0.0
-            for c in range(3):
-                value = actions[b, g, c]
-                if not math.isfinite(value):
-                    return (b * count + g) * 3 + c
-                if value < 0.0:
-                    value = 0.0
-                    clipped += 1
-                elif value > 1.0:
-                    value = 1.0
-                    clipped += 1
-                gains[b, g, c] = value * bounds[c]
-                robot_sum += value
-                sums[c] += value
-                if count == 1:
-                    means[c] = value
-            robot_mean_action[b, g] = robot_sum / 3.0
-        if count > 1:
-            for c in range(3):
-                means[c] = sums[c] / taking_part if taking_part > 0 else 0.0
-        row = results[b]
-        row["n_clipped_actions"] = clipped
-        row["mean_action_k"] = means[0]
-        row["mean_action_beta"] = means[1]
-        row["mean_action_alpha"] = means[2]
-        row["mean_gain_k"] = means[0] * bounds[0]
-        row["mean_gain_beta"] = means[1] * bounds[1]
-        row["mean_gain_alpha"] = means[2] * bounds[2]
-    n = headings.shape[1]
-    for b in range(batch):
-        if active[b]:
-            for i in range(n):
-                backup[b, i, 0] = positions[b, i, 0]
-                backup[b, i, 1] = positions[b, i, 1]
-                backup[b, i, 2] = headings[b, i]
-                backup[b, i, 3] = unit_headings[b, i, 0]
-                backup[b, i, 4] = unit_headings[b, i, 1]
-                backup[b, i, 5] = unit_forces[b, i, 0]
-                backup[b, i, 6] = unit_forces[b, i, 1]
-    return -1
-
-
-@njit(**_kernels._JIT)
-def _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, robots, present, present_bonds):
-    """The engine's rules after the driver has stepped the active swarms.
-
-    Per active swarm: divergence (``_kernels._divergence_of``) into the results' ``diverged``; a
-    non-finite state is replaced by ``backup`` (the last finite one); the step count and the gains
-    applied (stiffness k) advance. Per swarm: the summary metrics (``_kernels.SUMMARY_COLUMNS``) at
-    the k applied last. ``diverged`` is False for inactive swarms; their other fields are computed
-    but meaningless to callers. The task's rewards and episode flags follow (``Task.finish_step``).
-    ``images``: None, or a zeroed (B, C, side**2) float32 array that receives every swarm's core
-    image (``_kernels.centralised_image``, clipped to +-``bound``), for tasks that observe it.
-    Failed robots (None: there are none): ``robots``, the robots that took part in the step as
-    members (``_kernels._member_count``: their indices and counts; psi and the image are over
-    them); ``present``, the members of the bond graph (F, R_g and divergence are over them), and
-    ``present_bonds``, the bonds between them (strain): with vanishing, the moving robots; with
-    freezing, None: all.
-    """
-    batch, n = headings.shape
-    values = np.empty(n)
-    for b in range(batch):
-        diverged = False
-        if active[b]:
-            diverged, finite = _kernels._divergence_of(positions, headings, b, radius_limit, present)
-            if not finite:
-                for i in range(n):
-                    positions[b, i, 0] = backup[b, i, 0]
-                    positions[b, i, 1] = backup[b, i, 1]
-                    headings[b, i] = backup[b, i, 2]
-                    unit_headings[b, i, 0] = backup[b, i, 3]
-                    unit_headings[b, i, 1] = backup[b, i, 4]
-                    unit_forces[b, i, 0] = backup[b, i, 5]
-                    unit_forces[b, i, 1] = backup[b, i, 6]
-            steps[b] += 1
-            for g in range(stiffness.shape[1]):
-                stiffness[b, g] = gains[b, g, 0]
-        row = results[b]
-        row["diverged"] = diverged
-        row["too_few_active"] = False  # (with failed robots, _after_failures follows)
-        # A metric that overflowed (a state near the float limit) is reported as METRIC_BOUND, as in
-        # the core's summary, so infos and the rewards built from these fields stay finite.
-        row["polarisation"] = _kernels._finite_metric(_kernels._polarisation_of_unit(unit_headings, b, robots))
-        force, force_unit = _kernels._mean_forces_of(unit_forces, stiffness, b, present)
-        row["mean_force"] = _kernels._finite_metric(force)
-        row["mean_force_unit"] = _kernels._finite_metric(force_unit)
-        row["mean_abs_strain"] = _kernels._finite_metric(
-            _kernels._mean_abs_strain_of(positions, bonds, rest_lengths, b, present_bonds))
-        row["radius_of_gyration"] = _kernels._finite_metric(_kernels._radius_of_gyration_of(positions, b, present))
-        if images is not None:
-            _kernels._image_into(images, b, positions, headings, ZSCORE_EPSILON, bound, values, robots)
-
-
-@njit(**_kernels._JIT)
-def _advance_serial(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                    robot_mean_action, backup, params, substeps, offsets, weight, rest, stiffness, steps, bonds,
-                    rest_lengths, radius_limit, images, bound):
-    """:func:`_prepare_step`, the serial batched driver and :func:`_finish_step` in one call (no noise).
-
-    For the small, noise-free batches where calling the three from Python costs more than their work
-    (one swarm of 100 robots: a few microseconds each). Returns the bad action index or -1.
-    """
-    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                        robot_mean_action, backup, None)
-    if bad >= 0:
-        return bad
-    numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
-                                     params, substeps, offsets, weight, rest, None)
-    _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, None, None, None)
-    return -1
-
-
-@njit(**_kernels._JIT)
-def _advance_serial_failing(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                            robot_mean_action, backup, param_array, substeps, offsets, rest, stiffness, steps, bonds,
-                            rest_lengths, radius_limit, images, bound, failure_steps, masks, events, weights,
-                            member_index, base, action_mask):
-    """:func:`_advance_serial` for swarms with failed robots (a separate kernel: the failure-free one
-    keeps its arguments and cost); the failure state is :meth:`BatchedSwarms._set_failure_views`'s.
-
-    At B = 1 calling a kernel costs about as much as its work, and every argument adds to it (a
-    tuple most), so the failure state comes in few arrays: ``param_array`` is ``params`` as a
-    float64 array, ``events`` also holds the members' counts, ``member_index`` (B, N + E) the
-    member robots' then bonds' indices; ``base`` (the stencil's bond weights) is None with freezing,
-    which compiles the vanishing steps away. ``action_mask``: the ``alive`` mask with per-robot gains
-    (failed robots' actions are ignored), else None. Returns (the bad action index or -1, the
-    robots that failed in the step)."""
-    n = headings.shape[1]
-    params = (param_array[0], param_array[1], param_array[2], param_array[3], param_array[4], param_array[5],
-              param_array[6])
-    moving = masks[MOVING]
-    robots = (member_index[:, :n], events[MEMBERS])
-    present = _kernels.members_if(base, member_index[:, :n], events[MEMBERS])  # None with freezing
-    present_bonds = _kernels.members_if(base, member_index[:, n:], events[BONDS])
-    bad = _prepare_step(actions, bounds, active, positions, headings, unit_headings, unit_forces, gains, results,
-                        robot_mean_action, backup, action_mask)
-    if bad >= 0:
-        return bad, 0
-    _apply_failures(active, masks, events, weights, base, offsets, rest, positions, unit_forces, backup, robots,
-                    present_bonds, bonds)
-    numba_batched.step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, None, None,
-                                     params, substeps, offsets, weights, rest, moving)
-    _finish_step(active, positions, headings, unit_headings, unit_forces, backup, gains, stiffness, steps, bonds,
-                 rest_lengths, radius_limit, results, images, bound, robots, present, present_bonds)
-    return -1, _after_failures(results, active, failure_steps, steps, masks, events)
-
-
-# The failure state of B swarms (BatchedSwarms._set_failure_views), kept event-driven so that a
-# step without a failure due costs O(1) per swarm: masks (3, B, N) bool and events (6, B) int64.
-MOVING, PRESENT, ALIVE = 0, 1, 2
-"""masks rows: robots that take part in the coming (or the last) step; robots in the bond graph
-(vanish: the moving ones; freeze: all); robots not failed (failure step > step count)."""
-NEXT, PENDING, COUNT, NEWLY, MEMBERS, BONDS = 0, 1, 2, 3, 4, 5
-"""events rows: the next step in which robots fail; 1 when ``alive`` changed since the last step's
-physics; the number of robots alive; the number that failed in the last step; the number of robots
-that take part in the coming step and (vanishing) of bonds between them (``member_index``'s counts)."""
-
-
-@njit(**_kernels._JIT)
-def _apply_failures(active, masks, events, weights, base, offsets, rest, positions, unit_forces, backup, robots,
-                    present_bonds, bonds):
-    """Before a step's physics: the robots that failed in the previous step leave it.
-
-    They stop moving (``moving`` := ``alive``, and ``robots`` = (index, count) lists the others in
-    increasing order, then the failed ones); with vanishing (``present_bonds`` = (index, count), not None) their bonds are
-    cut in ``weights[b]`` (``present`` = ``moving``), the bonds left are listed in
-    ``present_bonds`` and swarm b's forces recomputed, so no one feels them; frozen robots stay
-    bonded (``present`` stays all True: F, strain and R_g keep them).
-    """
-    n = masks.shape[2]
-    for b in range(masks.shape[1]):
-        if not active[b] or events[PENDING, b] == 0:
-            continue
-        events[PENDING, b] = 0
-        count = 0
-        for i in range(n):
-            alive = masks[ALIVE, b, i]
-            masks[MOVING, b, i] = alive
-            if alive:
-                robots[0][b, count] = i
-                count += 1
-        robots[1][b] = count
-        for i in range(n):  # then the failed ones (whose image cells are cleared)
-            if not masks[ALIVE, b, i]:
-                robots[0][b, count] = i
-                count += 1
-        if present_bonds is not None:  # vanish (None: compiled away)
-            count = 0
-            for e in range(bonds.shape[0]):
-                if masks[ALIVE, b, bonds[e, 0]] and masks[ALIVE, b, bonds[e, 1]]:
-                    present_bonds[0][b, count] = e
-                    count += 1
-            present_bonds[1][b] = count
-            for i in range(n):
-                masks[PRESENT, b, i] = masks[MOVING, b, i]
-            numba_batched.cut_bonds_into(b, base, offsets, masks[PRESENT], weights)
-            numba_batched.refresh_forces(b, positions, unit_forces, offsets, weights[b], rest)
-            for i in range(n):  # the last finite state, as the robots are now bonded
-                backup[b, i, 5] = unit_forces[b, i, 0]
-                backup[b, i, 6] = unit_forces[b, i, 1]
-
-
-@njit(**_kernels._JIT)
-def _after_failures(results, active, failure_steps, steps, masks, events):
-    """After a step: the robots whose failure step it was are no longer ``alive``; ``too_few_active``
-    when fewer than 2 robots are left alive (the task's episode rule then terminates). Returns how
-    many robots failed in the step, over all swarms."""
-    n = failure_steps.shape[1]
-    total = 0
-    for b in range(failure_steps.shape[0]):
-        events[NEWLY, b] = 0
-        if active[b] and steps[b] == events[NEXT, b]:
-            count = 0
-            upcoming = _NEVER
-            for i in range(n):
-                step = failure_steps[b, i]
-                if step == steps[b]:
-                    masks[ALIVE, b, i] = False
-                    events[NEWLY, b] += 1
-                elif step > steps[b]:
-                    count += 1
-                    upcoming = min(upcoming, step)
-            events[COUNT, b] = count
-            events[NEXT, b] = upcoming
-            events[PENDING, b] = 1
-            total += events[NEWLY, b]
-        results[b]["too_few_active"] = active[b] and events[COUNT, b] < 2
-    return total
 
 
 class StepOutcome(NamedTuple):
@@ -406,7 +147,7 @@ class BatchedSwarms:
         physics = config.physics  # the core sees the physics fields only
         self.lattice: Lattice = build_lattice(physics)
         self.stencil = numba_batched.BondStencil(self.lattice)
-        self.params = dynamics.step_params(physics)
+        self.params = tuple(dynamics.step_params(physics))  # (a plain tuple: see engine.kernels)
         self.action_bounds = config.action_bounds  # (3,) float64; the config builds a new array per access
         #: The preset's reward weights, named (``Preset.reward_weights``).
         self.reward_weights = config.reward_preset.reward_weights()
@@ -447,9 +188,8 @@ class BatchedSwarms:
         self.failure_steps = np.full((b, n), NEVER, dtype=np.int64)
         self._vanish = config.failure_mode == "vanish"
         self._failing = False
-        self._masks = np.ones((3, b, n), dtype=bool)  # moving, present, alive (see MOVING ...)
-        self._moving, self._present, self._alive = self._masks
-        self._events = np.zeros((6, b), dtype=np.int64)  # see NEXT ... BONDS
+        self._masks = np.ones((3, b, n), dtype=bool)  # moving, present, alive (see kernels.MOVING ...)
+        self._events = np.zeros((6, b), dtype=np.int64)  # see kernels.NEXT ... BONDS
         #: Robots that failed in the last step, over all swarms (``newly_failed.sum()`` as a Python int,
         #: so that a check per step costs no array operation).
         self.failed_in_last_step = 0
@@ -458,17 +198,35 @@ class BatchedSwarms:
         # less than an intact one's. Columns: N robots (members, then the failed), then E bonds (vanish).
         self._all_members = np.concatenate([np.arange(n), np.arange(len(self.lattice.bonds) if self._vanish else 0)])
         self._member_index = np.tile(self._all_members, (b, 1))
-        self._robots = (self._member_index[:, :n], self._events[MEMBERS])
-        self._present_bonds = (self._member_index[:, n:], self._events[BONDS]) if self._vanish else None
-        self._param_array = np.array(self.params, dtype=np.float64)
         # Vanishing cuts bonds per swarm; freezing keeps the shared weights (a writable copy: one kernel types both).
         self._weights = np.repeat(self.stencil.weights, b if self._vanish else 1, axis=0)
+        self._bind()
+
+    def _bind(self) -> None:
+        """The views of the engine's arrays and the kernels' argument groups (made again after unpickling,
+        which copies views apart from their base)."""
+        n, config = self.config.n_robots, self.config
+        self._moving, self._present, self._alive = self._masks
+        self._robots = (self._member_index[:, :n], self._events[MEMBERS])
+        self._arrays = tuple(EngineArrays(
+            positions=self.positions, headings=self.headings, unit_headings=self.unit_headings,
+            unit_forces=self.unit_forces, gains=self._gains, stiffness=self.stiffness, steps=self.steps,
+            robot_mean_action=self.robot_mean_action, backup=self._backup))
+        self._rules = tuple(StepRules(
+            bounds=self.action_bounds, params=self.params, substeps=config.substeps, offsets=self.stencil.offsets,
+            weights=self.stencil.weights, rest=self.stencil.rest, bonds=self.lattice.bonds,
+            rest_lengths=self.lattice.rest_lengths, radius_limit=self._divergence_radius,
+            image_bound=self._image_bound))
+        self._failing_state = tuple(FailureState(
+            failure_steps=self.failure_steps, masks=self._masks, events=self._events, weights=self._weights,
+            member_index=self._member_index, base=self.stencil.weight if self._vanish else None,
+            action_mask=self._alive if self.per_robot_gains else None))
         self._set_failure_views()
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
-        self._set_failure_views()  # the view's read-only arrays are views of the engine's, made again
+        self._bind()
 
     # ------------------------------------------------------------------------------ reset
     def seed(self, seed: SeedLike) -> None:
@@ -494,7 +252,8 @@ class BatchedSwarms:
         ``positions`` (N, 2) or (B, N, 2) and ``headings`` (N,) or (B, N) set exact states, as the
         single envs' reset options do (the random start is still drawn first, as there);
         ``failures``, one mapping robot -> step per swarm (a sequence of B, None entries drawing as
-        usual), replaces the failure draw; all are validated before anything is drawn or changed.
+        usual, or a validated ``FailureSchedule``), replaces the failure draw; all are validated
+        before anything is drawn or changed.
         With ``failure_fraction`` > 0, each swarm without a given schedule then draws
         round(fraction x N) distinct robots (``Generator.choice``), after the initial state.
         """
@@ -553,13 +312,13 @@ class BatchedSwarms:
         self.task.reset_memory(self.view, index)
         return index
 
-    def _failure_schedules(self, index: np.ndarray, exact: list[np.ndarray | None] | None) -> np.ndarray:
+    def _failure_schedules(self, index: np.ndarray, exact: FailureSchedule | None) -> np.ndarray:
         """(len(index), N) failure steps of the swarms being reset: given, drawn, or none (NEVER)."""
         config, n = self.config, self.config.n_robots
         schedules = np.full((len(index), n), NEVER, dtype=np.int64)
         count = config.n_failing
         for row, b in enumerate(index):
-            given = None if exact is None else exact[b]
+            given = None if exact is None else exact.steps[b]
             if given is not None:
                 schedules[row] = given
             elif count > 0:
@@ -589,10 +348,8 @@ class BatchedSwarms:
         #: The moving robots as members (``_kernels._member_count``): (index (B, N), count (B,)) int64,
         #: or (None, None) without failures.
         self.moving_members: tuple[np.ndarray, np.ndarray] | tuple[None, None] = self._robots if failing else (None, None)
-        self._failures: tuple[Any, ...] | None = (
-            (self.failure_steps, self._masks, self._events, self._weights, self._member_index,
-             self.stencil.weight if self._vanish else None, self._alive if self.per_robot_gains else None)
-            if failing else None)
+        #: The kernels' failure state (``kernels.FailureState`` as a plain tuple), or None: none due.
+        self._failures: tuple[Any, ...] | None = self._failing_state if failing else None
         config = self.config
         #: What the task reads of the swarms (``tasks.base.StepView``): the engine's arrays, in place.
         self.view = StepView(
@@ -647,55 +404,28 @@ class BatchedSwarms:
         gains, lattice = self._gains, self.lattice
         results = np.empty(self.num_swarms, dtype=self.results_dtype) if out is None else out
         kernel_images = np.zeros(self._image_shape, dtype=np.float32) if want_images and self._image_in_step else None
+        # One path for every configuration: prepare (actions, last finite state, failed robots leave),
+        # the core's driver, finish (divergence, summary, failures due); in one compiled call when
+        # the serial driver runs and there is no noise to draw between the phases.
         failures = self._failures
-        if self._fused and failures is None:
-            bad = _advance_serial(
-                actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
-                self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
-                self.params, config.substeps, self.stencil.offsets, self.stencil.weights, self.stencil.rest,
-                self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths, self._divergence_radius,
-                kernel_images, self._image_bound,
-            )
+        if self._fused:
+            bad, newly = kernels.advance_serial(actions.reshape(gains.shape), active, results, kernel_images,
+                                                self._arrays, self._rules, failures)
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
-        elif self._fused and failures is not None:
-            bad, newly = _advance_serial_failing(
-                actions.reshape(gains.shape), self.action_bounds, active, self.positions, self.headings,
-                self.unit_headings, self.unit_forces, gains, results, self.robot_mean_action, self._backup,
-                self._param_array, config.substeps, self.stencil.offsets, self.stencil.rest, self.stiffness,
-                self.steps, lattice.bonds, lattice.rest_lengths, self._divergence_radius, kernel_images,
-                self._image_bound, *failures,
-            )
-            if bad >= 0:
-                raise self._non_finite_action(actions, bad)
-            self.failed_in_last_step = newly
         else:
-            moving = robots = present = present_bonds = None
-            action_mask = self._alive if failures is not None and self.per_robot_gains else None
-            bad = _prepare_step(actions.reshape(gains.shape), self.action_bounds, active, self.positions,
-                                self.headings, self.unit_headings, self.unit_forces, gains, results,
-                                self.robot_mean_action, self._backup, action_mask)
+            bad = kernels.prepare(actions.reshape(gains.shape), active, results, self._arrays, self._rules, failures)
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
-            if failures is not None:
-                _apply_failures(active, self._masks, self._events, self._weights, self.stencil.weight,
-                                self.stencil.offsets, self.stencil.rest, self.positions, self.unit_forces,
-                                self._backup, self._robots, self._present_bonds, lattice.bonds)
-                moving, robots, present_bonds = self._moving, self._robots, self._present_bonds
-                present = robots if self._vanish else None
             angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
             numba_batched.step_in_place(
                 self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
                 self.params, config.substeps, lattice, self.stencil, active, self.parallel_threshold,
-                moving, None if failures is None or not self._vanish else self._weights,
+                self.moving_mask, None if failures is None or not self._vanish else self._weights,
             )
-            _finish_step(active, self.positions, self.headings, self.unit_headings, self.unit_forces, self._backup,
-                         gains, self.stiffness, self.steps, lattice.bonds, lattice.rest_lengths,
-                         self._divergence_radius, results, kernel_images, self._image_bound, robots, present,
-                         present_bonds)
-            if failures is not None:
-                self.failed_in_last_step = _after_failures(results, active, self.failure_steps, self.steps,
-                                                           self._masks, self._events)
+            newly = kernels.finish(active, results, kernel_images, self._arrays, self._rules, failures)
+        if failures is not None:
+            self.failed_in_last_step = newly
         self._unready += self.task.finish_step(results, active, self.view)
         local = self.task.local_rewards(self.view, active) if want_local_reward else None
         if local is not None and failures is not None:

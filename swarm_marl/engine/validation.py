@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 import os
 from collections.abc import Mapping
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 
@@ -119,16 +119,31 @@ def checked_option(value: Any, name: str, shape: tuple[int, ...], batch: int, pe
     return array
 
 
-def checked_failures(value: Any, n_robots: int, batch: int, per_swarm: bool = True) -> list[np.ndarray | None] | None:
-    """The reset option ``failures`` as one (N,) int64 array of failure steps per swarm (None: draw).
+class FailureSchedule(NamedTuple):
+    """The reset option ``failures`` of B swarms, validated: what :func:`checked_failures` returns
+    and accepts again unchanged, so a schedule checked by an env is not checked twice by the engine."""
+
+    steps: tuple[np.ndarray | None, ...]
+    """One (N,) int64 array of failure steps per swarm (``np.iinfo(np.int64).max``: never), or None
+    for a swarm that draws its failures as usual."""
+
+
+def checked_failures(value: Any, n_robots: int, batch: int, per_swarm: bool = True) -> FailureSchedule | None:
+    """The reset option ``failures`` as a :class:`FailureSchedule` (None: every swarm draws).
 
     A single env takes one mapping robot index -> step; a vector env (``per_swarm``) a sequence of
     B of them (an entry None draws as usual). Robots are ints in [0, N), steps ints >= 1; robots
     not named never fail (the failure step is ``np.iinfo(np.int64).max``). ``ValueError`` naming
-    the robot otherwise (also for a value that is not a mapping, or a sequence of them).
+    the robot otherwise (also for a value that is not a mapping, or a sequence of them). A
+    FailureSchedule (already validated) is returned as it is, once its swarm count is checked.
     """
     if value is None:
         return None
+    if isinstance(value, FailureSchedule):
+        if len(value.steps) != batch or any(s is not None and s.shape != (n_robots,) for s in value.steps):
+            raise ValueError(f"a failure schedule of {len(value.steps)} swarm(s) for {batch} swarm(s) of "
+                             f"{n_robots} robots")
+        return value
     if per_swarm:
         if isinstance(value, (Mapping, str, bytes)) or not hasattr(value, "__len__"):
             raise ValueError(
@@ -136,9 +151,9 @@ def checked_failures(value: Any, n_robots: int, batch: int, per_swarm: bool = Tr
                 f"None to draw), got {type(value).__name__}")
         if len(value) != batch:
             raise ValueError(f"options['failures'] must hold one mapping per swarm ({batch}), got {len(value)}")
-        return [None if entry is None else _failure_steps(entry, n_robots, f"options['failures'][{b}]")
-                for b, entry in enumerate(value)]
-    return [_failure_steps(value, n_robots, "options['failures']")]
+        return FailureSchedule(tuple(None if entry is None else _failure_steps(entry, n_robots, f"options['failures'][{b}]")
+                                     for b, entry in enumerate(value)))
+    return FailureSchedule((_failure_steps(value, n_robots, "options['failures']"),))
 
 
 def _failure_steps(mapping: Any, n_robots: int, owner: str) -> np.ndarray:

@@ -103,7 +103,7 @@ class SwarmEpisode:
     # ----------------------------------------------------------------------------------- reset
     def exact_state(self, options: Any) -> dict[str, Any]:
         """The validated reset options: "positions" (N, 2) and "headings" (N,) as (1, ...) arrays,
-        "failures" (a mapping robot -> step, validated) as a list of one mapping.
+        "failures" (a mapping robot -> step) as a validated ``FailureSchedule`` of one swarm.
 
         Raises ``ValueError`` (``TypeError`` for non-numeric values) for options that are not a
         Mapping or None, unknown keys, wrong shapes, non-finite values and positions beyond
@@ -115,9 +115,8 @@ class SwarmEpisode:
             name: checked_option(options.get(name), name, shape, 1, per_swarm=False)
             for name, shape in (("positions", (n, 2)), ("headings", (n,)))
         }
-        failures = options.get("failures")
-        checked_failures(failures, n, 1, per_swarm=False)
-        exact["failures"] = None if failures is None else [failures]  # (the engine's form: one per swarm)
+        # Validated here, once: the engine takes the FailureSchedule as it is.
+        exact["failures"] = checked_failures(options.get("failures"), n, 1, per_swarm=False)
         return exact
 
     def reset(self, rng: np.random.Generator, exact: Mapping[str, Any]) -> dict[str, Any]:

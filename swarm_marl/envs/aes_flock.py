@@ -320,46 +320,15 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         dict[AgentID, bool],
         dict[AgentID, dict[str, Any]],
     ]:
-        self._episode.check_can_step()
-        episode = self._episode
-        if episode.failing:
-            return self._step_with_failures(actions)
-        stacked = self._stack_actions(actions)
-        local = self.config.reward_mode == "local"
-        outcome = episode.step(stacked[None], self._np_random, want_local_reward=local)
-        agents = self.agents
-        observations = self._observations()
-        if local:
-            assert outcome.local_reward is not None  # asked for
-            rewards = dict(zip(agents, outcome.local_reward.tolist()))
-        else:
-            rewards = dict.fromkeys(agents, float(outcome.reward))
-        terminations = dict.fromkeys(agents, outcome.terminated)
-        truncations = dict.fromkeys(agents, outcome.truncated)
-        info = outcome.info
-        info["active"] = np.True_
-        infos = {agent: info.copy() for agent in agents}
-        if outcome.terminated or outcome.truncated:
-            self.agents = []
-        if self.render_mode == "human":
-            self.render()
-        return observations, rewards, terminations, truncations, infos
-
-    def _step_with_failures(self, actions: Mapping[AgentID, Any]) -> tuple[
-        dict[AgentID, np.ndarray],
-        dict[AgentID, float],
-        dict[AgentID, bool],
-        dict[AgentID, bool],
-        dict[AgentID, dict[str, Any]],
-    ]:
-        """A step of an episode with failures (see the module docstring's Robot failures).
+        """One step of every live agent (see the module docstring's Robot failures for failed robots).
 
         ``agents`` are the robots alive before the step with ``failed_agents="remove"``, every robot
         with "mask"; the engine ignores the actions of robots failed before the step. What depends
         only on which robots are alive is kept between steps (:meth:`_note_alive`), as robots fail
-        in few steps.
+        in few steps; without failures every robot is alive and the failure branches do nothing.
         """
         episode, names = self._episode, self.possible_agents
+        episode.check_can_step()
         agents = self.agents
         remove = self.failed_agents == "remove"
         rows = self._alive_rows  # robots alive before the step; None: all of them

@@ -36,6 +36,7 @@ from numba import njit, prange
 
 from swarm_marl.core import _kernels
 from swarm_marl.core.lattice import Lattice
+from swarm_marl.core.params import StepParams
 
 _JIT = _kernels._JIT
 
@@ -161,7 +162,7 @@ def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_fo
                                                   positions, headings, unit_forces, gains, sensing_angles,
                                                   heading_eps, params)
         stored = headings[b, i]
-        if params[6] > 0.0 and stored == theta and stored != 0.0:  # unwrapped and not a signed zero
+        if StepParams(*params).semi_implicit > 0.0 and stored == theta and stored != 0.0:  # unwrapped, not -0.0
             unit_headings[b, i, 0] = cos
             unit_headings[b, i, 1] = sin
         else:
@@ -319,7 +320,7 @@ def step_in_place(
     gains: np.ndarray,
     sensing_angles: np.ndarray | None,
     heading_eps: np.ndarray | None,
-    params: tuple,
+    params: tuple[float, ...],
     substeps: int,
     lattice: Lattice,
     stencil: BondStencil,
@@ -337,6 +338,7 @@ def step_in_place(
     weights with the bonds of vanished robots cut (:func:`cut_bonds_into`); None: every robot and bond.
     """
     batch, n = headings.shape
+    params = tuple(params)  # a StepParams as a plain tuple: numba types a NamedTuple slowly (see StepParams)
     weight = stencil.weights if weights is None else weights
     if not stencil.usable:
         if moving is not None or weights is not None:
