@@ -464,7 +464,7 @@ def profile(table: Table, timer: Timer, mode: str) -> None:
     positions, headings, forces = state.positions.copy(), state.headings.copy(), state.unit_forces.copy()
     cache = np.empty_like(positions)
     numba_batched.unit_headings_into(headings, np.ones(1, dtype=bool), cache)
-    gains, params = GAINS.reshape(1, 1, 3), dynamics.step_params(config)
+    gains, params = GAINS.reshape(1, 1, 3), tuple(dynamics.step_params(config))  # (kernels take a plain tuple)
     q = len(stencil.offsets)
     x, y, fx, fy = (np.empty(n) for _ in range(4))
     tx, ty = np.empty((q, n)), np.empty((q, n))

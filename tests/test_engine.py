@@ -194,3 +194,81 @@ def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> 
         if fused.ended.all():
             fused.reset()
             general.reset()
+
+
+@pytest.mark.parametrize(("per_robot_gains", "mode"), [(False, "vanish"), (True, "vanish"), (False, "freeze"),
+                                                       (True, "freeze")])
+def test_the_one_call_step_equals_the_three_call_step_with_failures(per_robot_gains: bool, mode: str) -> None:
+    """One step path: with failed robots the one-call and the general step agree bit for bit too."""
+    config = AESFlockConfig(n_robots=16, max_cycles=30, failure_fraction=0.3, failure_step=3, failure_mode=mode)
+    fused = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains)
+    general = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains, parallel_threshold=1)
+    assert fused._fused and not general._fused
+    for swarms in (fused, general):
+        swarms.seed(2)
+        swarms.reset()
+    rng = np.random.default_rng(4)
+    failed = 0
+    for _ in range(12):
+        actions = rng.uniform(-0.2, 1.2, fused.action_shape)
+        a = fused.step(actions, None, per_robot_gains, want_images=True)
+        b = general.step(actions, None, per_robot_gains, want_images=True)
+        for x, y in zip(a, b):
+            if x is not None:
+                np.testing.assert_array_equal(x, y)
+        for name in ("positions", "headings", "unit_forces", "stiffness", "steps", "alive", "newly_failed"):
+            np.testing.assert_array_equal(getattr(fused, name), getattr(general, name))
+        assert fused.failed_in_last_step == general.failed_in_last_step
+        failed += fused.failed_in_last_step
+    assert failed == 4 * round(0.3 * 16)  # (the failures did happen, in step 3)
+    assert not fused.alive.all(axis=1).any()
+
+
+def test_a_task_reads_a_view_of_the_engine_read_only_but_for_what_it_keeps() -> None:
+    swarms = BatchedSwarms(AESFlockConfig(n_robots=9), 2)
+    swarms.seed(0)
+    swarms.reset()
+    view = swarms.view
+    for name in ("positions", "headings", "unit_headings", "unit_forces", "stiffness", "mean_action", "steps"):
+        array = getattr(view, name)
+        assert not array.flags.writeable and np.shares_memory(array, getattr(swarms, name if name != "mean_action"
+                                                                           else "robot_mean_action")), name
+    assert view.ended is swarms.ended and view.memory.force is swarms.previous_force
+    assert view.moving is None and view.members == (None, None)  # no failures
+    before = view.positions.copy()
+    swarms.step(np.full((2, 3), 0.5))
+    assert not np.array_equal(view.positions, before)  # in place: the view follows the steps
+    assert view.weights == tuple(swarms.config.reward_preset.reward_weights())
+    failing = BatchedSwarms(AESFlockConfig(n_robots=9, failure_fraction=0.3, failure_step=1), 2)
+    failing.reset()
+    assert failing.view.moving is not None and not failing.view.moving.flags.writeable
+
+
+def test_a_reset_failure_schedule_is_validated_once_and_handed_on() -> None:
+    from swarm_marl.engine.validation import FailureSchedule, checked_failures
+
+    schedule = checked_failures([{1: 2}, None], 9, 2)
+    assert isinstance(schedule, FailureSchedule) and schedule.steps[1] is None
+    assert checked_failures(schedule, 9, 2) is schedule  # not checked (nor copied) again
+    with pytest.raises(ValueError, match="schedule of 2 swarm"):
+        checked_failures(schedule, 9, 3)
+    given, mapped = BatchedSwarms(AESFlockConfig(n_robots=9), 2), BatchedSwarms(AESFlockConfig(n_robots=9), 2)
+    given.reset(failures=schedule)
+    mapped.reset(failures=[{1: 2}, None])
+    np.testing.assert_array_equal(given.failure_steps, mapped.failure_steps)
+    assert given.failure_steps[0, 1] == 2
+
+
+def test_an_unpickled_engine_with_failures_steps_as_the_original() -> None:
+    config = AESFlockConfig(n_robots=16, failure_fraction=0.3, failure_step=2, max_cycles=50)
+    swarms = BatchedSwarms(config, 2)
+    swarms.seed(5)
+    swarms.reset()
+    swarms.step(np.full((2, 3), 0.5))
+    copy = pickle.loads(pickle.dumps(swarms))
+    for _ in range(4):
+        a = swarms.step(np.full((2, 3), 0.6))
+        b = copy.step(np.full((2, 3), 0.6))
+        np.testing.assert_array_equal(a.results, b.results)
+        np.testing.assert_array_equal(swarms.alive, copy.alive)
+    assert not swarms.alive.all()

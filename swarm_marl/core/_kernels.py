@@ -206,19 +206,6 @@ def _polarisation_of(headings, b):
     return math.hypot(sx / n, sy / n)
 
 
-@njit(**_JIT)
-def _weight(mask, b, i):
-    """1.0 for a robot a masked sum counts, else 0.0; ``mask`` None: 1.0, a constant the compiler
-    folds away (x * 1.0 is x exactly), so the unmasked sums compile to their plain loops.
-
-    Masked sums multiply by the weight instead of branching: failed robots are scattered, and a
-    branch per robot would be mispredicted; adding +-0.0 leaves a sum unchanged.
-    """
-    if mask is None:
-        return 1.0
-    return 1.0 if mask[b, i] else 0.0
-
-
 def members_if(given, index, count):
     """Members (see :func:`_member_count`) from their two arrays: (index, count), or None when ``given``
     is None. In compiled code the None case is a separate specialisation (a jitted function
