@@ -6,6 +6,8 @@ inside its space, even for a swarm that has come apart.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from swarm_marl.core import _kernels
@@ -100,9 +102,22 @@ def local_observations_with_noise(
     return out
 
 
+_FLOAT64 = np.dtype(np.float64)
+
+
+def _c_float64(array: np.ndarray) -> np.ndarray:
+    """``array`` as C-contiguous float64: itself when it is one (a cheaper check than
+    ``np.ascontiguousarray``'s, on the per-step path of the vector envs)."""
+    if type(array) is np.ndarray and array.dtype is _FLOAT64 and array.flags.c_contiguous:
+        return array
+    return np.ascontiguousarray(array, dtype=np.float64)
+
+
 def image_bound(n_robots: int) -> float:
     """Bound of the z-scored image: |z| <= sqrt(N - 1) for a population standard deviation."""
-    return float(np.sqrt(n_robots))
+    # math.sqrt and np.sqrt are both correctly rounded (IEEE 754), so the bound is the same bits;
+    # math's costs tens of nanoseconds, numpy's on a Python int about 2 us (it is called every step).
+    return math.sqrt(n_robots)
 
 
 def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Lattice, channels: int = 3,
@@ -119,8 +134,7 @@ def centralised_image(positions: np.ndarray, headings: np.ndarray, lattice: Latt
     """
     if channels not in (3, 4):
         raise ValueError(f"channels={channels!r} is invalid: expected 3 or 4")
-    positions = np.ascontiguousarray(positions, dtype=np.float64)
-    headings = np.ascontiguousarray(headings, dtype=np.float64)
+    positions, headings = _c_float64(positions), _c_float64(headings)
     batch, n = headings.shape
     index, count = (None, None) if members is None else members
     flat = _kernels.centralised_image(positions, headings, channels, lattice.side**2, ZSCORE_EPSILON, image_bound(n),

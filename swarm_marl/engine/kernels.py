@@ -18,8 +18,9 @@ branch away: the failure-free step costs what it did before robot failures exist
 
 Arguments are named groups (the NamedTuples below). A kernel called from Python receives each as a
 plain tuple (``tuple(group)``, built once: the arrays are stepped in place) and names it again on
-its first line: numba's dispatcher types a plain tuple in C, about as fast as the arrays one by
-one, but a NamedTuple through Python, about 1.5 us more per argument (``docs/architecture.md``).
+its first line: numba's dispatcher types a plain tuple in C (a few tenths of a microsecond more
+than the arrays one by one), but a NamedTuple through Python, about 1.5 us more per argument
+(``docs/architecture.md``). The thin wrappers are inlined, so the named phases add no calls.
 """
 
 from __future__ import annotations
@@ -190,14 +191,14 @@ def _clip_actions(actions, active, results, arrays, bounds, moving):
     return -1
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _robots(failures):
     """The robots that take part as members (``_kernels._member_count``): (index (B, N), count (B,))."""
     n = failures.masks.shape[2]
     return failures.member_index[:, :n], failures.events[MEMBERS]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _present_bonds(failures, base):
     """With vanishing (``base`` not None), the bonds between present robots as members; else None."""
     n = failures.masks.shape[2]
@@ -251,12 +252,12 @@ def _apply_failures(active, arrays, rules, failures, base):
                 backup[b, i, 6] = unit_forces[b, i, 1]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _action_mask(failures):
     return failures.action_mask
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _prepare(actions, active, results, arrays, rules, failures):
     """Phase 1 (see the module docstring) over named groups; ``failures`` None or a FailureState."""
     if failures is None:
@@ -362,7 +363,7 @@ def _after_failures(results, active, steps, failures):
     return total
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _finish(active, results, images, arrays, rules, failures):
     """Phase 3 over named groups; returns the robots that failed in the step (0 without failures)."""
     if failures is None:
@@ -383,12 +384,12 @@ def finish(active, results, images, arrays, rules, failures):
 
 
 # ------------------------------------------------------------------------------ the three in one
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _moving(failures):
     return failures.masks[MOVING]
 
 
-@njit(**_JIT)
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _advance(actions, active, results, images, arrays, rules, failures):
     bad = _prepare(actions, active, results, arrays, rules, failures)
     if bad >= 0:
