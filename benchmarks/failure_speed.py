@@ -151,7 +151,10 @@ def worker(repeats: int, block_s: float) -> None:
 
 def off_vs_baseline(baseline: Path, rounds: int, repeats: int, block_s: float) -> list[dict[str, Any]]:
     """Intact steps of this tree against ``baseline``'s, worker processes alternating."""
-    cache = Path(tempfile.mkdtemp(prefix="failure_speed_numba_"))
+    # The baseline's numba cache lives in a temporary folder, removed at the end (nothing is
+    # written into the baseline's tree, nor left behind).
+    scratch = tempfile.TemporaryDirectory(prefix="speed_numba_")
+    cache = Path(scratch.name)
     samples: dict[str, dict[str, list[float]]] = {"this": {f: [] for f in FORMS}, "baseline": {f: [] for f in FORMS}}
     for round_ in range(rounds):
         for side, root in (("baseline", baseline), ("this", ROOT)):
@@ -179,6 +182,7 @@ def off_vs_baseline(baseline: Path, rounds: int, repeats: int, block_s: float) -
                      "baseline_cpu_us": statistics.median(samples["baseline"][form]),
                      "calls_per_block": "", "ratio": ratio, "ratios": " ".join(f"{r:.3f}" for r in ratios),
                      "target": "<= 1.05 (baseline)", "met": "yes" if ratio <= 1.05 else "no"})
+    scratch.cleanup()
     return rows
 
 

@@ -627,7 +627,10 @@ def training_rows(table: Table, mode: str) -> None:
 def before_after(table: Table, baseline: Path, rounds: int, repeats: int, block_s: float) -> list[tuple]:
     """COMPARE_FORMS timed by worker processes of ``baseline`` and of this tree, alternating; rows and targets."""
     print(f"before/after: this tree vs {baseline} (worker processes alternating, {rounds} round(s))", flush=True)
-    cache = Path(tempfile.mkdtemp(prefix="speed_numba_"))
+    # The baseline's numba cache lives in a temporary folder, removed at the end (nothing is
+    # written into the baseline's tree, nor left behind).
+    scratch = tempfile.TemporaryDirectory(prefix="speed_numba_")
+    cache = Path(scratch.name)
     samples: dict[str, dict[str, list[float]]] = {side: {form: [] for form in COMPARE_FORMS}
                                                   for side in ("baseline", "this")}
     for round_ in range(rounds):
@@ -658,6 +661,7 @@ def before_after(table: Table, baseline: Path, rounds: int, repeats: int, block_
                   100 * int(batch or 1), note=(f"thread CPU time; baseline {baseline_us:.1f} us; ratio {ratio:.3f} "
                                                f"(median of rounds: {' '.join(f'{r:.3f}' for r in ratios)})"))
         summary.append((f"{form} within 5% of the baseline", f"{ratio:.3f}x", "yes" if ratio <= 1.05 else "no", ""))
+    scratch.cleanup()
     return summary
 
 
