@@ -16,7 +16,7 @@ import numpy as np
 from gymnasium.error import ResetNeeded
 
 from swarm_marl.config import AESFlockConfig
-from swarm_marl.core import _kernels, dynamics
+from swarm_marl.core import SUMMARY_COLUMNS, dynamics
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.engine import BatchedSwarms
 from swarm_marl.engine.validation import checked_failures, checked_option, readonly, reset_options
@@ -24,7 +24,7 @@ from swarm_marl.engine.validation import checked_failures, checked_option, reado
 if TYPE_CHECKING:  # pygame is imported only when rendering
     from swarm_marl.envs.rendering import SwarmRenderer
 
-_SUMMARY_COLUMNS = _kernels.SUMMARY_COLUMNS
+_SUMMARY_COLUMNS = SUMMARY_COLUMNS
 
 #: The keys ``reset(options=...)`` of the single envs accepts.
 RESET_OPTION_KEYS = ("positions", "headings", "failures")
@@ -52,7 +52,6 @@ class SwarmEpisode:
         self.engine = BatchedSwarms(config, 1, per_robot_gains=per_robot_gains, action_names=action_names)
         task = self.engine.task
         self._float_keys = task.float_fields()
-        self._reward_index = self._float_keys.index("reward_total")
         self._results = np.zeros(1, dtype=self.engine.results_dtype)  # refilled by every step
         self._bind_views()
         neutral = self.engine.reset_info_columns()  # (the keys and dtypes; the summary is set per reset)
@@ -104,7 +103,7 @@ class SwarmEpisode:
     # ----------------------------------------------------------------------------------- reset
     def exact_state(self, options: Any) -> dict[str, Any]:
         """The validated reset options: "positions" (N, 2) and "headings" (N,) as (1, ...) arrays,
-        "failures" (a mapping robot -> step, validated) as a list of one mapping.
+        "failures" (a mapping robot -> step) as a validated ``FailureSchedule`` of one swarm.
 
         Raises ``ValueError`` (``TypeError`` for non-numeric values) for options that are not a
         Mapping or None, unknown keys, wrong shapes, non-finite values and positions beyond
@@ -116,9 +115,8 @@ class SwarmEpisode:
             name: checked_option(options.get(name), name, shape, 1, per_swarm=False)
             for name, shape in (("positions", (n, 2)), ("headings", (n,)))
         }
-        failures = options.get("failures")
-        checked_failures(failures, n, 1, per_swarm=False)
-        exact["failures"] = None if failures is None else [failures]  # (the engine's form: one per swarm)
+        # Validated here, once: the engine takes the FailureSchedule as it is.
+        exact["failures"] = checked_failures(options.get("failures"), n, 1, per_swarm=False)
         return exact
 
     def reset(self, rng: np.random.Generator, exact: Mapping[str, Any]) -> dict[str, Any]:
