@@ -19,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from _cli import PrintingCallback, evaluate_and_save, parse_args
+from swarm_marl.algorithms.centralised import PaperDDPG
 
 import swarm_marl
-from swarm_marl.algorithms.centralised import PaperDDPG
 
 
 @dataclass

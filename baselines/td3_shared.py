@@ -19,9 +19,9 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 from _cli import PrintingCallback, evaluate_and_save, parse_args
+from swarm_marl.algorithms.decentralised import SharedTD3
 
 from swarm_marl import aes_flock_v0
-from swarm_marl.algorithms.decentralised import SharedTD3
 
 
 @dataclass

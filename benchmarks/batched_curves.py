@@ -25,7 +25,7 @@ import torch
 
 import swarm_marl
 from swarm_marl.algorithms import TrainingCallback
-from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
+from swarm_marl.algorithms.ddpg.batched import BatchedDDPG
 
 ROOT = Path(__file__).resolve().parent.parent
 OUT = ROOT / "results" / "performance"

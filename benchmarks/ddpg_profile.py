@@ -38,7 +38,7 @@ import torch
 
 import swarm_marl
 from swarm_marl.algorithms import TrainingCallback, get_algorithm
-from swarm_marl.algorithms.centralised import LeanDDPG
+from swarm_marl.algorithms.ddpg.sb3 import LeanDDPG
 from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"

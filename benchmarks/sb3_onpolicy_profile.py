@@ -48,9 +48,9 @@ import torch
 
 from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
 from swarm_marl.algorithms import TrainingCallback
-from swarm_marl.algorithms.centralised import PaperTRPO
-from swarm_marl.algorithms.decentralised import SharedPPO
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.common.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.ppo.sb3 import SharedPPO
+from swarm_marl.algorithms.trpo.sb3 import PaperTRPO
 
 ENV = {"n_robots": 100, "max_cycles": 1000, "preset": "trpo"}
 
@@ -100,7 +100,7 @@ def previous_recorder(learner: Any, options: dict[str, Any]) -> EpisodeRecorder:
         from stable_baselines3.common.vec_env import DummyVecEnv
 
         return EpisodeRecorder(DummyVecEnv([lambda: AESFlockCentralisedEnv(**options)] * learner.n_envs))
-    from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+    from swarm_marl.integrations.supersuit import make_shared_vec_env
 
     return EpisodeRecorder(make_shared_vec_env(AESFlockEnv(**options), learner.n_copies),
                            agents_per_swarm=options["n_robots"])
@@ -111,7 +111,7 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     import sb3_contrib.trpo.trpo as trpo_module
     import stable_baselines3.common.on_policy_algorithm as on_policy
 
-    from swarm_marl.algorithms import sb3_trpo
+    from swarm_marl.algorithms.trpo import fisher as sb3_trpo
 
     clock = Clock()
     cls = type(learner)

@@ -23,7 +23,7 @@ from pathlib import Path
 import pandas as pd
 
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
-SPECS = {"ddpg": "ddpg", "ddpg_batched": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG"}
+SPECS = {"ddpg": "ddpg", "ddpg_batched": "ddpg_batched"}
 SUITE = """name = "seed_groups"
 seeds = [0, 1, 2, 3, 4]
 eval_episodes = 2

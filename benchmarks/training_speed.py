@@ -159,9 +159,6 @@ def benchmark_rows(quick: bool = False) -> list[dict]:
 OUT = Path(__file__).resolve().parent.parent / "results" / "performance"
 #: (batched learner, its SB3 counterpart, preset)
 BATCHED = {"ddpg": ("ddpg_batched", "ddpg", "ddpg"), "td3_shared": ("td3_shared_batched", "td3_shared", "ddpg")}
-#: The batched learners by module path, so that the script runs before the entry points are (re)installed.
-SPECS = {"ddpg_batched": "swarm_marl.algorithms.ddpg_batched:BatchedDDPG",
-         "td3_shared_batched": "swarm_marl.algorithms.td3_shared_batched:BatchedSharedTD3"}
 GROUP_SIZES = (1, 2, 5, 10)
 
 
@@ -172,7 +169,7 @@ def measure_group(name: str, preset: str, seeds: int, steps: int, skip: int = 10
         factory = lambda: swarm_marl.AESFlockCentralisedEnv(**options)
     else:
         factory = lambda: aes_flock_v0.parallel_env(**options)
-    algorithm = get_algorithm(SPECS.get(name, name), learning_starts=200)
+    algorithm = get_algorithm(name, learning_starts=200)
     timer = Timer()
     start = (time.perf_counter(), time.process_time())
     if seeds == 0:
@@ -248,7 +245,7 @@ def update_variants(repeats: int = 200) -> list[str]:
     from torch import nn
     from torch.func import functional_call, stack_module_state, vmap
 
-    from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
+    from swarm_marl.algorithms.ddpg.batched import BatchedDDPG
 
     torch.set_num_threads(1)
     learner = BatchedDDPG()

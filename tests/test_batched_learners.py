@@ -22,9 +22,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import swarm_marl
 from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import TrainingCallback, load_policy, read_policy_metadata
-from swarm_marl.algorithms.centralised import LeanDDPG, PaperDDPG
-from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
-from swarm_marl.algorithms.threads import torch_threads
+from swarm_marl.algorithms.common.threads import torch_threads
+from swarm_marl.algorithms.ddpg.batched import BatchedDDPG
+from swarm_marl.algorithms.ddpg.sb3 import LeanDDPG, PaperDDPG
 
 SMALL = {"n_robots": 16, "max_cycles": 30}
 
@@ -229,8 +229,8 @@ def _td3_sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.T
 def test_td3_shared_batched_updates_equal_sb3s_on_the_same_batch() -> None:
     from stable_baselines3 import TD3
 
-    from swarm_marl.algorithms.decentralised import LeanTD3, SharedTD3
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3, TD3State
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3, TD3State
+    from swarm_marl.algorithms.td3.sb3 import LeanTD3, SharedTD3
     from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
 
     venv = AESFlockRobotVecEnv(1, **SMALL)
@@ -286,7 +286,7 @@ TD3_GROUP = {"learning_starts": 20, "hidden": (32, 32), "batch_size": 64, "buffe
 
 
 def _td3_group(seeds: list[int], steps: int = GROUP_STEPS) -> list[dict[str, np.ndarray]]:
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
 
     policies = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), steps, seeds)
     return [{k: v.numpy().copy() for k, v in p.params.items()} for p in policies]
@@ -304,7 +304,7 @@ def test_td3_group_of_five_equals_five_runs_alone_in_any_composition() -> None:
 
 
 def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
 
     policy = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), 40, [5])[0]
     policy.save(tmp_path / "p")
@@ -319,8 +319,8 @@ def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
 
 def test_the_batched_learners_satisfy_the_seed_group_protocol_and_the_sb3_ones_do_not() -> None:
     from swarm_marl.algorithms import Algorithm, SeedGroupAlgorithm
-    from swarm_marl.algorithms.decentralised import SharedTD3
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.sb3 import SharedTD3
 
     for learner in (BatchedDDPG(), BatchedSharedTD3()):
         assert isinstance(learner, Algorithm) and isinstance(learner, SeedGroupAlgorithm)

@@ -342,8 +342,8 @@ def test_unreadable_suite_files_are_one_line_errors(tmp_path: Path, capsys: pyte
 
 def _sb3_policy(directory: Path) -> Path:
     from swarm_marl.algorithms import get_algorithm
+    from swarm_marl.algorithms.common.sb3_policy import SB3Policy
     from swarm_marl.algorithms.policy_io import spaces_of
-    from swarm_marl.algorithms.sb3_policy import SB3Policy
 
     algorithm = get_algorithm("ppo_shared")
     options = {"n_robots": 9, "max_cycles": 10}
@@ -397,7 +397,7 @@ def test_loose_eval_input_is_refused(tmp_path: Path, capsys: pytest.CaptureFixtu
 
 # ----------------------------------------------------------------------------- the bare protocol
 BARE_PLUGIN = '''
-"""An algorithm written from swarm_marl/algorithms/api.py alone: it imports nothing from swarm_marl."""
+"""An algorithm written from swarm_marl/api.py alone: it imports nothing from swarm_marl."""
 
 import json
 from pathlib import Path

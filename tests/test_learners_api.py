@@ -25,7 +25,7 @@ from swarm_marl.algorithms import (
     load_policy,
     read_policy_metadata,
 )
-from swarm_marl.algorithms.sb3_policy import SB3Policy
+from swarm_marl.algorithms.common.sb3_policy import SB3Policy
 from swarm_marl.rollout import run_episode
 
 #: Tiny but complete: episodes of 20 steps, so every run finishes several.

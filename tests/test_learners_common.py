@@ -10,14 +10,15 @@ import torch as th
 
 import swarm_marl
 from swarm_marl import aes_flock_v0
-from swarm_marl.algorithms.centralised import FisherTRPO, LeanDDPG, PaperDDPG, PaperTRPO
-from swarm_marl.algorithms.decentralised import LeanTD3, SharedTD3
-from swarm_marl.algorithms.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
+from swarm_marl.algorithms.common.networks import PaperCNN, PaperTD3Policy, SigmoidGaussianPolicy
+from swarm_marl.algorithms.common.sb3_training import EpisodeRecorder
+from swarm_marl.algorithms.common.threads import torch_threads
+from swarm_marl.algorithms.ddpg.sb3 import LeanDDPG, PaperDDPG
 from swarm_marl.algorithms.references import ConstantPolicy
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder
-from swarm_marl.algorithms.sb3_trpo import _GaussianFisher
-from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
-from swarm_marl.algorithms.threads import torch_threads
+from swarm_marl.algorithms.td3.sb3 import LeanTD3, SharedTD3
+from swarm_marl.algorithms.trpo.fisher import _GaussianFisher
+from swarm_marl.algorithms.trpo.sb3 import FisherTRPO, PaperTRPO
+from swarm_marl.integrations.supersuit import make_shared_vec_env
 from swarm_marl.rollout import run_episode
 
 SMALL = {"n_robots": 16, "max_cycles": 30}
@@ -183,20 +184,3 @@ def test_torch_threads_restores_the_thread_count() -> None:
     with torch_threads(1):
         assert th.get_num_threads() == 1
     assert th.get_num_threads() == before
-
-
-def test_sb3_common_still_exports_the_names_it_held_before_its_split() -> None:
-    import swarm_marl.algorithms.sb3_common as old_path
-
-    before_split = {
-        "WEIGHTS_FILE", "BatchedNormalNoise", "BudgetCallback", "EpisodeRecorder", "GaussianFisherTRPOMixin",
-        "LeanTD3TrainMixin", "PolicyT", "SB3Learner", "SB3Policy", "as_int_tuple", "check_positive",
-        "constant_schedule", "load_sb3_policy", "own_policy_metadata", "run_learner", "seed_training_envs",
-        "spaces_of", "torch_threads",
-    }
-    assert set(old_path.__all__) == before_split
-    from swarm_marl.algorithms import sb3_learner, sb3_policy, sb3_training
-
-    assert old_path.SB3Learner is sb3_learner.SB3Learner and old_path.SB3Policy is sb3_policy.SB3Policy
-    assert old_path.EpisodeRecorder is sb3_training.EpisodeRecorder
-    assert all(hasattr(old_path, name) for name in before_split)

@@ -2,7 +2,7 @@
 
 With SuperSuit 3.11 and SB3 2.9, ``PPO(..., seed=s)`` on SuperSuit's own wrapper raises
 ``'ConcatVecEnv' object has no attribute 'seed'`` and time-limit truncations arrive as plain
-terminations; :mod:`swarm_marl.algorithms.supersuit_adapter` fixes both (and keeps the last
+terminations; :mod:`swarm_marl.integrations.supersuit` fixes both (and keeps the last
 step's infos), and these tests hold it to that.
 """
 
@@ -14,8 +14,8 @@ from stable_baselines3 import PPO
 from stable_baselines3.common.vec_env import VecEnvWrapper
 
 from swarm_marl import aes_flock_v0
-from swarm_marl.algorithms.networks import SigmoidGaussianPolicy
-from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.algorithms.common.networks import SigmoidGaussianPolicy
+from swarm_marl.integrations.supersuit import make_shared_vec_env
 
 N = 16
 TRUNCATING = {"n_robots": N, "max_cycles": 5}

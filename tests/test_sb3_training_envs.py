@@ -3,7 +3,7 @@
 Each learner is trained twice from the same seed: on its training env (``AESFlockSB3VecEnv``,
 ``AESFlockRobotVecEnv``) and on the path it used before, rebuilt here (SB3's ``DummyVecEnv`` over
 the factory's single envs; the ParallelEnv through SuperSuit with
-:mod:`swarm_marl.algorithms.supersuit_adapter`'s fixes). The learned parameters must be equal
+:mod:`swarm_marl.integrations.supersuit`'s fixes). The learned parameters must be equal
 tensor for tensor (``torch.equal``) and the episode records and progress reports equal value for
 value, so that the committed v0 policies and results keep reproducing. Two envs: sensing and heading
 noise with episodes cut by the time limit (bootstrapped), and a swarm that diverges (terminated,
@@ -18,11 +18,13 @@ import torch as th
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from swarm_marl import AESFlockCentralisedEnv, AESFlockEnv
-from swarm_marl.algorithms.centralised import PaperDDPG, PaperTRPO
-from swarm_marl.algorithms.decentralised import SharedPPO, SharedTD3
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder, shared_training_env
-from swarm_marl.algorithms.supersuit_adapter import make_shared_vec_env
+from swarm_marl.algorithms.common.sb3_training import EpisodeRecorder, shared_training_env
+from swarm_marl.algorithms.ddpg.sb3 import PaperDDPG
+from swarm_marl.algorithms.ppo.sb3 import SharedPPO
+from swarm_marl.algorithms.td3.sb3 import SharedTD3
+from swarm_marl.algorithms.trpo.sb3 import PaperTRPO
 from swarm_marl.api import TrainingCallback
+from swarm_marl.integrations.supersuit import make_shared_vec_env
 
 N = 16
 ENVS = {

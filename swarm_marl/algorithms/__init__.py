@@ -1,4 +1,4 @@
-"""Algorithms for the AES flocking benchmark: the plug-in protocol, the registry and saved policies.
+"""Algorithms for the AES flocking benchmark: the plug-in surface, the bundled learners, the references.
 
     from swarm_marl.algorithms import get_algorithm, list_algorithms, load_policy
 
@@ -8,13 +8,28 @@
     policy.save("runs/static")
     policy = load_policy("runs/static")      # in any process
 
+The package, from what every algorithm uses to what implements one (docs/algorithms.md draws it):
+
+* the plug-in surface, what a third-party algorithm sees: this module (the protocols of
+  :mod:`swarm_marl.api` re-exported), :mod:`~swarm_marl.algorithms.registry` (names and specs to
+  classes) and :mod:`~swarm_marl.algorithms.policy_io` (the saved-policy directory);
+* :mod:`~swarm_marl.algorithms.references`: the non-learning rows (fixed gains, static search,
+  random, constant), on the plug-in surface alone;
+* one sub-package per learner family, each with its hyperparameters defined once and its
+  Stable-Baselines3 and seed-batched implementations side by side: :mod:`~swarm_marl.algorithms.ddpg`
+  (``sb3``, ``batched``), :mod:`~swarm_marl.algorithms.td3` (``sb3``, ``batched``, and the TD3
+  update DDPG shares), :mod:`~swarm_marl.algorithms.trpo` and :mod:`~swarm_marl.algorithms.ppo`;
+* :mod:`~swarm_marl.algorithms.common`: what the learners share (checks, networks, the SB3 loop and
+  policy, the seed-batched machinery).
+
 This package stays light: importing it loads neither torch nor stable-baselines3. The algorithms
-themselves (``references``, and the learners) are imported only when a spec names them.
+themselves are imported only when a spec names them.
 """
 
 from swarm_marl.algorithms.policy_io import (
     FORMAT_VERSION,
     METADATA_FILE,
+    WEIGHTS_FILE,
     PolicyMetadata,
     env_options_of,
     load_policy,
@@ -51,6 +66,7 @@ __all__ = [
     "FORMAT_VERSION",
     "METADATA_FILE",
     "SETTINGS",
+    "WEIGHTS_FILE",
     "Algorithm",
     "EnvFactory",
     "EpisodeRecord",

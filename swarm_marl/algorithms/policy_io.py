@@ -59,6 +59,8 @@ from swarm_marl.envs.centralised import AESFlockCentralisedEnv
 FORMAT_VERSION = 1
 #: Name of the metadata file inside a saved policy's directory.
 METADATA_FILE = "policy.json"
+#: File of the bundled learners' saved tensors, beside ``policy.json`` (see :func:`save_torch_state`).
+WEIGHTS_FILE = "weights.pt"
 _METADATA_KEYS = ("format_version", "algorithm", "setting", "env_options", "hyperparameters", "swarm_marl_version")
 
 
@@ -180,9 +182,7 @@ def own_policy_metadata(path: str | Path, algorithm: Any) -> PolicyMetadata:
 
 def spaces_of(setting: Setting, env_options: Mapping[str, Any]) -> tuple[spaces.Box, spaces.Box]:
     """(observation space, action space) of one agent of the setting's env with these (saved) options."""
-    options: dict[str, Any] = {
-        name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()
-    }
+    options = env_kwargs(env_options)
     if setting == "centralised":
         centralised = AESFlockCentralisedEnv(**options)
         observation_space, action_space = centralised.observation_space, centralised.action_space
@@ -192,6 +192,12 @@ def spaces_of(setting: Setting, env_options: Mapping[str, Any]) -> tuple[spaces.
         observation_space, action_space = env.observation_space(agent), env.action_space(agent)
     assert isinstance(observation_space, spaces.Box) and isinstance(action_space, spaces.Box)
     return observation_space, action_space
+
+
+def env_kwargs(env_options: Mapping[str, Any]) -> dict[str, Any]:
+    """Env options read from JSON (a ``policy.json``, a suite) as the env constructors take them:
+    lists back to tuples."""
+    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
 
 
 def load_policy(path: str | Path, *, trust_code: bool = False) -> Policy:

@@ -35,6 +35,7 @@ from typing import Any, ClassVar, TypeVar
 
 import numpy as np
 
+from swarm_marl.algorithms.common.checks import checked_budget, training_env
 from swarm_marl.algorithms.policy_io import (
     policy_env_options,
     read_policy_metadata,
@@ -42,7 +43,6 @@ from swarm_marl.algorithms.policy_io import (
     write_text_atomically,
 )
 from swarm_marl.algorithms.registry import algorithm_spec, resolve_algorithm_class
-from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.api import SETTINGS, EnvFactory, EpisodeRecord, Setting, TrainingCallback
 from swarm_marl.config import HAND_TUNED_GAINS, AESFlockConfig
 from swarm_marl.engine import BatchedSwarms

@@ -8,7 +8,8 @@ An algorithm spec is one of
       [project.entry-points."swarm_marl.algorithms"]
       my_algo = "my_package.my_module:MyAlgorithm"
 
-* ``"package.module:Name"``: any importable module (``Name`` may be dotted, ``Outer.Inner``);
+* ``"package.module:Name"``: any importable module (``Name`` may be dotted, ``Outer.Inner``); a
+  bundled module's former path that committed results name still resolves (:data:`MOVED_MODULES`);
 * ``"path/to/file.py:Name"``: a Python file, imported under a private module name.
 
 The named object must be a class whose instances satisfy :class:`~swarm_marl.api.Algorithm`;
@@ -34,6 +35,7 @@ import sys
 from collections.abc import Mapping
 from importlib.metadata import EntryPoint, entry_points
 from pathlib import Path
+from types import MappingProxyType
 from typing import Any
 
 from swarm_marl.api import SETTINGS, Algorithm
@@ -42,6 +44,14 @@ from swarm_marl.api import SETTINGS, Algorithm
 ENTRY_POINT_GROUP = "swarm_marl.algorithms"
 #: Prefix of the private module names that "file.py:Name" specs are imported under.
 _FILE_MODULE_PREFIX = "_swarm_marl_plugin_"
+#: Former paths of bundled modules that committed results still name in "module:Name" specs. A
+#: run's spec is part of its ``run.json`` and of the fingerprint that decides whether a finished run
+#: is reused (and the built-in v1 suites name these specs, so that their committed runs stay
+#: finished), so such a spec must keep resolving to the same class after the module moved.
+MOVED_MODULES: Mapping[str, str] = MappingProxyType({
+    "swarm_marl.algorithms.ddpg_batched": "swarm_marl.algorithms.ddpg.batched",
+    "swarm_marl.algorithms.td3_shared_batched": "swarm_marl.algorithms.td3.batched",
+})
 
 
 class UnknownAlgorithmError(LookupError):
@@ -98,7 +108,7 @@ def _resolve_reference(spec: str) -> Any:
         module = _import_file(Path(module_part))
     else:
         try:
-            module = importlib.import_module(module_part)
+            module = importlib.import_module(MOVED_MODULES.get(module_part, module_part))
         except ModuleNotFoundError as error:
             if error.name is not None and module_part.startswith(error.name):
                 raise UnknownAlgorithmError(

@@ -15,7 +15,7 @@
   the package's own SB3 vector envs (:class:`~swarm_marl.vector.AESFlockSB3VecEnv`, one sub-env per
   swarm, and :class:`~swarm_marl.vector.AESFlockRobotVecEnv`, one per robot) under a recorder. They
   equal, step for step and bit for bit, SB3's ``DummyVecEnv`` over the single env and the ParallelEnv
-  through SuperSuit (:mod:`~swarm_marl.algorithms.supersuit_adapter`), on which the learners
+  through SuperSuit (:mod:`~swarm_marl.integrations.supersuit`), on which the learners
   trained before: same seeds (swarm b of a vector seeded s starts from s + b, later episodes continue
   each swarm's generator), observations, float32 rewards, ``terminal_observation`` and
   ``TimeLimit.truncated``; ``tests/test_sb3_training_envs.py`` holds every learner's trained
@@ -38,6 +38,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from swarm_marl.algorithms.policy_io import env_kwargs
 from swarm_marl.api import EpisodeRecord, TrainingCallback
 from swarm_marl.seeding import training_seeds
 from swarm_marl.vector.sb3 import AESFlockRobotVecEnv, AESFlockSB3VecEnv
@@ -53,19 +54,14 @@ def seed_training_envs(recorder: EpisodeRecorder, seed: int) -> None:
 
 def centralised_training_env(env_options: Mapping[str, Any], n_envs: int) -> EpisodeRecorder:
     """``n_envs`` centralised swarms with these env options, one SB3 sub-env each, recorded."""
-    return EpisodeRecorder(AESFlockSB3VecEnv(int(n_envs), **_vector_options(env_options)))
+    return EpisodeRecorder(AESFlockSB3VecEnv(int(n_envs), **env_kwargs(env_options)))
 
 
 def shared_training_env(env_options: Mapping[str, Any], n_copies: int) -> EpisodeRecorder:
     """``n_copies`` swarms of N robots with these env options, one SB3 sub-env per robot (row
     ``copy * N + robot``), recorded per swarm."""
-    venv = AESFlockRobotVecEnv(int(n_copies), **_vector_options(env_options))
+    venv = AESFlockRobotVecEnv(int(n_copies), **env_kwargs(env_options))
     return EpisodeRecorder(venv, agents_per_swarm=venv.n_robots)
-
-
-def _vector_options(env_options: Mapping[str, Any]) -> dict[str, Any]:
-    """Env options as the env constructors take them (JSON lists back to tuples)."""
-    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
 
 
 class EpisodeRecorder(VecEnvWrapper):

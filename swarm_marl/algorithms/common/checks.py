@@ -31,6 +31,22 @@ def check_positive(instance: Any, *names: str) -> None:
             raise ValueError(f"{name}={value!r} is invalid: expected a number > 0")
 
 
+def check_non_negative(instance: Any, *names: str) -> None:
+    """``ValueError`` naming the first field of ``names`` that is not a number >= 0."""
+    for name in names:
+        value = getattr(instance, name)
+        if isinstance(value, bool) or not isinstance(value, (int, float)) or not value >= 0:
+            raise ValueError(f"{name}={value!r} is invalid: expected a number >= 0")
+
+
+def check_non_negative_int(instance: Any, *names: str) -> None:
+    """``ValueError`` naming the first field of ``names`` that is not an integer >= 0 (a bool is not one here)."""
+    for name in names:
+        value = getattr(instance, name)
+        if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 0:
+            raise ValueError(f"{name}={value!r} is invalid: expected an integer >= 0")
+
+
 def check_total_steps(total_steps: int, minimum: int = 1) -> None:
     """``ValueError`` unless ``total_steps`` is an integer >= ``minimum`` (a bool is not an integer here)."""
     if isinstance(total_steps, bool) or not isinstance(total_steps, (int, np.integer)) or total_steps < minimum:

@@ -1,9 +1,9 @@
 """Seed-batched centralised DDPG (``ddpg_batched``): S seeds of the paper's DDPG trained together.
 
-The paper's DDPG as :class:`swarm_marl.algorithms.centralised.PaperDDPG` has it (same networks,
-SGD with momentum 0.5, batch 32, gamma 0.99, tau 0.001, OU noise in SB3's [-1, 1] scale, 1000
-uniform warm-up steps, one gradient step per environment step, tanh output rescaled to the box),
-written out in one loop over S seeds at once (see :mod:`swarm_marl.algorithms.seed_batched` for
+The paper's DDPG as :class:`swarm_marl.algorithms.ddpg.sb3.PaperDDPG` has it (the same
+:class:`~swarm_marl.algorithms.ddpg.hyperparameters.DDPGHyperparameters`, networks, OU noise in
+SB3's [-1, 1] scale, uniform warm-up, one gradient step per environment step, tanh output rescaled
+to the box), written out in one loop over S seeds at once (see :mod:`swarm_marl.algorithms.common.seed_batched` for
 how, and why each seed is exactly an independent run):
 
 * the S swarms are one :class:`~swarm_marl.vector.AESFlockVectorEnv` (swarm s seeded as seed s's
@@ -14,49 +14,43 @@ how, and why each seed is exactly an independent run):
 Where this differs from the SB3 learner (none of it changes the algorithm): the random numbers
 come from per-seed ``numpy``/``torch`` generators rather than the global ones, so a seed's run is
 not SB3's run with the same seed but one with the same distribution; ``tests/test_batched_learners.py``
-holds one update to SB3's on the same batch and parameters. ``batch_norm`` and the cadence options
-(``train_freq``, ``gradient_steps``, ``n_envs``) of ``PaperDDPG`` are not offered.
+holds one update to SB3's on the same batch and parameters. What ``PaperDDPG`` adds to the shared
+hyperparameters (``batch_norm`` and the cadence) is not offered, see
+:mod:`~swarm_marl.algorithms.ddpg.hyperparameters`.
 """
 
 from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
-from typing import Any, ClassVar, Literal
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
 import torch.nn.functional as F
 from gymnasium.vector import AutoresetMode
 
-from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
-from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.seed_batched import (
+from swarm_marl.algorithms.common.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
+from swarm_marl.algorithms.common.seed_batched import (
     Params,
+    SeedBatchedLearner,
     SeedEpisodes,
     SeedReplayBuffer,
-    StackedActorPolicy,
     StackedSGD,
-    checked_seeds,
     conv_layer,
     detached_copy,
     feature_major,
     linear_init,
-    load_stacked_policy,
     mlp,
     patch_index,
-    seed_slice,
     soft_update,
     stack,
 )
-from swarm_marl.algorithms.threads import torch_threads
-from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive, training_env
-from swarm_marl.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.ddpg.hyperparameters import DDPGHyperparameters
+from swarm_marl.algorithms.policy_io import env_kwargs
+from swarm_marl.api import TrainingCallback
 from swarm_marl.seeding import training_seeds
 from swarm_marl.vector import AESFlockVectorEnv
-
-NoiseKind = Literal["ou", "normal", "none"]
 
 
 # ------------------------------------------------------------------------------ networks
@@ -117,52 +111,15 @@ class _Actor:
 
 # -------------------------------------------------------------------------------- learner
 @dataclass(frozen=True)
-class BatchedDDPG:
+class BatchedDDPG(DDPGHyperparameters, SeedBatchedLearner):
     """The paper's centralised DDPG, S seeds trained together in one process (see the module doc)."""
 
     name: ClassVar[str] = "ddpg_batched"
-    setting: ClassVar[Setting] = "centralised"
-    #: The paper's budget: 100 episodes of 1000 steps.
-    default_total_steps: ClassVar[int] = 100_000
-
-    channels: tuple[int, int] = (8, 8)
-    """Output channels of the 3x3 and the 2x2 convolution (the paper gives none)."""
-    hidden: tuple[int, int] = (200, 200)
-    """Widths of the two fully connected layers of the actor and of the critic."""
-    learning_rate: float = 1e-3
-    """SGD learning rate of actor and critic."""
-    momentum: float = 0.5
-    """SGD momentum of actor and critic (the paper says 0.5 for DDPG, 0.3 elsewhere)."""
-    batch_size: int = 32
-    """Minibatch size of each gradient step."""
-    gamma: float = 0.99
-    """Discount factor."""
-    tau: float = 0.001
-    """Soft target-update coefficient."""
-    buffer_size: int = 100_000
-    """Replay buffer capacity per seed, in transitions (capped at the run's budget)."""
-    learning_starts: int = 1000
-    """Steps of uniform random actions before the first update."""
-    noise: NoiseKind = "ou"
-    """Exploration noise: "ou" (Ornstein-Uhlenbeck), "normal" (i.i.d. Gaussian) or "none"."""
-    noise_sigma: float = 0.2
-    """Noise scale in SB3's [-1, 1] action units (half of it in the env's [0, 1] units)."""
-    noise_theta: float = 0.15
-    """Mean-reversion rate of the OU noise per step (time step 1)."""
-    torch_threads: int = 1
-    """torch intra-op threads during training."""
 
     def __post_init__(self) -> None:
-        as_int_tuple(self, "channels", "hidden")
-        check_positive(self, "learning_rate", "batch_size", "gamma", "tau", "buffer_size", "torch_threads")
-        if len(self.channels) != 2 or len(self.hidden) != 2:
-            raise ValueError(f"channels={self.channels} and hidden={self.hidden} must each hold two widths")
-        if not 0 <= self.momentum < 1:
-            raise ValueError(f"momentum={self.momentum!r} is invalid: expected a number in [0, 1)")
-        if self.noise not in ("ou", "normal", "none"):
-            raise ValueError(f"noise={self.noise!r} is invalid: expected 'ou', 'normal' or 'none'")
-        if isinstance(self.learning_starts, bool) or not isinstance(self.learning_starts, int) or self.learning_starts < 0:
-            raise ValueError(f"learning_starts={self.learning_starts!r} is invalid: expected an integer >= 0")
+        super().__post_init__()
+        if len(self.hidden) != 2:
+            raise ValueError(f"hidden={self.hidden} is invalid: the seed-batched networks hold the paper's two FC layers")
 
     def nets(self, image: tuple[int, ...]) -> PaperNets:
         c, h, w = (int(v) for v in image)
@@ -170,36 +127,11 @@ class BatchedDDPG:
             raise ValueError(f"the paper's CNN needs an image of at least 4 x 4 cells (N >= 10 robots), got {h} x {w}")
         return PaperNets(self.channels, self.hidden, (c, h, w))
 
-    # ---------------------------------------------------------------- the protocol
-    def train(self, env_factory: EnvFactory, total_steps: int, seed: int,
-              callback: TrainingCallback | None = None) -> StackedActorPolicy:
-        """Train one seed (a group of one)."""
-        return self.train_seeds(env_factory, total_steps, [seed], [callback])[0]
+    def actor_forward(self, observation_shape: tuple[int, ...]) -> _Actor:
+        return _Actor(self.nets(observation_shape))
 
-    def load_policy(self, path: str | Path) -> StackedActorPolicy:
-        """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
-        from swarm_marl.algorithms.policy_io import read_policy_metadata, spaces_of
-
-        observation_space, _ = spaces_of(self.setting, read_policy_metadata(path).env_options)
-        nets = self.nets(observation_space.shape)
-        fresh = stack([nets.init(th.Generator().manual_seed(0), 0, 3, ACTOR_FINAL_INIT)])
-        return load_stacked_policy(self, path, _Actor(nets), fresh)
-
-    def train_seeds(self, env_factory: EnvFactory, total_steps: int, seeds: Sequence[int],
-                    callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
-        """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
-        seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
-        env_options = training_env(env_factory, self.setting)[1]
-        with torch_threads(self.torch_threads):
-            actor_params = self._train(env_options, int(total_steps), seeds, callbacks)
-        observation_shape = (env_options["image_channels"], *([_side(env_options)] * 2))
-        forward = _Actor(self.nets(observation_shape))
-        return [
-            StackedActorPolicy(seed_slice(actor_params, s), forward, observation_shape, self.setting,
-                               algorithm=algorithm_spec(self), hyperparameters=_hyperparameters(self),
-                               env_options=env_options)
-            for s in range(len(seeds))
-        ]
+    def initial_actor(self, observation_shape: tuple[int, ...], generator: th.Generator) -> Params:
+        return self.nets(observation_shape).init(generator, 0, 3, ACTOR_FINAL_INIT)
 
     # -------------------------------------------------------------------- the loop
     def init_state(self, nets: PaperNets, seeds: Sequence[int]) -> DDPGState:
@@ -239,10 +171,10 @@ class BatchedDDPG:
         soft_update(state.critic_target, state.critic, self.tau)
         soft_update(state.actor_target, state.actor, self.tau)
 
-    def _train(self, env_options: dict[str, Any], total_steps: int, seeds: list[int],
-               callbacks: list[TrainingCallback]) -> Params:
+    def run_seeds(self, env_options: dict[str, Any], total_steps: int, seeds: list[int],
+                  callbacks: list[TrainingCallback]) -> Params:
         S = len(seeds)
-        env = AESFlockVectorEnv(S, autoreset_mode=AutoresetMode.SAME_STEP, **_vector_options(env_options))
+        env = AESFlockVectorEnv(S, autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs(env_options))
         shape = env.single_observation_space.shape
         assert shape is not None  # a Box
         image = tuple(shape)
@@ -251,7 +183,7 @@ class BatchedDDPG:
         # noise, minibatch rows) from numpy's, each seed drawing only from its own, in a fixed order.
         rngs = [np.random.default_rng(seed) for seed in seeds]
         obs_dim = int(np.prod(image))
-        buffer = SeedReplayBuffer(S, max(self.batch_size, min(self.buffer_size, total_steps)), 1, {
+        buffer = SeedReplayBuffer(S, self.buffer_capacity(total_steps), 1, {
             "obs": ((obs_dim,), np.float32), "next_obs": ((obs_dim,), np.float32),
             "action": ((3,), np.float32), "reward": ((1,), np.float32), "terminated": ((1,), np.float32),
         })
@@ -321,20 +253,3 @@ class DDPGState:
         if features is None:
             features = self.nets.conv_features(params, x, self.index)
         return mlp(params, th.cat([features, action], dim=1), "fc", 3)
-
-
-def _side(env_options: dict[str, Any]) -> int:
-    from swarm_marl.config import AESFlockConfig
-
-    return AESFlockConfig.from_kwargs(**_vector_options(env_options)).side
-
-
-def _vector_options(env_options: dict[str, Any]) -> dict[str, Any]:
-    """Config options as the vector env takes them (JSON lists back to tuples)."""
-    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
-
-
-def _hyperparameters(learner: BatchedDDPG) -> dict[str, Any]:
-    import dataclasses
-
-    return dataclasses.asdict(learner)

@@ -29,7 +29,7 @@ class GaussianFisherTRPOMixin(_TRPOBase):
     Jacobian-vector product and one backward pass. The scale follows sb3-contrib's KL, which is
     averaged over the batch *and* the action dimensions. ``tests/test_learners_common.py`` holds it
     to sb3-contrib's own product. Needs a policy with ``action_mean(obs)`` (for example
-    :class:`~swarm_marl.algorithms.networks.SigmoidGaussianPolicy`) and ``sub_sampling_factor=1``;
+    :class:`~swarm_marl.algorithms.common.networks.SigmoidGaussianPolicy`) and ``sub_sampling_factor=1``;
     otherwise sb3-contrib's product is used.
     """
 

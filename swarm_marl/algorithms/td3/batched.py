@@ -1,11 +1,10 @@
 """Seed-batched shared-parameter TD3 (``td3_shared_batched``): S seeds of ``td3_shared`` trained together.
 
-The decentralised TD3 as :class:`swarm_marl.algorithms.decentralised.SharedTD3` has it (one actor
-and two critics shared by every robot, FC 200 - FC 200 ReLU, the paper's output-layer
-initialisation, Adam 1e-3, batch 256 robot transitions, tau 0.005, policy delay 2, target-policy
-smoothing 0.2 clipped at 0.5, Gaussian exploration 0.1 per robot in SB3's [-1, 1] scale, 1000
-uniform warm-up steps, one gradient step per environment step), written out in one loop over S
-seeds at once (see :mod:`swarm_marl.algorithms.seed_batched`):
+The decentralised TD3 as :class:`swarm_marl.algorithms.td3.sb3.SharedTD3` has it (the same
+:class:`~swarm_marl.algorithms.td3.hyperparameters.TD3Hyperparameters`; one actor and two critics
+shared by every robot, Gaussian exploration per robot in SB3's [-1, 1] scale, uniform warm-up, one
+gradient step per environment step), written out in one loop over S
+seeds at once (see :mod:`swarm_marl.algorithms.common.seed_batched`):
 
 * the S swarms of N robots are one :class:`~swarm_marl.vector.AESFlockRobotVecEnv` (S x N rows;
   swarm s seeded as seed s's SB3 run seeds its env), so no SuperSuit and no object per robot;
@@ -14,40 +13,35 @@ seeds at once (see :mod:`swarm_marl.algorithms.seed_batched`):
 
 As for ``ddpg_batched``, the random numbers come from per-seed generators (not the global ones
 SB3 uses), and ``tests/test_batched_learners.py`` holds the update to SB3's on the same batch.
-``n_copies``, ``train_freq`` and ``gradient_steps`` of ``SharedTD3`` are not offered.
+What ``SharedTD3`` adds to the shared hyperparameters (``n_copies``, ``train_freq``,
+``gradient_steps``) is not offered, see :mod:`~swarm_marl.algorithms.td3.hyperparameters`.
 """
 
 from __future__ import annotations
 
-import dataclasses
 from collections.abc import Sequence
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
 
-from swarm_marl.algorithms.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
-from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.seed_batched import (
+from swarm_marl.algorithms.common.networks import ACTOR_FINAL_INIT, CRITIC_FINAL_INIT
+from swarm_marl.algorithms.common.seed_batched import (
     Params,
+    SeedBatchedLearner,
     SeedEpisodes,
     SeedReplayBuffer,
-    StackedActorPolicy,
-    checked_seeds,
     detached_copy,
     feature_major,
     linear_init,
-    load_stacked_policy,
     mlp,
-    seed_slice,
     soft_update,
     stack,
 )
-from swarm_marl.algorithms.threads import torch_threads
-from swarm_marl.algorithms.train_checks import as_int_tuple, check_positive, training_env
-from swarm_marl.api import EnvFactory, Setting, TrainingCallback
+from swarm_marl.algorithms.policy_io import env_kwargs
+from swarm_marl.algorithms.td3.hyperparameters import TD3Hyperparameters
+from swarm_marl.api import TrainingCallback
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.seeding import training_seeds
 from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
@@ -103,83 +97,22 @@ class TD3State:
 
 
 @dataclass(frozen=True)
-class BatchedSharedTD3:
+class BatchedSharedTD3(TD3Hyperparameters, SeedBatchedLearner):
     """Parameter-shared TD3 on per-robot observations, S seeds trained together (see the module doc)."""
 
     name: ClassVar[str] = "td3_shared_batched"
-    setting: ClassVar[Setting] = "decentralised"
-    #: The same budget as the centralised DDPG: 100 episodes of 1000 steps.
-    default_total_steps: ClassVar[int] = 100_000
 
-    hidden: tuple[int, ...] = (200, 200)
-    """Widths of the hidden layers of the actor and of the critics (the paper's FC part)."""
-    learning_rate: float = 1e-3
-    """Adam learning rate of actor and critics."""
-    batch_size: int = 256
-    """Minibatch size in robot transitions."""
-    gamma: float = 0.99
-    """Discount factor."""
-    tau: float = 0.005
-    """Soft target-update coefficient."""
-    buffer_size: int = 1_000_000
-    """Replay buffer capacity per seed in robot transitions (capped at the run's budget)."""
-    learning_starts: int = 1000
-    """Environment steps of uniform random actions before the first update."""
-    noise_sigma: float = 0.1
-    """Std of the Gaussian exploration noise per robot, in SB3's [-1, 1] action units."""
-    policy_delay: int = 2
-    """Critic updates per actor (and target) update."""
-    target_policy_noise: float = 0.2
-    """Std of the target-policy smoothing noise, in SB3's [-1, 1] action units."""
-    target_noise_clip: float = 0.5
-    """Clip of the target-policy smoothing noise."""
-    torch_threads: int = 1
-    """torch intra-op threads during training."""
+    def actor_forward(self, observation_shape: tuple[int, ...]) -> _Actor:
+        return _Actor(len(self.hidden) + 1)
 
-    def __post_init__(self) -> None:
-        as_int_tuple(self, "hidden")
-        check_positive(self, "learning_rate", "batch_size", "gamma", "tau", "buffer_size", "policy_delay",
-                       "torch_threads")
-        if isinstance(self.learning_starts, bool) or not isinstance(self.learning_starts, int) or self.learning_starts < 0:
-            raise ValueError(f"learning_starts={self.learning_starts!r} is invalid: expected an integer >= 0")
-        if self.noise_sigma < 0 or self.target_policy_noise < 0 or self.target_noise_clip < 0:
-            raise ValueError("noise_sigma, target_policy_noise and target_noise_clip must be >= 0")
-
-    # ---------------------------------------------------------------- the protocol
-    def train(self, env_factory: EnvFactory, total_steps: int, seed: int,
-              callback: TrainingCallback | None = None) -> StackedActorPolicy:
-        """Train one seed (a group of one)."""
-        return self.train_seeds(env_factory, total_steps, [seed], [callback])[0]
-
-    def load_policy(self, path: str | Path) -> StackedActorPolicy:
-        """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
-        from swarm_marl.algorithms.policy_io import read_policy_metadata, spaces_of
-
-        observation_space, _ = spaces_of(self.setting, read_policy_metadata(path).env_options)
-        widths = [int(observation_space.shape[0]), *self.hidden, 3]
-        fresh = stack([mlp_init(widths, th.Generator().manual_seed(0), ACTOR_FINAL_INIT)])
-        return load_stacked_policy(self, path, _Actor(len(widths) - 1), fresh)
-
-    def train_seeds(self, env_factory: EnvFactory, total_steps: int, seeds: Sequence[int],
-                    callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
-        """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
-        seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
-        env_options = training_env(env_factory, self.setting)[1]
-        options = {k: tuple(v) if isinstance(v, list) else v for k, v in env_options.items()}
-        with torch_threads(self.torch_threads):
-            actor, obs_dim = self._train(options, int(total_steps), seeds, callbacks)
-        return [
-            StackedActorPolicy(seed_slice(actor, s), _Actor(len(self.hidden) + 1), (obs_dim,), self.setting,
-                               algorithm=algorithm_spec(self), hyperparameters=dataclasses.asdict(self),
-                               env_options=env_options)
-            for s in range(len(seeds))
-        ]
+    def initial_actor(self, observation_shape: tuple[int, ...], generator: th.Generator) -> Params:
+        return mlp_init([int(observation_shape[0]), *self.hidden, 3], generator, ACTOR_FINAL_INIT)
 
     # -------------------------------------------------------------------- the loop
     def init_state(self, obs_dim: int, seeds: Sequence[int]) -> TD3State:
         """The S runs' actor, twin critics (each seed's drawn from its own torch generator), targets, Adam."""
         generators = [th.Generator().manual_seed(int(seed)) for seed in seeds]
-        actor = stack([mlp_init([obs_dim, *self.hidden, 3], g, ACTOR_FINAL_INIT) for g in generators])
+        actor = stack([self.initial_actor((obs_dim,), g) for g in generators])
         critics = stack([mlp_init([obs_dim + 3, *self.hidden, 1], g, CRITIC_FINAL_INIT)
                          for g in generators for _ in range(2)])
         # Adam is element-wise with one step count per tensor, and every seed steps together: each
@@ -218,9 +151,10 @@ class BatchedSharedTD3:
         soft_update(state.critics_target, state.critics, self.tau)
         soft_update(state.actor_target, state.actor, self.tau)
 
-    def _train(self, options: dict[str, Any], total_steps: int, seeds: list[int],
-               callbacks: list[TrainingCallback]) -> tuple[Params, int]:
+    def run_seeds(self, env_options: dict[str, Any], total_steps: int, seeds: list[int],
+                  callbacks: list[TrainingCallback]) -> Params:
         S = len(seeds)
+        options = env_kwargs(env_options)
         env = AESFlockRobotVecEnv(S, **options)
         shape = env.observation_space.shape
         assert shape is not None  # a Box
@@ -229,8 +163,7 @@ class BatchedSharedTD3:
         rngs = [np.random.default_rng(seed) for seed in seeds]
         generators = [th.Generator().manual_seed(int(np.random.SeedSequence(seed).generate_state(1)[0]))
                       for seed in seeds]  # target smoothing noise; not the initialisation's stream
-        capacity = max(self.batch_size, min(self.buffer_size, total_steps * n))
-        buffer = SeedReplayBuffer(S, capacity, n, {
+        buffer = SeedReplayBuffer(S, self.buffer_capacity(total_steps, n), n, {
             "obs": ((obs_dim,), np.float32), "next_obs": ((obs_dim,), np.float32),
             "action": ((3,), np.float32), "reward": ((1,), np.float32), "terminated": ((1,), np.float32),
         })
@@ -271,7 +204,7 @@ class BatchedSharedTD3:
 
         episodes.end()
         env.close()
-        return {name: t.detach() for name, t in state.actor.items()}, obs_dim
+        return {name: t.detach() for name, t in state.actor.items()}
 
 
 def _adam_step(optimizer: th.optim.Adam, grads: Sequence[th.Tensor]) -> None:

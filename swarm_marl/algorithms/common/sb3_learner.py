@@ -10,11 +10,11 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 
+from swarm_marl.algorithms.common.checks import checked_budget, training_env
+from swarm_marl.algorithms.common.sb3_policy import SB3Policy, constant_schedule, load_sb3_policy
+from swarm_marl.algorithms.common.sb3_training import EpisodeRecorder, run_learner, seed_training_envs
+from swarm_marl.algorithms.common.threads import torch_threads
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.sb3_policy import SB3Policy, constant_schedule, load_sb3_policy
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder, run_learner, seed_training_envs
-from swarm_marl.algorithms.threads import torch_threads
-from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.api import EnvFactory, Setting, TrainingCallback
 
 #: A learner's SB3 policy class (what its ``policy_spec`` names and its ``make_model`` receives).

@@ -28,23 +28,25 @@ import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, ClassVar
 
 import numpy as np
 import torch as th
 import torch.nn.functional as F
-from gymnasium import spaces
 
+from swarm_marl.algorithms.common.checks import check_seed, check_total_steps, training_env
+from swarm_marl.algorithms.common.threads import torch_threads
 from swarm_marl.algorithms.policy_io import (
+    WEIGHTS_FILE,
     load_torch_state,
+    own_policy_metadata,
+    read_policy_metadata,
     save_policy_metadata_of,
     save_torch_state,
+    spaces_of,
 )
-from swarm_marl.algorithms.train_checks import check_seed, check_total_steps
-from swarm_marl.api import EpisodeRecord, Setting, TrainingCallback
-
-#: File holding a saved policy's tensors, beside ``policy.json``.
-WEIGHTS_FILE = "weights.pt"
+from swarm_marl.algorithms.registry import algorithm_spec
+from swarm_marl.api import EnvFactory, EpisodeRecord, Setting, TrainingCallback
 
 Params = dict[str, th.Tensor]
 """A network's parameters by name, each with the seed axis first."""
@@ -318,8 +320,6 @@ def load_stacked_policy(algorithm: Any, path: str | Path, forward: Callable[[Par
     ``expected`` holds a freshly initialised actor of the saved architecture (seed axis of 1): the
     saved tensors must have exactly its names and shapes.
     """
-    from swarm_marl.algorithms.policy_io import own_policy_metadata, spaces_of
-
     metadata = own_policy_metadata(path, algorithm)
     observation_space, _ = spaces_of(metadata.setting, metadata.env_options)
     actor = load_torch_state(Path(path) / WEIGHTS_FILE)["actor"]
@@ -338,11 +338,54 @@ def seed_slice(params: Params, s: int) -> Params:
     return {name: tensor[s:s + 1] for name, tensor in params.items()}
 
 
-def hyperparameters_of(learner: Any) -> dict[str, Any]:
-    """The learner's dataclass fields as JSON-ready values (tuples become lists when written)."""
-    return dataclasses.asdict(learner)
+class SeedBatchedLearner:
+    """The protocol around a seed-batched learner's loop: ``train`` (a group of one), ``train_seeds``
+    and ``load_policy``.
 
+    A learner (a frozen dataclass of its hyperparameters) provides ``setting``, ``torch_threads``,
+    ``actor_forward(observation_shape)`` (its actor as a picklable ``(params, x) -> tanh`` callable),
+    ``initial_actor(observation_shape, generator)`` (one seed's freshly drawn actor) and
+    ``run_seeds(env_options, total_steps, seeds, callbacks)`` (the training loop, returning the S
+    actors' stacked parameters).
+    """
 
-def box_shape(space: spaces.Space) -> tuple[int, ...]:
-    assert isinstance(space, spaces.Box) and space.shape is not None
-    return tuple(space.shape)
+    setting: ClassVar[Setting]
+    torch_threads: int
+
+    def actor_forward(self, observation_shape: tuple[int, ...]) -> Callable[[Params, th.Tensor], th.Tensor]:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def initial_actor(self, observation_shape: tuple[int, ...], generator: th.Generator) -> Params:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def run_seeds(self, env_options: dict[str, Any], total_steps: int, seeds: list[int],
+                  callbacks: list[TrainingCallback]) -> Params:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int,
+              callback: TrainingCallback | None = None) -> StackedActorPolicy:
+        """Train one seed (a group of one)."""
+        return self.train_seeds(env_factory, total_steps, [seed], [callback])[0]
+
+    def train_seeds(self, env_factory: EnvFactory, total_steps: int, seeds: Sequence[int],
+                    callbacks: Sequence[TrainingCallback | None] | None = None) -> list[StackedActorPolicy]:
+        """Train one independent run per seed, all in one loop; returns one policy per seed, in order."""
+        seeds, callbacks = checked_seeds(total_steps, seeds, callbacks)
+        env_options = training_env(env_factory, self.setting)[1]
+        with torch_threads(self.torch_threads):
+            actor = self.run_seeds(env_options, int(total_steps), seeds, callbacks)
+        observation_shape = tuple(spaces_of(self.setting, env_options)[0].shape)
+        forward = self.actor_forward(observation_shape)
+        hyperparameters = dataclasses.asdict(self)  # type: ignore[call-overload]
+        return [
+            StackedActorPolicy(seed_slice(actor, s), forward, observation_shape, self.setting,
+                               algorithm=algorithm_spec(self), hyperparameters=hyperparameters,
+                               env_options=env_options)
+            for s in range(len(seeds))
+        ]
+
+    def load_policy(self, path: str | Path) -> StackedActorPolicy:
+        """Load a policy saved by one of this learner's policies (tensors only, no pickle)."""
+        observation_shape = tuple(spaces_of(self.setting, read_policy_metadata(path).env_options)[0].shape)
+        fresh = stack([self.initial_actor(observation_shape, th.Generator().manual_seed(0))])
+        return load_stacked_policy(self, path, self.actor_forward(observation_shape), fresh)

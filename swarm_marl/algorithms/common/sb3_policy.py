@@ -22,6 +22,7 @@ from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 
 from swarm_marl.algorithms.policy_io import (
+    WEIGHTS_FILE,
     load_torch_state,
     own_policy_metadata,
     save_policy_metadata_of,
@@ -29,9 +30,6 @@ from swarm_marl.algorithms.policy_io import (
     spaces_of,
 )
 from swarm_marl.api import Setting
-
-#: File holding a saved policy's tensors, beside ``policy.json``.
-WEIGHTS_FILE = "weights.pt"
 
 
 class SB3Policy:
