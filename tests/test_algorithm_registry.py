@@ -360,3 +360,34 @@ def test_load_torch_state_names_the_file_it_cannot_read(tmp_path: Path) -> None:
     with pytest.raises(pickle.UnpicklingError, match="evil.pt holds objects that weights_only loading refuses") as caught:
         load_torch_state(tmp_path / "evil.pt")
     assert "\n" not in str(caught.value)
+
+
+# ------------------------------------------------------------------- committed artefacts
+def test_former_module_paths_that_committed_runs_name_resolve_to_the_moved_classes() -> None:
+    from swarm_marl.algorithms.ddpg.batched import BatchedDDPG
+    from swarm_marl.algorithms.registry import MOVED_MODULES, resolve_algorithm_class
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
+
+    named = {json.loads(file.read_text())["run"]["spec"] for file in (REPO / "results").glob("*/runs/*/*/seed_*/run.json")}
+    by_path = {spec for spec in named if ":" in spec}
+    # every "module:Name" spec of a committed run is a former path, and each resolves to its class
+    assert {spec.rpartition(":")[0] for spec in by_path} == set(MOVED_MODULES)
+    assert resolve_algorithm_class("swarm_marl.algorithms.ddpg_batched:BatchedDDPG") is BatchedDDPG
+    assert resolve_algorithm_class("swarm_marl.algorithms.td3_shared_batched:BatchedSharedTD3") is BatchedSharedTD3
+    assert is_trusted_spec("swarm_marl.algorithms.ddpg_batched:BatchedDDPG")
+    # and the current paths build the same algorithm
+    assert get_algorithm("swarm_marl.algorithms.ddpg_batched:BatchedDDPG", gamma=0.995) == BatchedDDPG(gamma=0.995)
+
+
+def test_one_committed_policy_of_every_algorithm_loads_and_acts() -> None:
+    from swarm_marl.algorithms.policy_io import spaces_of
+
+    policies: dict[str, Path] = {}
+    for file in sorted((REPO / "results").glob("*/runs/*/*/seed_*/policy/policy.json")):
+        policies.setdefault(json.loads(file.read_text())["algorithm"], file.parent)
+    assert set(policies) == set(list_algorithms())  # every bundled algorithm has a committed policy
+    for name, directory in policies.items():
+        policy = load_policy(directory)
+        observation_space, _ = spaces_of(policy.setting, read_policy_metadata(directory).env_options)
+        actions = policy.act(np.zeros((2, *observation_space.shape), dtype=np.float32))
+        assert actions.shape == (2, 3) and ((actions >= 0) & (actions <= 1)).all(), name
