@@ -231,8 +231,43 @@ def _run_fixed_policy(
 
 
 # ------------------------------------------------------------------------ fixed references
+class _ConstantReference:
+    """``train`` and ``load_policy`` of a reference whose policy is one constant action (:class:`ConstantAction`,
+    :class:`FixedGains`): the action that ``action_for(config)`` gives for the training env, and the
+    ``env_overrides`` the reference declares (none by default)."""
+
+    setting: Setting
+    record_episodes: bool
+
+    @property
+    def env_overrides(self) -> dict[str, Any]:
+        """The env options its policies need on top of the evaluation's own: none."""
+        return {}
+
+    def action_for(self, config: AESFlockConfig) -> tuple[float, float, float]:  # pragma: no cover - provided by the reference
+        raise NotImplementedError
+
+    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
+        """Return the constant policy, after running ``total_steps // max_cycles`` reported episodes."""
+        checked_budget(total_steps, seed, minimum=0)
+        config, options = training_env(env_factory, self.setting)
+        policy = ConstantPolicy(
+            self.action_for(config),
+            self.setting,
+            algorithm=algorithm_spec(self),
+            hyperparameters=dataclasses.asdict(self),  # type: ignore[call-overload]
+            env_options=options,
+            env_overrides=self.env_overrides,
+        )
+        _run_fixed_policy(policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
+        return policy
+
+    def load_policy(self, path: str | Path) -> ConstantPolicy:
+        return _load_reference_policy(self, path, ConstantPolicy)
+
+
 @dataclass(frozen=True)
-class ConstantAction:
+class ConstantAction(_ConstantReference):
     """One constant normalised action, mid-range by default: the "no tuning at all" row."""
 
     name: ClassVar[str] = "constant"
@@ -247,22 +282,12 @@ class ConstantAction:
         _checked_setting(self.setting)
         object.__setattr__(self, "action", _checked_action(self.action, "action"))
 
-    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
-        """Return the constant policy, after running ``total_steps // max_cycles`` reported episodes."""
-        checked_budget(total_steps, seed, minimum=0)
-        config, options = training_env(env_factory, self.setting)
-        policy = ConstantPolicy(
-            self.action, self.setting, algorithm=algorithm_spec(self), hyperparameters=dataclasses.asdict(self), env_options=options
-        )
-        _run_fixed_policy(policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
-        return policy
-
-    def load_policy(self, path: str | Path) -> ConstantPolicy:
-        return _load_reference_policy(self, path, ConstantPolicy)
+    def action_for(self, config: AESFlockConfig) -> tuple[float, float, float]:
+        return self.action
 
 
 @dataclass(frozen=True)
-class FixedGains:
+class FixedGains(_ConstantReference):
     """Fixed physical gains; by default the lab's hand-tuned k = 1, beta = 0.816, alpha = 0.181.
 
     ``model_level=True`` (default): the gains need not lie inside the preset's bounds: the policy's
@@ -298,7 +323,7 @@ class FixedGains:
         """The env options its policies need: action bounds equal to the gains at model level, else none."""
         return {"action_bounds_override": self.gains} if self.model_level else {}
 
-    def _action(self, config: AESFlockConfig) -> tuple[float, float, float]:
+    def action_for(self, config: AESFlockConfig) -> tuple[float, float, float]:
         if self.model_level:
             return (1.0, 1.0, 1.0)
         bounds = config.action_bounds
@@ -308,24 +333,6 @@ class FixedGains:
                              "expected model_level=True for them")
         k, beta, alpha = (float(g / b) if b > 0.0 else 0.0 for g, b in zip(self.gains, bounds, strict=True))
         return (k, beta, alpha)
-
-    def train(self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None) -> ConstantPolicy:
-        """Return the fixed-gain policy, after running ``total_steps // max_cycles`` reported episodes."""
-        checked_budget(total_steps, seed, minimum=0)
-        config, options = training_env(env_factory, self.setting)
-        policy = ConstantPolicy(
-            self._action(config),
-            self.setting,
-            algorithm=algorithm_spec(self),
-            hyperparameters=dataclasses.asdict(self),
-            env_options=options,
-            env_overrides=self.env_overrides,
-        )
-        _run_fixed_policy(policy, options, config.max_cycles, total_steps, seed, callback or TrainingCallback(), self.record_episodes)
-        return policy
-
-    def load_policy(self, path: str | Path) -> ConstantPolicy:
-        return _load_reference_policy(self, path, ConstantPolicy)
 
 
 @dataclass(frozen=True)

@@ -26,12 +26,13 @@ class SB3Learner(Generic[PolicyT]):
 
     A learner (a frozen dataclass) provides ``setting``, ``torch_threads``, ``policy_spec()``,
     ``make_recorder(env_options)`` (its vectorised, episode-recording training env, built from the
-    factory env's options) and
-    ``make_model(recorder, policy_class, policy_kwargs, total_steps, seed)`` (the SB3 algorithm with
-    its hyperparameters); ``policy_learning_rate`` is the rate of the policy object's optimiser.
+    factory env's options), ``model_class`` (the SB3 algorithm) and
+    ``model_options(recorder, total_steps)`` (its hyperparameters under SB3's names);
+    ``policy_learning_rate`` is the rate of the policy object's optimiser.
     """
 
     setting: ClassVar[Setting]
+    model_class: ClassVar[type[BaseAlgorithm]]
     torch_threads: int
 
     @property
@@ -44,10 +45,15 @@ class SB3Learner(Generic[PolicyT]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[PolicyT], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> BaseAlgorithm:  # pragma: no cover - provided by the learner
-        raise NotImplementedError
+    ) -> BaseAlgorithm:
+        """The SB3 model of a run: every learner's on CPU, seeded with the run's seed."""
+        return self.model_class(policy_class, recorder, policy_kwargs=policy_kwargs, seed=seed, device="cpu",
+                                **self.model_options(recorder, total_steps))
 
     def train(
         self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None

@@ -55,6 +55,7 @@ class PaperDDPG(DDPGHyperparameters, SB3Learner[PaperTD3Policy]):
     """The paper's centralised DDPG: SB3 DDPG with the paper's networks and SGD with momentum."""
 
     name: ClassVar[str] = "ddpg"
+    model_class: ClassVar[type[LeanDDPG]] = LeanDDPG
 
     batch_norm: bool = False
     """BatchNorm2d after each convolution (the paper mentions batch norm; off, see the module doc)."""
@@ -98,22 +99,15 @@ class PaperDDPG(DDPGHyperparameters, SB3Learner[PaperTD3Policy]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
         return centralised_training_env(env_options, self.n_envs)
 
-    def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> LeanDDPG:
-        return LeanDDPG(
-            policy_class,
-            recorder,
-            learning_rate=self.learning_rate,
-            buffer_size=self.buffer_capacity(total_steps),
-            learning_starts=self.learning_starts,
-            batch_size=self.batch_size,
-            tau=self.tau,
-            gamma=self.gamma,
-            train_freq=self.train_freq,
-            gradient_steps=self.gradient_steps,
-            action_noise=self.action_noise(self.n_envs),
-            policy_kwargs=policy_kwargs,
-            seed=seed,
-            device="cpu",
-        )
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:
+        return {
+            "learning_rate": self.learning_rate,
+            "buffer_size": self.buffer_capacity(total_steps),
+            "learning_starts": self.learning_starts,
+            "batch_size": self.batch_size,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "train_freq": self.train_freq,
+            "gradient_steps": self.gradient_steps,
+            "action_noise": self.action_noise(self.n_envs),
+        }

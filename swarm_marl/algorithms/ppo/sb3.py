@@ -43,6 +43,7 @@ class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
     """Parameter-shared PPO (SB3) on per-robot observations."""
 
     name: ClassVar[str] = "ppo_shared"
+    model_class: ClassVar[type[PPO]] = PPO
     setting: ClassVar[Setting] = "decentralised"
     #: The same budget as the centralised DDPG: 100 episodes of 1000 steps.
     default_total_steps: ClassVar[int] = 100_000
@@ -105,23 +106,16 @@ class SharedPPO(SB3Learner[SigmoidGaussianPolicy]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
         return shared_training_env(env_options, self.n_copies)
 
-    def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> PPO:
-        return PPO(
-            policy_class,
-            recorder,
-            learning_rate=self.learning_rate,
-            n_steps=self.n_steps,
-            batch_size=max(1, self.n_steps * recorder.num_envs // self.n_minibatches),
-            n_epochs=self.n_epochs,
-            gamma=self.gamma,
-            gae_lambda=self.gae_lambda,
-            clip_range=self.clip_range,
-            ent_coef=self.ent_coef,
-            vf_coef=self.vf_coef,
-            max_grad_norm=self.max_grad_norm,
-            policy_kwargs=policy_kwargs,
-            seed=seed,
-            device="cpu",
-        )
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:
+        return {
+            "learning_rate": self.learning_rate,
+            "n_steps": self.n_steps,
+            "batch_size": max(1, self.n_steps * recorder.num_envs // self.n_minibatches),
+            "n_epochs": self.n_epochs,
+            "gamma": self.gamma,
+            "gae_lambda": self.gae_lambda,
+            "clip_range": self.clip_range,
+            "ent_coef": self.ent_coef,
+            "vf_coef": self.vf_coef,
+            "max_grad_norm": self.max_grad_norm,
+        }

@@ -42,6 +42,7 @@ class SharedTD3(TD3Hyperparameters, SB3Learner[PaperTD3Policy]):
     """Parameter-shared TD3 (SB3) on per-robot observations: the counterpart of centralised DDPG."""
 
     name: ClassVar[str] = "td3_shared"
+    model_class: ClassVar[type[LeanTD3]] = LeanTD3
 
     train_freq: int = 1
     """Environment steps between update phases."""
@@ -68,27 +69,20 @@ class SharedTD3(TD3Hyperparameters, SB3Learner[PaperTD3Policy]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
         return shared_training_env(env_options, self.n_copies)
 
-    def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[PaperTD3Policy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> LeanTD3:
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:
         # Every robot is an SB3 "env": the buffer and warm-up count robot transitions.
         n_envs = recorder.num_envs
-        return LeanTD3(
-            policy_class,
-            recorder,
-            learning_rate=self.learning_rate,
-            buffer_size=self.buffer_capacity(total_steps, n_envs),
-            learning_starts=self.learning_starts * n_envs,
-            batch_size=self.batch_size,
-            tau=self.tau,
-            gamma=self.gamma,
-            train_freq=self.train_freq,
-            gradient_steps=self.gradient_steps,
-            action_noise=BatchedNormalNoise(n_envs, 3, self.noise_sigma),
-            policy_delay=self.policy_delay,
-            target_policy_noise=self.target_policy_noise,
-            target_noise_clip=self.target_noise_clip,
-            policy_kwargs=policy_kwargs,
-            seed=seed,
-            device="cpu",
-        )
+        return {
+            "learning_rate": self.learning_rate,
+            "buffer_size": self.buffer_capacity(total_steps, n_envs),
+            "learning_starts": self.learning_starts * n_envs,
+            "batch_size": self.batch_size,
+            "tau": self.tau,
+            "gamma": self.gamma,
+            "train_freq": self.train_freq,
+            "gradient_steps": self.gradient_steps,
+            "action_noise": BatchedNormalNoise(n_envs, 3, self.noise_sigma),
+            "policy_delay": self.policy_delay,
+            "target_policy_noise": self.target_policy_noise,
+            "target_noise_clip": self.target_noise_clip,
+        }

@@ -52,6 +52,7 @@ class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
     """The paper's centralised TRPO: sb3-contrib TRPO, sigmoid-bounded Gaussian, the paper's CNN."""
 
     name: ClassVar[str] = "trpo"
+    model_class: ClassVar[type[FisherTRPO]] = FisherTRPO
     setting: ClassVar[Setting] = "centralised"
     #: The paper's budget: 270 episodes of 1000 steps.
     default_total_steps: ClassVar[int] = 270_000
@@ -131,29 +132,22 @@ class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:
         return centralised_training_env(env_options, self.n_envs)
 
-    def make_model(
-        self, recorder: EpisodeRecorder, policy_class: type[SigmoidGaussianPolicy], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> FisherTRPO:
-        return FisherTRPO(
-            policy_class,
-            recorder,
-            learning_rate=self.value_learning_rate,
-            n_steps=self.batch_size // self.n_envs,
-            batch_size=self.value_batch_size,
-            gamma=self.gamma,
-            gae_lambda=self.gae_lambda,
-            cg_max_steps=self.cg_max_steps,
-            cg_damping=self.cg_damping,
-            line_search_max_iter=self.line_search_max_iter,
-            n_critic_updates=self.value_epochs,
-            normalize_advantage=self.normalize_advantage,
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:
+        return {
+            "learning_rate": self.value_learning_rate,
+            "n_steps": self.batch_size // self.n_envs,
+            "batch_size": self.value_batch_size,
+            "gamma": self.gamma,
+            "gae_lambda": self.gae_lambda,
+            "cg_max_steps": self.cg_max_steps,
+            "cg_damping": self.cg_damping,
+            "line_search_max_iter": self.line_search_max_iter,
+            "n_critic_updates": self.value_epochs,
+            "normalize_advantage": self.normalize_advantage,
             # sb3-contrib averages the KL over the action dimensions too; the paper's max KL
             # (like the TRPO code its settings come from) bounds the KL of the joint distribution.
-            target_kl=self.max_kl / spaces.flatdim(recorder.action_space),
-            policy_kwargs=policy_kwargs,
-            seed=seed,
-            device="cpu",
-        )
+            "target_kl": self.max_kl / spaces.flatdim(recorder.action_space),
+        }
 
     @property
     def policy_learning_rate(self) -> float:
