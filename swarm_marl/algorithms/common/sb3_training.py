@@ -38,6 +38,7 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from swarm_marl.algorithms.common.episodes import SwarmEpisodeSums
 from swarm_marl.algorithms.policy_io import env_kwargs
 from swarm_marl.api import EpisodeRecord, TrainingCallback
 from swarm_marl.seeding import training_seeds
@@ -93,17 +94,13 @@ class EpisodeRecorder(VecEnvWrapper):
         """Of those, the components exactly on the box's bounds (0 or 1: clipped by SB3 or the noise)."""
         assert isinstance(venv.action_space, spaces.Box)
         self._low, self._high = venv.action_space.low, venv.action_space.high
-        self._returns = np.zeros(self.n_swarms)
-        self._force_sums = np.zeros(self.n_swarms)
-        self._lengths = np.zeros(self.n_swarms, dtype=np.int64)
+        self._sums = SwarmEpisodeSums(self.n_swarms)
         self._start = time.monotonic()
         robots = venv.unwrapped
         self._robot_env = robots if isinstance(robots, AESFlockRobotVecEnv) else None
 
     def reset(self) -> Any:
-        self._returns[:] = 0.0
-        self._force_sums[:] = 0.0
-        self._lengths[:] = 0
+        self._sums.clear()
         return self.venv.reset()
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -116,10 +113,10 @@ class EpisodeRecorder(VecEnvWrapper):
         per_swarm = self.agents_per_swarm
         self.env_steps += self.n_swarms
         if per_swarm == 1:
-            self._returns += rewards
+            swarm_rewards = rewards
             swarm_dones = np.asarray(dones)
         else:
-            self._returns += rewards.reshape(self.n_swarms, per_swarm).mean(axis=1)
+            swarm_rewards = rewards.reshape(self.n_swarms, per_swarm).mean(axis=1)
             swarm_dones = np.asarray(np.asarray(dones).reshape(self.n_swarms, per_swarm).all(axis=1))
         swarm_infos = infos[::per_swarm]
         if self._robot_env is not None:
@@ -129,27 +126,16 @@ class EpisodeRecorder(VecEnvWrapper):
             forces = np.array([info["mean_force"] for info in swarm_infos])
             polarisations = np.array([info["polarisation"] for info in swarm_infos])
             diverged = np.array([bool(info.get("diverged", False)) for info in swarm_infos])
-        self._force_sums += forces
-        self._lengths += 1
+        self._sums.add(swarm_rewards, forces)
         for swarm in np.flatnonzero(swarm_dones):
-            length = int(self._lengths[swarm])
-            record = EpisodeRecord(
-                episode=self.episodes,
-                env_steps=self.env_steps,
-                episode_return=float(self._returns[swarm]),
-                mean_force=float(self._force_sums[swarm] / length),
-                final_polarisation=float(polarisations[swarm]),
-                length=length,
-                diverged=bool(diverged[swarm]),
-            )
+            record = self._sums.close(swarm, episode=self.episodes, env_steps=self.env_steps,
+                                      final_polarisation=polarisations[swarm], diverged=diverged[swarm])
             self.records.append(record)
             self.episodes += 1
             # SB3's logger (ep_rew_mean) reads this key, once per swarm episode.
             swarm_infos[swarm]["episode"] = {
-                "r": record.episode_return, "l": length, "t": round(time.monotonic() - self._start, 6)
+                "r": record.episode_return, "l": record.length, "t": round(time.monotonic() - self._start, 6)
             }
-            self._returns[swarm] = self._force_sums[swarm] = 0.0
-            self._lengths[swarm] = 0
         return observations, rewards, dones, infos
 
     def pop_records(self) -> list[EpisodeRecord]:

@@ -35,6 +35,7 @@ import torch as th
 import torch.nn.functional as F
 
 from swarm_marl.algorithms.common.checks import check_seed, check_total_steps, training_env
+from swarm_marl.algorithms.common.episodes import SwarmEpisodeSums
 from swarm_marl.algorithms.common.threads import torch_threads
 from swarm_marl.algorithms.policy_io import (
     WEIGHTS_FILE,
@@ -46,7 +47,7 @@ from swarm_marl.algorithms.policy_io import (
     spaces_of,
 )
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.api import EnvFactory, EpisodeRecord, Setting, TrainingCallback
+from swarm_marl.api import EnvFactory, Setting, TrainingCallback
 
 Params = dict[str, th.Tensor]
 """A network's parameters by name, each with the seed axis first."""
@@ -221,9 +222,7 @@ class SeedEpisodes:
         count = len(self.callbacks)
         self.env_steps = 0
         self.episodes = np.zeros(count, dtype=np.int64)
-        self._returns = np.zeros(count)
-        self._force_sums = np.zeros(count)
-        self._lengths = np.zeros(count, dtype=np.int64)
+        self._sums = SwarmEpisodeSums(count)
         self._last_progress = 0
 
     def start(self) -> None:
@@ -234,24 +233,12 @@ class SeedEpisodes:
              diverged: np.ndarray) -> None:
         """Account one lockstep env step of every seed; (S,) arrays, polarisation of the step's end state."""
         self.env_steps += 1
-        self._returns += rewards
-        self._force_sums += mean_force
-        self._lengths += 1
+        self._sums.add(rewards, mean_force)
         ended = np.flatnonzero(done)
         for s in ended:
-            length = int(self._lengths[s])
-            self.callbacks[s].on_episode(EpisodeRecord(
-                episode=int(self.episodes[s]),
-                env_steps=self.env_steps,
-                episode_return=float(self._returns[s]),
-                mean_force=float(self._force_sums[s] / length),
-                final_polarisation=float(final_polarisation[s]),
-                length=length,
-                diverged=bool(diverged[s]),
-            ))
+            self.callbacks[s].on_episode(self._sums.close(s, episode=self.episodes[s], env_steps=self.env_steps,
+                                                          final_polarisation=final_polarisation[s], diverged=diverged[s]))
             self.episodes[s] += 1
-            self._returns[s] = self._force_sums[s] = 0.0
-            self._lengths[s] = 0
         if len(ended) or self.env_steps - self._last_progress >= self.progress_every:
             self._progress()
 
