@@ -45,6 +45,16 @@ def _sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.Tenso
     return out
 
 
+def _assert_equals_sb3(networks: dict[str, dict[str, th.Tensor]], sb3: dict[str, th.Tensor], sb3_params) -> None:
+    """Each batched network's parameters equal the SB3 policy's network of that name, to 1e-6."""
+    for name, params in networks.items():
+        expected = sb3_params(sb3, name)
+        assert expected.keys() == params.keys()
+        for key in expected:
+            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
+                                       err_msg=f"{name}.{key}")
+
+
 def _random_batch(rng: np.random.Generator, obs_shape: tuple[int, ...], size: int = 32) -> ReplayBufferSamples:
     """A replay batch like SB3's: actions in [-1, 1], some terminal transitions."""
     def t(array):
@@ -93,13 +103,8 @@ def test_ddpg_batched_updates_equal_sb3s_on_the_same_batch() -> None:
             TD3.train(model, gradient_steps=1, batch_size=32)
             learner.update(state, _as_batched(batch))
     sb3 = model.policy.state_dict()
-    for name, params in (("actor", state.actor), ("critic", state.critic), ("actor_target", state.actor_target),
-                         ("critic_target", state.critic_target)):
-        expected = _sb3_params(sb3, name)
-        assert expected.keys() == params.keys()
-        for key in expected:
-            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
-                                       err_msg=f"{name}.{key}")
+    _assert_equals_sb3({"actor": state.actor, "critic": state.critic, "actor_target": state.actor_target,
+                        "critic_target": state.critic_target}, sb3, _sb3_params)
     moved = max(float((_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before)
     assert moved > 1e-4  # the three steps did change the actor: the comparison is not trivially true
 
@@ -272,13 +277,8 @@ def test_td3_shared_batched_updates_equal_sb3s_on_the_same_batch() -> None:
             TD3.train(model, gradient_steps=1, batch_size=64)
             learner.update(state, _as_batched(batch), [th.Generator().manual_seed(100 + k)])
     sb3 = model.policy.state_dict()
-    for name, params in (("actor", state.actor), ("critic", state.critics), ("actor_target", state.actor_target),
-                         ("critic_target", state.critics_target)):
-        expected = _td3_sb3_params(sb3, name)
-        assert expected.keys() == params.keys()
-        for key in expected:
-            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
-                                       err_msg=f"{name}.{key}")
+    _assert_equals_sb3({"actor": state.actor, "critic": state.critics, "actor_target": state.actor_target,
+                        "critic_target": state.critics_target}, sb3, _td3_sb3_params)
     assert max(float((_td3_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before) > 1e-4
 
 

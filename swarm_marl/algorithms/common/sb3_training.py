@@ -60,7 +60,13 @@ def centralised_training_env(env_options: Mapping[str, Any], n_envs: int) -> Epi
 
 def shared_training_env(env_options: Mapping[str, Any], n_copies: int) -> EpisodeRecorder:
     """``n_copies`` swarms of N robots with these env options, one SB3 sub-env per robot (row
-    ``copy * N + robot``), recorded per swarm."""
+    ``copy * N + robot``), recorded per swarm: the parameter-shared learners' training env.
+
+    Every robot acts from its own (obs_dim,) observation with one shared network, and every robot's
+    transition is a training sample, so a policy learned on N robots applies to any N. Budgets stay
+    in environment steps, one control step of a whole swarm: a budget of 100 000 steps of a
+    100-robot swarm gives the learner 10 million robot transitions.
+    """
     venv = AESFlockRobotVecEnv(int(n_copies), **env_kwargs(env_options))
     return EpisodeRecorder(venv, agents_per_swarm=venv.n_robots)
 

@@ -1,13 +1,7 @@
 """Parameter-shared PPO on Stable-Baselines3 (``ppo_shared``), on the per-robot ParallelEnv ``aes_flock_v0``.
 
-Every robot acts from its own (obs_dim,) observation with one shared network, and every robot's
-transition is a training sample: the learner trains on :class:`~swarm_marl.vector.AESFlockRobotVecEnv`,
-an SB3 ``VecEnv`` with one sub-env per robot, equal to the ParallelEnv through SuperSuit
-(:mod:`swarm_marl.integrations.supersuit`) on which it trained before (see
-:mod:`swarm_marl.algorithms.common.sb3_training`). A policy learned on N robots applies to any N.
-
-Budgets are in environment steps, one control step of a whole swarm, as everywhere in swarm_marl:
-a budget of 100 000 steps of a 100-robot swarm gives the learner 10 million robot transitions.
+Every robot acts from its own observation with one shared network, and every robot's transition is
+a training sample (the training env: :func:`~swarm_marl.algorithms.common.sb3_training.shared_training_env`).
 
 The Gaussian head is sigmoid-bounded, for the same reason as the centralised TRPO's: the box is
 [0, 1], and SB3's linear mean with log-std 0 sends most samples to the bounds.
