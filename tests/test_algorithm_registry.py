@@ -391,3 +391,14 @@ def test_one_committed_policy_of_every_algorithm_loads_and_acts() -> None:
         observation_space, _ = spaces_of(policy.setting, read_policy_metadata(directory).env_options)
         actions = policy.act(np.zeros((2, *observation_space.shape), dtype=np.float32))
         assert actions.shape == (2, 3) and ((actions >= 0) & (actions <= 1)).all(), name
+
+
+def test_the_plug_in_surface_references_and_hyperparameter_sets_load_no_torch() -> None:
+    script = (
+        "import sys\n"
+        "import swarm_marl.algorithms, swarm_marl.algorithms.references\n"
+        "import swarm_marl.algorithms.ddpg.hyperparameters, swarm_marl.algorithms.td3.hyperparameters\n"
+        "heavy = [m for m in ('torch', 'stable_baselines3', 'sb3_contrib', 'supersuit') if m in sys.modules]\n"
+        "assert not heavy, heavy\n"
+    )
+    subprocess.run([sys.executable, "-c", script], check=True, capture_output=True, text=True)

@@ -348,3 +348,37 @@ def test_batched_learners_default_to_their_sb3_counterparts_settings(batched, re
     assert len(shared) >= 8, shared  # the network, optimiser, buffer and noise settings
     assert {name: mine[name] for name in shared} == {name: theirs[name] for name in shared}
     assert batched.default_total_steps == reference.default_total_steps
+
+
+# --------------------------------------------------------------------- one hyperparameter set
+@pytest.mark.parametrize(("family", "sb3_only"), [
+    ("ddpg", {"batch_norm", "train_freq", "gradient_steps", "n_envs"}),
+    ("td3", {"train_freq", "gradient_steps", "n_copies"}),
+])
+def test_both_implementations_of_a_family_are_its_one_hyperparameter_set(family, sb3_only):
+    import dataclasses
+
+    from swarm_marl.algorithms.ddpg.hyperparameters import DDPGHyperparameters
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.hyperparameters import TD3Hyperparameters
+    from swarm_marl.algorithms.td3.sb3 import SharedTD3
+
+    base, sb3, batched = {"ddpg": (DDPGHyperparameters, PaperDDPG, BatchedDDPG),
+                          "td3": (TD3Hyperparameters, SharedTD3, BatchedSharedTD3)}[family]
+    assert issubclass(sb3, base) and issubclass(batched, base) and sb3.setting == batched.setting == base.setting
+    shared = {field.name for field in dataclasses.fields(base)}
+    assert {field.name for field in dataclasses.fields(batched)} == shared  # the batched learner adds nothing
+    assert {field.name for field in dataclasses.fields(sb3)} - shared == sb3_only
+    sb3_values, batched_values = dataclasses.asdict(sb3()), dataclasses.asdict(batched())
+    assert {name: sb3_values[name] for name in shared} == batched_values
+    # the same refusals, in the same words
+    invalid = [{"learning_starts": -1}, {"learning_starts": 2.5}, {"gamma": 0.0}, {"batch_size": 0}, {"tau": -0.1},
+               {"torch_threads": 0}]
+    invalid += [{"momentum": 1.0}, {"noise": "pink"}, {"channels": (8,)}] if family == "ddpg" else \
+        [{"noise_sigma": -0.1}, {"target_noise_clip": -1.0}, {"policy_delay": 0}]
+    for options in invalid:
+        with pytest.raises(ValueError) as from_sb3:
+            sb3(**options)
+        with pytest.raises(ValueError) as from_batched:
+            batched(**options)
+        assert str(from_sb3.value) == str(from_batched.value), options

@@ -27,7 +27,8 @@ class SwarmEpisodeSums:
         self.force_sums += mean_force
         self.lengths += 1
 
-    def close(self, swarm: int, *, episode: int, env_steps: int, final_polarisation: float, diverged: bool) -> EpisodeRecord:
+    def close(self, swarm: int | np.integer, *, episode: int | np.integer, env_steps: int, final_polarisation: float,
+              diverged: bool) -> EpisodeRecord:
         """The record of swarm ``swarm``'s episode, which its last step ended; its sums start again."""
         length = int(self.lengths[swarm])
         record = EpisodeRecord(

@@ -125,7 +125,8 @@ class BatchedDDPG(DDPGHyperparameters, SeedBatchedLearner):
         c, h, w = (int(v) for v in image)
         if h < 4 or w < 4:
             raise ValueError(f"the paper's CNN needs an image of at least 4 x 4 cells (N >= 10 robots), got {h} x {w}")
-        return PaperNets(self.channels, self.hidden, (c, h, w))
+        first, second = self.hidden  # two widths, checked when built
+        return PaperNets(self.channels, (first, second), (c, h, w))
 
     def actor_forward(self, observation_shape: tuple[int, ...]) -> _Actor:
         return _Actor(self.nets(observation_shape))
