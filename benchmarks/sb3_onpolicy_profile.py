@@ -7,7 +7,7 @@ Trains the paper's ``trpo`` (N = 100, 1000-step episodes, "trpo" preset, batch 5
 ``ppo_shared`` (the same env, n_steps 128 x 100 robots per rollout) through their ``train`` with
 torch on one thread, once on their training envs (``AESFlockSB3VecEnv`` / ``AESFlockRobotVecEnv``,
 "vector") and once on the path they trained on before (SB3's ``DummyVecEnv`` over the single env /
-the ParallelEnv through SuperSuit and ``supersuit_adapter``, "previous"), the two paths alternating in
+the ParallelEnv through SuperSuit and ``swarm_marl.integrations.supersuit``, "previous"), the two paths alternating in
 one process so that both see the same load. The two paths train bit-identical parameters
 (``tests/test_sb3_training_envs.py``); this measures only their cost. Every call of the methods that
 do the work is timed by wrapping it (process CPU time, so other processes' load counts little; wall
@@ -111,7 +111,7 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     import sb3_contrib.trpo.trpo as trpo_module
     import stable_baselines3.common.on_policy_algorithm as on_policy
 
-    from swarm_marl.algorithms.trpo import fisher as sb3_trpo
+    from swarm_marl.algorithms.trpo import fisher
 
     clock = Clock()
     cls = type(learner)
@@ -143,13 +143,13 @@ def profile(learner: Any, path: str, steps: int) -> dict[str, Any]:
     originals = {
         (on_policy, "obs_as_tensor"): on_policy.obs_as_tensor,
         (trpo_module, "conjugate_gradient_solver"): trpo_module.conjugate_gradient_solver,
-        (sb3_trpo._GaussianFisher, "__init__"): sb3_trpo._GaussianFisher.__init__,
+        (fisher._GaussianFisher, "__init__"): fisher._GaussianFisher.__init__,
         (torch.Tensor, "backward"): torch.Tensor.backward,
         (torch.nn.utils, "clip_grad_norm_"): torch.nn.utils.clip_grad_norm_,
     }
     clock.wrap(on_policy, "obs_as_tensor", "_obs_as_tensor")
     clock.wrap(trpo_module, "conjugate_gradient_solver", "update: conjugate gradient")
-    clock.wrap(sb3_trpo._GaussianFisher, "__init__", "update: Fisher set-up")
+    clock.wrap(fisher._GaussianFisher, "__init__", "update: Fisher set-up")
     clock.wrap(torch.Tensor, "backward", "_backward")
     clock.wrap(torch.nn.utils, "clip_grad_norm_", "_clip")
     cls.make_recorder, cls.make_model = make_recorder, timed_model  # type: ignore[method-assign]

@@ -82,7 +82,7 @@ class EpisodeRecorder(VecEnvWrapper):
     are done (a failed robot's row ends alone). The swarm metrics of each step (``mean_force``,
     ``polarisation``, ``diverged``) are read from ``AESFlockRobotVecEnv.swarm_infos``, or else from
     each swarm's first ``info``, which must then be the env's step info, not overwritten by the
-    next episode's reset info (see ``supersuit_adapter``).
+    next episode's reset info (see :mod:`swarm_marl.integrations.supersuit`).
     """
 
     def __init__(self, venv: VecEnv, agents_per_swarm: int = 1) -> None:
