@@ -139,8 +139,6 @@ def parse_args(argv: list[str] | None = None) -> tuple[Args, dict[str, Any]]:
     for item in dataclasses.fields(Args):
         add_field(script, item, typing.get_type_hints(Args)[item.name], field_docs(Args).get(item.name, ""),
                   choices=tuple(TASKS) if item.name == "task" else None)
-    script.add_argument("--env", dest="env", action="append", default=[], metavar="KEY=VALUE",
-                        help=field_docs(Args)["env"])
     own: list[str] = []
     if dataclasses.is_dataclass(algorithm_class):
         group = parser.add_argument_group(f"algorithm hyperparameters ({algorithm_class.__name__})")
@@ -174,9 +172,8 @@ def field_docs(cls: type) -> dict[str, str]:
 
 def add_field(parser: Any, item: dataclasses.Field, annotation: Any, help_text: str, suppress_default: bool = False,
               choices: tuple[str, ...] | None = None) -> None:
-    """One flag for a dataclass field: booleans as --x/--no-x, tuples as lists, Literals (or ``choices``) as choices."""
-    if item.name == "env":
-        return  # added by hand: repeatable
+    """One flag for a dataclass field: booleans as --x/--no-x, tuples as lists, lists as a repeatable flag,
+    Literals (or ``choices``) as choices."""
     flag = "--" + item.name.replace("_", "-")
     default: Any = argparse.SUPPRESS if suppress_default else item.default
     if suppress_default and item.default is not dataclasses.MISSING:
@@ -187,6 +184,9 @@ def add_field(parser: Any, item: dataclasses.Field, annotation: Any, help_text: 
         origin, options = get_origin(annotation), get_args(annotation)
     if annotation is bool:
         parser.add_argument(flag, dest=item.name, action=argparse.BooleanOptionalAction, default=default, help=help_text)
+    elif origin is list:  # a repeatable flag
+        parser.add_argument(flag, dest=item.name, type=options[0], action="append", help=help_text,
+                            default=argparse.SUPPRESS if suppress_default else [])
     elif origin is tuple:
         parser.add_argument(flag, dest=item.name, type=options[0], nargs="+", default=default, help=help_text)
     elif origin is Literal:
