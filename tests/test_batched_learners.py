@@ -22,9 +22,9 @@ from stable_baselines3.common.vec_env import DummyVecEnv
 import swarm_marl
 from swarm_marl import aes_flock_v0
 from swarm_marl.algorithms import TrainingCallback, load_policy, read_policy_metadata
-from swarm_marl.algorithms.centralised import LeanDDPG, PaperDDPG
-from swarm_marl.algorithms.ddpg_batched import BatchedDDPG
-from swarm_marl.algorithms.threads import torch_threads
+from swarm_marl.algorithms.common.threads import torch_threads
+from swarm_marl.algorithms.ddpg.batched import BatchedDDPG
+from swarm_marl.algorithms.ddpg.sb3 import LeanDDPG, PaperDDPG
 
 SMALL = {"n_robots": 16, "max_cycles": 30}
 
@@ -43,6 +43,16 @@ def _sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.Tenso
             module, _, kind = key[len(network) + 1:].rpartition(".")
             out[f"{DDPG_NAMES[module]}.{kind}"] = tensor.detach().clone()[None]
     return out
+
+
+def _assert_equals_sb3(networks: dict[str, dict[str, th.Tensor]], sb3: dict[str, th.Tensor], sb3_params) -> None:
+    """Each batched network's parameters equal the SB3 policy's network of that name, to 1e-6."""
+    for name, params in networks.items():
+        expected = sb3_params(sb3, name)
+        assert expected.keys() == params.keys()
+        for key in expected:
+            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
+                                       err_msg=f"{name}.{key}")
 
 
 def _random_batch(rng: np.random.Generator, obs_shape: tuple[int, ...], size: int = 32) -> ReplayBufferSamples:
@@ -93,13 +103,8 @@ def test_ddpg_batched_updates_equal_sb3s_on_the_same_batch() -> None:
             TD3.train(model, gradient_steps=1, batch_size=32)
             learner.update(state, _as_batched(batch))
     sb3 = model.policy.state_dict()
-    for name, params in (("actor", state.actor), ("critic", state.critic), ("actor_target", state.actor_target),
-                         ("critic_target", state.critic_target)):
-        expected = _sb3_params(sb3, name)
-        assert expected.keys() == params.keys()
-        for key in expected:
-            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
-                                       err_msg=f"{name}.{key}")
+    _assert_equals_sb3({"actor": state.actor, "critic": state.critic, "actor_target": state.actor_target,
+                        "critic_target": state.critic_target}, sb3, _sb3_params)
     moved = max(float((_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before)
     assert moved > 1e-4  # the three steps did change the actor: the comparison is not trivially true
 
@@ -229,8 +234,8 @@ def _td3_sb3_params(state: dict[str, th.Tensor], network: str) -> dict[str, th.T
 def test_td3_shared_batched_updates_equal_sb3s_on_the_same_batch() -> None:
     from stable_baselines3 import TD3
 
-    from swarm_marl.algorithms.decentralised import LeanTD3, SharedTD3
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3, TD3State
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3, TD3State
+    from swarm_marl.algorithms.td3.sb3 import LeanTD3, SharedTD3
     from swarm_marl.vector.sb3 import AESFlockRobotVecEnv
 
     venv = AESFlockRobotVecEnv(1, **SMALL)
@@ -272,13 +277,8 @@ def test_td3_shared_batched_updates_equal_sb3s_on_the_same_batch() -> None:
             TD3.train(model, gradient_steps=1, batch_size=64)
             learner.update(state, _as_batched(batch), [th.Generator().manual_seed(100 + k)])
     sb3 = model.policy.state_dict()
-    for name, params in (("actor", state.actor), ("critic", state.critics), ("actor_target", state.actor_target),
-                         ("critic_target", state.critics_target)):
-        expected = _td3_sb3_params(sb3, name)
-        assert expected.keys() == params.keys()
-        for key in expected:
-            np.testing.assert_allclose(params[key].detach().numpy(), expected[key].numpy(), rtol=0, atol=1e-6,
-                                       err_msg=f"{name}.{key}")
+    _assert_equals_sb3({"actor": state.actor, "critic": state.critics, "actor_target": state.actor_target,
+                        "critic_target": state.critics_target}, sb3, _td3_sb3_params)
     assert max(float((_td3_sb3_params(sb3, "actor")[k] - before[k]).abs().max()) for k in before) > 1e-4
 
 
@@ -286,7 +286,7 @@ TD3_GROUP = {"learning_starts": 20, "hidden": (32, 32), "batch_size": 64, "buffe
 
 
 def _td3_group(seeds: list[int], steps: int = GROUP_STEPS) -> list[dict[str, np.ndarray]]:
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
 
     policies = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), steps, seeds)
     return [{k: v.numpy().copy() for k, v in p.params.items()} for p in policies]
@@ -304,7 +304,7 @@ def test_td3_group_of_five_equals_five_runs_alone_in_any_composition() -> None:
 
 
 def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
 
     policy = BatchedSharedTD3(**TD3_GROUP).train_seeds(lambda: aes_flock_v0.parallel_env(**SMALL), 40, [5])[0]
     policy.save(tmp_path / "p")
@@ -319,8 +319,8 @@ def test_td3_batched_policy_acts_per_robot_and_reloads(tmp_path) -> None:
 
 def test_the_batched_learners_satisfy_the_seed_group_protocol_and_the_sb3_ones_do_not() -> None:
     from swarm_marl.algorithms import Algorithm, SeedGroupAlgorithm
-    from swarm_marl.algorithms.decentralised import SharedTD3
-    from swarm_marl.algorithms.td3_shared_batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.sb3 import SharedTD3
 
     for learner in (BatchedDDPG(), BatchedSharedTD3()):
         assert isinstance(learner, Algorithm) and isinstance(learner, SeedGroupAlgorithm)
@@ -348,3 +348,37 @@ def test_batched_learners_default_to_their_sb3_counterparts_settings(batched, re
     assert len(shared) >= 8, shared  # the network, optimiser, buffer and noise settings
     assert {name: mine[name] for name in shared} == {name: theirs[name] for name in shared}
     assert batched.default_total_steps == reference.default_total_steps
+
+
+# --------------------------------------------------------------------- one hyperparameter set
+@pytest.mark.parametrize(("family", "sb3_only"), [
+    ("ddpg", {"batch_norm", "train_freq", "gradient_steps", "n_envs"}),
+    ("td3", {"train_freq", "gradient_steps", "n_copies"}),
+])
+def test_both_implementations_of_a_family_are_its_one_hyperparameter_set(family, sb3_only):
+    import dataclasses
+
+    from swarm_marl.algorithms.ddpg.hyperparameters import DDPGHyperparameters
+    from swarm_marl.algorithms.td3.batched import BatchedSharedTD3
+    from swarm_marl.algorithms.td3.hyperparameters import TD3Hyperparameters
+    from swarm_marl.algorithms.td3.sb3 import SharedTD3
+
+    base, sb3, batched = {"ddpg": (DDPGHyperparameters, PaperDDPG, BatchedDDPG),
+                          "td3": (TD3Hyperparameters, SharedTD3, BatchedSharedTD3)}[family]
+    assert issubclass(sb3, base) and issubclass(batched, base) and sb3.setting == batched.setting == base.setting
+    shared = {field.name for field in dataclasses.fields(base)}
+    assert {field.name for field in dataclasses.fields(batched)} == shared  # the batched learner adds nothing
+    assert {field.name for field in dataclasses.fields(sb3)} - shared == sb3_only
+    sb3_values, batched_values = dataclasses.asdict(sb3()), dataclasses.asdict(batched())
+    assert {name: sb3_values[name] for name in shared} == batched_values
+    # the same refusals, in the same words
+    invalid = [{"learning_starts": -1}, {"learning_starts": 2.5}, {"gamma": 0.0}, {"batch_size": 0}, {"tau": -0.1},
+               {"torch_threads": 0}]
+    invalid += [{"momentum": 1.0}, {"noise": "pink"}, {"channels": (8,)}] if family == "ddpg" else \
+        [{"noise_sigma": -0.1}, {"target_noise_clip": -1.0}, {"policy_delay": 0}]
+    for options in invalid:
+        with pytest.raises(ValueError) as from_sb3:
+            sb3(**options)
+        with pytest.raises(ValueError) as from_batched:
+            batched(**options)
+        assert str(from_sb3.value) == str(from_batched.value), options

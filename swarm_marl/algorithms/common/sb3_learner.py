@@ -10,11 +10,11 @@ from gymnasium import spaces
 from stable_baselines3.common.base_class import BaseAlgorithm
 from stable_baselines3.common.policies import BasePolicy
 
+from swarm_marl.algorithms.common.checks import checked_budget, training_env
+from swarm_marl.algorithms.common.sb3_policy import SB3Policy, constant_schedule, load_sb3_policy
+from swarm_marl.algorithms.common.sb3_training import EpisodeRecorder, run_learner, seed_training_envs
+from swarm_marl.algorithms.common.threads import torch_threads
 from swarm_marl.algorithms.registry import algorithm_spec
-from swarm_marl.algorithms.sb3_policy import SB3Policy, constant_schedule, load_sb3_policy
-from swarm_marl.algorithms.sb3_training import EpisodeRecorder, run_learner, seed_training_envs
-from swarm_marl.algorithms.threads import torch_threads
-from swarm_marl.algorithms.train_checks import checked_budget, training_env
 from swarm_marl.api import EnvFactory, Setting, TrainingCallback
 
 #: A learner's SB3 policy class (what its ``policy_spec`` names and its ``make_model`` receives).
@@ -26,12 +26,13 @@ class SB3Learner(Generic[PolicyT]):
 
     A learner (a frozen dataclass) provides ``setting``, ``torch_threads``, ``policy_spec()``,
     ``make_recorder(env_options)`` (its vectorised, episode-recording training env, built from the
-    factory env's options) and
-    ``make_model(recorder, policy_class, policy_kwargs, total_steps, seed)`` (the SB3 algorithm with
-    its hyperparameters); ``policy_learning_rate`` is the rate of the policy object's optimiser.
+    factory env's options), ``model_class`` (the SB3 algorithm) and
+    ``model_options(recorder, total_steps)`` (its hyperparameters under SB3's names);
+    ``policy_learning_rate`` is the rate of the policy object's optimiser.
     """
 
     setting: ClassVar[Setting]
+    model_class: ClassVar[type[BaseAlgorithm]]
     torch_threads: int
 
     @property
@@ -44,10 +45,15 @@ class SB3Learner(Generic[PolicyT]):
     def make_recorder(self, env_options: dict[str, Any]) -> EpisodeRecorder:  # pragma: no cover - provided by the learner
         raise NotImplementedError
 
+    def model_options(self, recorder: EpisodeRecorder, total_steps: int) -> dict[str, Any]:  # pragma: no cover - provided by the learner
+        raise NotImplementedError
+
     def make_model(
         self, recorder: EpisodeRecorder, policy_class: type[PolicyT], policy_kwargs: dict[str, Any], total_steps: int, seed: int
-    ) -> BaseAlgorithm:  # pragma: no cover - provided by the learner
-        raise NotImplementedError
+    ) -> BaseAlgorithm:
+        """The SB3 model of a run: every learner's on CPU, seeded with the run's seed."""
+        return self.model_class(policy_class, recorder, policy_kwargs=policy_kwargs, seed=seed, device="cpu",
+                                **self.model_options(recorder, total_steps))
 
     def train(
         self, env_factory: EnvFactory, total_steps: int, seed: int, callback: TrainingCallback | None = None

@@ -15,7 +15,7 @@
   the package's own SB3 vector envs (:class:`~swarm_marl.vector.AESFlockSB3VecEnv`, one sub-env per
   swarm, and :class:`~swarm_marl.vector.AESFlockRobotVecEnv`, one per robot) under a recorder. They
   equal, step for step and bit for bit, SB3's ``DummyVecEnv`` over the single env and the ParallelEnv
-  through SuperSuit (:mod:`~swarm_marl.algorithms.supersuit_adapter`), on which the learners
+  through SuperSuit (:mod:`~swarm_marl.integrations.supersuit`), on which the learners
   trained before: same seeds (swarm b of a vector seeded s starts from s + b, later episodes continue
   each swarm's generator), observations, float32 rewards, ``terminal_observation`` and
   ``TimeLimit.truncated``; ``tests/test_sb3_training_envs.py`` holds every learner's trained
@@ -38,6 +38,8 @@ from stable_baselines3.common.on_policy_algorithm import OnPolicyAlgorithm
 from stable_baselines3.common.vec_env import VecEnv, VecEnvWrapper
 from stable_baselines3.common.vec_env.base_vec_env import VecEnvStepReturn
 
+from swarm_marl.algorithms.common.episodes import SwarmEpisodeSums
+from swarm_marl.algorithms.policy_io import env_kwargs
 from swarm_marl.api import EpisodeRecord, TrainingCallback
 from swarm_marl.seeding import training_seeds
 from swarm_marl.vector.sb3 import AESFlockRobotVecEnv, AESFlockSB3VecEnv
@@ -53,19 +55,20 @@ def seed_training_envs(recorder: EpisodeRecorder, seed: int) -> None:
 
 def centralised_training_env(env_options: Mapping[str, Any], n_envs: int) -> EpisodeRecorder:
     """``n_envs`` centralised swarms with these env options, one SB3 sub-env each, recorded."""
-    return EpisodeRecorder(AESFlockSB3VecEnv(int(n_envs), **_vector_options(env_options)))
+    return EpisodeRecorder(AESFlockSB3VecEnv(int(n_envs), **env_kwargs(env_options)))
 
 
 def shared_training_env(env_options: Mapping[str, Any], n_copies: int) -> EpisodeRecorder:
     """``n_copies`` swarms of N robots with these env options, one SB3 sub-env per robot (row
-    ``copy * N + robot``), recorded per swarm."""
-    venv = AESFlockRobotVecEnv(int(n_copies), **_vector_options(env_options))
+    ``copy * N + robot``), recorded per swarm: the parameter-shared learners' training env.
+
+    Every robot acts from its own (obs_dim,) observation with one shared network, and every robot's
+    transition is a training sample, so a policy learned on N robots applies to any N. Budgets stay
+    in environment steps, one control step of a whole swarm: a budget of 100 000 steps of a
+    100-robot swarm gives the learner 10 million robot transitions.
+    """
+    venv = AESFlockRobotVecEnv(int(n_copies), **env_kwargs(env_options))
     return EpisodeRecorder(venv, agents_per_swarm=venv.n_robots)
-
-
-def _vector_options(env_options: Mapping[str, Any]) -> dict[str, Any]:
-    """Env options as the env constructors take them (JSON lists back to tuples)."""
-    return {name: tuple(value) if isinstance(value, list) else value for name, value in env_options.items()}
 
 
 class EpisodeRecorder(VecEnvWrapper):
@@ -79,7 +82,7 @@ class EpisodeRecorder(VecEnvWrapper):
     are done (a failed robot's row ends alone). The swarm metrics of each step (``mean_force``,
     ``polarisation``, ``diverged``) are read from ``AESFlockRobotVecEnv.swarm_infos``, or else from
     each swarm's first ``info``, which must then be the env's step info, not overwritten by the
-    next episode's reset info (see ``supersuit_adapter``).
+    next episode's reset info (see :mod:`swarm_marl.integrations.supersuit`).
     """
 
     def __init__(self, venv: VecEnv, agents_per_swarm: int = 1) -> None:
@@ -97,17 +100,13 @@ class EpisodeRecorder(VecEnvWrapper):
         """Of those, the components exactly on the box's bounds (0 or 1: clipped by SB3 or the noise)."""
         assert isinstance(venv.action_space, spaces.Box)
         self._low, self._high = venv.action_space.low, venv.action_space.high
-        self._returns = np.zeros(self.n_swarms)
-        self._force_sums = np.zeros(self.n_swarms)
-        self._lengths = np.zeros(self.n_swarms, dtype=np.int64)
+        self._sums = SwarmEpisodeSums(self.n_swarms)
         self._start = time.monotonic()
         robots = venv.unwrapped
         self._robot_env = robots if isinstance(robots, AESFlockRobotVecEnv) else None
 
     def reset(self) -> Any:
-        self._returns[:] = 0.0
-        self._force_sums[:] = 0.0
-        self._lengths[:] = 0
+        self._sums.clear()
         return self.venv.reset()
 
     def step_async(self, actions: np.ndarray) -> None:
@@ -120,10 +119,10 @@ class EpisodeRecorder(VecEnvWrapper):
         per_swarm = self.agents_per_swarm
         self.env_steps += self.n_swarms
         if per_swarm == 1:
-            self._returns += rewards
+            swarm_rewards = rewards
             swarm_dones = np.asarray(dones)
         else:
-            self._returns += rewards.reshape(self.n_swarms, per_swarm).mean(axis=1)
+            swarm_rewards = rewards.reshape(self.n_swarms, per_swarm).mean(axis=1)
             swarm_dones = np.asarray(np.asarray(dones).reshape(self.n_swarms, per_swarm).all(axis=1))
         swarm_infos = infos[::per_swarm]
         if self._robot_env is not None:
@@ -133,27 +132,16 @@ class EpisodeRecorder(VecEnvWrapper):
             forces = np.array([info["mean_force"] for info in swarm_infos])
             polarisations = np.array([info["polarisation"] for info in swarm_infos])
             diverged = np.array([bool(info.get("diverged", False)) for info in swarm_infos])
-        self._force_sums += forces
-        self._lengths += 1
+        self._sums.add(swarm_rewards, forces)
         for swarm in np.flatnonzero(swarm_dones):
-            length = int(self._lengths[swarm])
-            record = EpisodeRecord(
-                episode=self.episodes,
-                env_steps=self.env_steps,
-                episode_return=float(self._returns[swarm]),
-                mean_force=float(self._force_sums[swarm] / length),
-                final_polarisation=float(polarisations[swarm]),
-                length=length,
-                diverged=bool(diverged[swarm]),
-            )
+            record = self._sums.close(swarm, episode=self.episodes, env_steps=self.env_steps,
+                                      final_polarisation=polarisations[swarm], diverged=diverged[swarm])
             self.records.append(record)
             self.episodes += 1
             # SB3's logger (ep_rew_mean) reads this key, once per swarm episode.
             swarm_infos[swarm]["episode"] = {
-                "r": record.episode_return, "l": length, "t": round(time.monotonic() - self._start, 6)
+                "r": record.episode_return, "l": record.length, "t": round(time.monotonic() - self._start, 6)
             }
-            self._returns[swarm] = self._force_sums[swarm] = 0.0
-            self._lengths[swarm] = 0
         return observations, rewards, dones, infos
 
     def pop_records(self) -> list[EpisodeRecord]:
