@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import ast
 import dataclasses
+import importlib
 import re
 
 import numpy as np
@@ -129,11 +130,32 @@ def test_versioned_name():
         assert "* v0:" in doc and "* v1 (" in doc and "docs/tasks.md" in doc
 
 
-def info_table(doc: str) -> dict[str, tuple[str, str, str]]:
-    """The Info table of a manual: {key: (type, task, value at reset)} in table order."""
+#: The env manual's row that stands for the task's reward keys (the Info table of the task's module).
+TASK_ROW = "reward_..."
+
+
+def _info_rows(doc: str) -> dict[str, tuple[str, str]]:
+    """The rows of a docstring's Info table: {key: (type, value at reset)} in table order."""
     section = doc.split("### Info")[1].split("###")[0]
-    rows = re.findall(r"^\| (\w+)\s*\| (\w+)\s*\| (\w+)\s*\|.*\| (\w+)\s*\|$", section, re.MULTILINE)
-    return {key: (dtype, task, at_reset) for key, dtype, task, at_reset in rows if key != "Key"}
+    rows = re.findall(r"^\| ([\w.]+)\s*\| (\w+)\s*\|.*\| (\w+)\s*\|$", section, re.MULTILINE)
+    return {key: (dtype, at_reset) for key, dtype, at_reset in rows if key != "Key"}
+
+
+def info_table(task: str) -> dict[str, tuple[str, str]]:
+    """The env manual's Info table on ``task``: its rows with the task module's own Info table in
+    place of the row ``reward_...``."""
+    env_rows = _info_rows(aes_flock.__doc__)
+    task_rows = _info_rows(importlib.import_module(type(TASKS[task]).__module__).__doc__)
+    keys = list(env_rows)
+    at = keys.index(TASK_ROW)
+    assert env_rows[TASK_ROW] == ("float64", "0") and not set(task_rows) & set(env_rows)
+    return {key: env_rows.get(key) or task_rows[key] for key in [*keys[:at], *task_rows, *keys[at + 1:]]}
+
+
+@pytest.mark.parametrize("task", list(TASKS))
+def test_a_task_modules_info_table_lists_exactly_its_reward_keys(task: str) -> None:
+    task_rows = _info_rows(importlib.import_module(type(TASKS[task]).__module__).__doc__)
+    assert list(task_rows) == list(TASKS[task].reward_fields())
 
 
 INFO_TYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
@@ -142,7 +164,7 @@ INFO_TYPES = {"float64": np.float64, "int64": np.int64, "bool": np.bool_}
 @pytest.mark.parametrize("task", list(TASKS))
 @pytest.mark.parametrize("setting", ["decentralised", "centralised"])
 def test_info_table_lists_every_live_info_key_with_its_type_and_reset_value(setting: str, task: str) -> None:
-    table = {key: row for key, row in info_table(aes_flock.__doc__).items() if row[1] in ("all", task)}
+    table = info_table(task)
     assert table and all(row[0] in INFO_TYPES for row in table.values())
     if setting == "centralised":
         del table["active"]  # per agent: the per-robot env only
@@ -162,9 +184,9 @@ def test_info_table_lists_every_live_info_key_with_its_type_and_reset_value(sett
         reset_info, step_info = reset_infos["robot_0"], step_infos["robot_0"]
     for info in (reset_info, step_info):
         assert list(info) == list(table)  # the same keys, in the table's order, at reset and at every step
-        for key, (dtype, _, _) in table.items():
+        for key, (dtype, _) in table.items():
             assert type(info[key]) is INFO_TYPES[dtype], (key, type(info[key]))
-    for key, (_, _, at_reset) in table.items():
+    for key, (_, at_reset) in table.items():
         if at_reset == "measured":
             assert np.isfinite(reset_info[key]) and reset_info[key] != 0, key
         else:

@@ -133,32 +133,30 @@ Fewer than 2 active robots after a step's failures terminate the episode (``too_
 
 Every agent's info is one flat dict of numpy scalars (float64, int64, bool), the same for all
 agents but ``active``, with the same keys after ``reset()`` and after every step (``reset()`` gives
-the values in the last column). The reward keys are the team reward's terms, also in ``reward_mode="local"``.
-Keys marked v0 exist on task v0 only.
+the values in the last column). The reward keys (``reward_<term>`` for each of the task's
+``reward_terms``, then ``reward_total``; also in ``reward_mode="local"``) belong to the task: each
+task module's docstring has their Info table (:mod:`swarm_marl.tasks.v0`, :mod:`swarm_marl.tasks.v1`),
+and they stand where the row ``reward_...`` stands.
 
-| Key                 | Type    | Task | Meaning                                                        | At reset |
-|---------------------|---------|------|----------------------------------------------------------------|----------|
-| polarisation        | float64 | all  | psi, abs(mean of exp(i theta)) over the robots                 | measured |
-| mean_force          | float64 | all  | F, (1/N) sum_i abs(k_i f_i) at the gains applied last (k = 1 at reset) | measured |
-| mean_force_unit     | float64 | all  | F at unit stiffness: (1/N) sum_i abs(f_i), whatever the gains  | measured |
-| mean_abs_strain     | float64 | all  | mean over bonds of abs(length - rest length) / rest length     | measured |
-| radius_of_gyration  | float64 | all  | root-mean-square distance of the robots from their centroid    | measured |
-| mean_action_k       | float64 | all  | the clipped normalised action's k component, mean over robots  | 0        |
-| mean_action_beta    | float64 | all  | the same for beta                                              | 0        |
-| mean_action_alpha   | float64 | all  | the same for alpha                                             | 0        |
-| mean_gain_k         | float64 | all  | the gain k that mean action maps to (times the bound)          | 0        |
-| mean_gain_beta      | float64 | all  | the same for beta                                              | 0        |
-| mean_gain_alpha     | float64 | all  | the same for alpha                                             | 0        |
-| reward_force        | float64 | all  | team force term: v0 -w_f F, v1 -10 F_unit (unbounded)          | 0        |
-| reward_polarisation | float64 | all  | team polarisation term: v0 w_psi psi, v1 3 psi                 | 0        |
-| reward_force_change | float64 | v0   | w_d (F_prev - F)                                               | 0        |
-| reward_action       | float64 | v0   | w_a mean(a)                                                    | 0        |
-| reward_total        | float64 | all  | the terms' sum, bounded: the step's team reward                | 0        |
-| step                | int64   | all  | control steps taken in this episode                            | 0        |
-| n_clipped_actions   | int64   | all  | action components clipped into [0, 1] in the step              | 0        |
-| diverged            | bool    | all  | the step ended the episode by divergence (termination)         | False    |
-| too_few_active      | bool    | all  | fewer than 2 robots active after the step's failures (termination) | False |
-| active              | bool    | all  | per agent: this robot has not failed (per-robot env only)      | True     |
+| Key                 | Type    | Meaning                                                        | At reset |
+|---------------------|---------|----------------------------------------------------------------|----------|
+| polarisation        | float64 | psi, abs(mean of exp(i theta)) over the robots                 | measured |
+| mean_force          | float64 | F, (1/N) sum_i abs(k_i f_i) at the gains applied last (k = 1 at reset) | measured |
+| mean_force_unit     | float64 | F at unit stiffness: (1/N) sum_i abs(f_i), whatever the gains  | measured |
+| mean_abs_strain     | float64 | mean over bonds of abs(length - rest length) / rest length     | measured |
+| radius_of_gyration  | float64 | root-mean-square distance of the robots from their centroid    | measured |
+| mean_action_k       | float64 | the clipped normalised action's k component, mean over robots  | 0        |
+| mean_action_beta    | float64 | the same for beta                                              | 0        |
+| mean_action_alpha   | float64 | the same for alpha                                             | 0        |
+| mean_gain_k         | float64 | the gain k that mean action maps to (times the bound)          | 0        |
+| mean_gain_beta      | float64 | the same for beta                                              | 0        |
+| mean_gain_alpha     | float64 | the same for alpha                                             | 0        |
+| reward_...          | float64 | the task's team-reward terms and their bounded total: the Info table of its module | 0 |
+| step                | int64   | control steps taken in this episode                            | 0        |
+| n_clipped_actions   | int64   | action components clipped into [0, 1] in the step              | 0        |
+| diverged            | bool    | the step ended the episode by divergence (termination)         | False    |
+| too_few_active      | bool    | fewer than 2 robots active after the step's failures (termination) | False |
+| active              | bool    | per agent: this robot has not failed (per-robot env only)      | True     |
 
 ### Arguments
 

@@ -14,6 +14,18 @@ alignment of itself and its bonded neighbours. Every reward is bounded (``core.r
 Episode end: terminated when the engine finds the swarm diverged or left with fewer than 2 active
 robots (robot failures); truncated after ``max_cycles`` steps unless terminated. Observations: the core's (:class:`swarm_marl.tasks.base.Task`'s defaults).
 The full specification is in ``docs/tasks.md``.
+
+### Info
+
+The task's keys of every env info (the env manuals' row ``reward_...``), all 0 after ``reset()``:
+
+| Key                 | Type    | Meaning                                                     | At reset |
+|---------------------|---------|-------------------------------------------------------------|----------|
+| reward_force        | float64 | team force term -w_f F (unbounded)                          | 0        |
+| reward_polarisation | float64 | team polarisation term w_psi psi                            | 0        |
+| reward_force_change | float64 | w_d (F_prev - F)                                            | 0        |
+| reward_action       | float64 | w_a mean(a)                                                 | 0        |
+| reward_total        | float64 | the terms' sum, bounded: the step's team reward             | 0        |
 """
 
 from __future__ import annotations

@@ -14,6 +14,16 @@ Reward per control step, on the state after the step:
 Every reward is bounded (``core.rewards``). One preset, "v1": an action a in [0, 1]^3 maps to the
 gains a * (1, 100, 2), a box that holds the ordering region and both instabilities (see
 ``docs/tasks.md``). Episode end: v0's (:func:`swarm_marl.tasks.v0.end_episode`).
+
+### Info
+
+The task's keys of every env info (the env manuals' row ``reward_...``), all 0 after ``reset()``:
+
+| Key                 | Type    | Meaning                                                     | At reset |
+|---------------------|---------|-------------------------------------------------------------|----------|
+| reward_force        | float64 | team force term -10 F_unit (unbounded)                      | 0        |
+| reward_polarisation | float64 | team polarisation term 3 psi                                | 0        |
+| reward_total        | float64 | the terms' sum, bounded: the step's team reward             | 0        |
 """
 
 from __future__ import annotations
