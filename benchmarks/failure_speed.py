@@ -38,7 +38,6 @@ import platform
 import statistics
 import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -151,27 +150,10 @@ def worker(repeats: int, block_s: float) -> None:
 
 def off_vs_baseline(baseline: Path, rounds: int, repeats: int, block_s: float) -> list[dict[str, Any]]:
     """Intact steps of this tree against ``baseline``'s, worker processes alternating."""
-    # The baseline's numba cache lives in a temporary folder, removed at the end (nothing is
-    # written into the baseline's tree, nor left behind).
-    scratch = tempfile.TemporaryDirectory(prefix="speed_numba_")
-    cache = Path(scratch.name)
-    samples: dict[str, dict[str, list[float]]] = {"this": {f: [] for f in FORMS}, "baseline": {f: [] for f in FORMS}}
-    for round_ in range(rounds):
-        for side, root in (("baseline", baseline), ("this", ROOT)):
-            env = {**os.environ, "PYTHONPATH": str(root)}
-            if root != ROOT:
-                env["NUMBA_CACHE_DIR"] = str(cache)  # nothing is written into the baseline's tree
-            done = subprocess.run([sys.executable, str(HERE), "--worker", "--repeats", str(repeats),
-                                   "--block-seconds", str(block_s)], env=env, cwd=root, capture_output=True,
-                                  text=True, check=True)
-            result = json.loads(done.stdout.split("RESULT ", 1)[1])
-            expected = (root / "swarm_marl" / "__init__.py").resolve()
-            if Path(result["package"]).resolve() != expected:
-                raise RuntimeError(f"the {side} worker imported {result['package']}, not {expected}")
-            for form in FORMS:
-                samples[side][form].append(result[form])
-            print(f"  round {round_ + 1}/{rounds} {side}: "
-                  + ", ".join(f"{form} {result[form]:.1f}" for form in FORMS), flush=True)
+    from benchmarks._timing import alternate_trees  # main puts this tree on sys.path first
+
+    samples = alternate_trees(HERE, ["--worker", "--repeats", str(repeats), "--block-seconds", str(block_s)], ROOT,
+                              baseline, rounds, FORMS)
     rows = []
     for form in FORMS:
         ratios = [a / b for a, b in zip(samples["this"][form], samples["baseline"][form])]
@@ -182,28 +164,16 @@ def off_vs_baseline(baseline: Path, rounds: int, repeats: int, block_s: float) -
                      "baseline_cpu_us": statistics.median(samples["baseline"][form]),
                      "calls_per_block": "", "ratio": ratio, "ratios": " ".join(f"{r:.3f}" for r in ratios),
                      "target": "<= 1.05 (baseline)", "met": "yes" if ratio <= 1.05 else "no"})
-    scratch.cleanup()
     return rows
 
 
 def machine(argv: list[str]) -> dict[str, str]:
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    model = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
+    from benchmarks._timing import cpu_model, git_commit, load_average  # main puts this tree on sys.path first
+
     return {"command": " ".join(["python", "benchmarks/failure_speed.py", *argv]),
-            "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "cpu": model,
+            "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"), "cpu": cpu_model(),
             "cpu_count": str(os.cpu_count()), "python": platform.python_version(), "numpy": np.__version__,
-            "commit": commit, "load_average_start": " ".join(f"{x:.2f}" for x in os.getloadavg())}
+            "commit": git_commit(ROOT), "load_average_start": load_average()}
 
 
 def write(rows: list[dict[str, Any]], meta: dict[str, str], out: Path, note: str) -> None:
@@ -277,14 +247,16 @@ def main(argv: list[str] | None = None) -> None:
     if args.worker_failed:
         print("RESULT " + json.dumps(failed_vs_intact_here(args.repeats, args.block_seconds)), flush=True)
         return
-    sys.path.insert(0, str(ROOT))
+    sys.path.insert(0, str(ROOT))  # for benchmarks._timing (the workers above import no part of this tree)
+    from benchmarks._timing import load_average
+
     meta = machine(argv)
     print("failed vs intact", flush=True)
     rows = failed_vs_intact(args.processes, args.repeats, args.block_seconds)
     if args.baseline_root is not None:
         print(f"failures off: this tree vs {args.baseline_root}", flush=True)
         rows += off_vs_baseline(args.baseline_root.resolve(), args.rounds, args.repeats, args.block_seconds)
-    meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    meta["load_average_end"] = load_average()
     write(rows, meta, out, args.note)
 
 

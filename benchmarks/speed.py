@@ -48,9 +48,7 @@ import math
 import os
 import platform
 import statistics
-import subprocess
 import sys
-import tempfile
 import time
 from collections.abc import Callable
 from pathlib import Path
@@ -125,6 +123,7 @@ if __name__ == "__main__" and sys.argv[1:2] == ["--compare-worker"]:
 sys.path.insert(0, str(ROOT))
 
 import swarm_marl
+from benchmarks._timing import alternate_trees, cpu_model, git_commit, load_average
 from swarm_marl import AESFlockCentralisedEnv, aes_flock_v0
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import _kernels, build_lattice, dynamics, initial_state, metrics
@@ -236,30 +235,17 @@ def machine_meta(argv: list[str]) -> dict[str, str]:
         except (ImportError, AttributeError):
             return "not installed"
 
-    try:
-        commit = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, capture_output=True, text=True,
-                                check=True).stdout.strip()
-    except (OSError, subprocess.CalledProcessError):
-        commit = "unknown"
-    model = platform.processor() or "unknown"
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                model = line.split(":", 1)[1].strip()
-                break
-    except OSError:
-        pass
     return {
         "command": " ".join(["python"] + argv),
         "date": datetime.datetime.now(datetime.UTC).isoformat(timespec="seconds"),
-        "cpu": model, "cpu_count": str(os.cpu_count()),
+        "cpu": cpu_model(), "cpu_count": str(os.cpu_count()),
         "numba_threads": str(numba.config.NUMBA_NUM_THREADS), "numba_threading_layer": numba.config.THREADING_LAYER,
         "python": platform.python_version(), "numpy": np.__version__, "numba": numba.__version__,
         "scipy": scipy.__version__, "torch": version("torch"), "gymnasium": version("gymnasium"),
         "stable_baselines3": version("stable_baselines3"), "vmas": version("vmas"),
-        "swarm_marl": swarm_marl.__version__, "commit": commit,
+        "swarm_marl": swarm_marl.__version__, "commit": git_commit(ROOT),
         "PARALLEL_THRESHOLD": str(_kernels.PARALLEL_THRESHOLD),
-        "load_average_start": " ".join(f"{x:.2f}" for x in os.getloadavg()),
+        "load_average_start": load_average(),
     }
 
 
@@ -627,29 +613,8 @@ def training_rows(table: Table, mode: str) -> None:
 def before_after(table: Table, baseline: Path, rounds: int, repeats: int, block_s: float) -> list[tuple]:
     """COMPARE_FORMS timed by worker processes of ``baseline`` and of this tree, alternating; rows and targets."""
     print(f"before/after: this tree vs {baseline} (worker processes alternating, {rounds} round(s))", flush=True)
-    # The baseline's numba cache lives in a temporary folder, removed at the end (nothing is
-    # written into the baseline's tree, nor left behind).
-    scratch = tempfile.TemporaryDirectory(prefix="speed_numba_")
-    cache = Path(scratch.name)
-    samples: dict[str, dict[str, list[float]]] = {side: {form: [] for form in COMPARE_FORMS}
-                                                  for side in ("baseline", "this")}
-    for round_ in range(rounds):
-        for side, root in (("baseline", baseline), ("this", ROOT)):
-            env = {**os.environ, "PYTHONPATH": str(root)}
-            if root != ROOT:
-                env["NUMBA_CACHE_DIR"] = str(cache)  # nothing is written into the baseline's tree
-            done = subprocess.run([sys.executable, str(HERE), "--compare-worker", str(repeats), str(block_s)], env=env,
-                                  cwd=root, capture_output=True, text=True, check=False)
-            if done.returncode != 0 or "RESULT " not in done.stdout:
-                raise RuntimeError(f"the {side} worker ({root}) failed:\n{done.stdout}\n{done.stderr}")
-            result = json.loads(done.stdout.split("RESULT ", 1)[1])
-            expected = (root / "swarm_marl" / "__init__.py").resolve()
-            if Path(result["package"]).resolve() != expected:
-                raise RuntimeError(f"the {side} worker imported {result['package']}, not {expected}")
-            for form in COMPARE_FORMS:
-                samples[side][form].append(result[form])
-            print(f"  round {round_ + 1}/{rounds} {side}: " + ", ".join(f"{form} {result[form]:.1f} us"
-                                                                      for form in COMPARE_FORMS), flush=True)
+    samples = alternate_trees(HERE, ["--compare-worker", str(repeats), str(block_s)], ROOT, baseline, rounds,
+                              COMPARE_FORMS)
     summary = []
     for form in COMPARE_FORMS:
         ratios = [a / b for a, b in zip(samples["this"][form], samples["baseline"][form])]
@@ -661,7 +626,6 @@ def before_after(table: Table, baseline: Path, rounds: int, repeats: int, block_
                   100 * int(batch or 1), note=(f"thread CPU time; baseline {baseline_us:.1f} us; ratio {ratio:.3f} "
                                                f"(median of rounds: {' '.join(f'{r:.3f}' for r in ratios)})"))
         summary.append((f"{form} within 5% of the baseline", f"{ratio:.3f}x", "yes" if ratio <= 1.05 else "no", ""))
-    scratch.cleanup()
     return summary
 
 
@@ -738,12 +702,12 @@ def main(argv: list[str] | None = None) -> None:
 
     if args.failures_only:
         failure_steps(table, timer, mode)
-        table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+        table.meta["load_average_end"] = load_average()
         write(table, [], out, stem="speed_failures")
         return
     if args.compare_only:
         summary = before_after(table, baseline.resolve(), rounds, compare_repeats, compare_block)
-        table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+        table.meta["load_average_end"] = load_average()
         write(table, summary, out, stem="speed_compare")
         return
     envs = env_steps(table, timer)
@@ -758,7 +722,7 @@ def main(argv: list[str] | None = None) -> None:
     training_rows(table, mode)
     compared = [] if baseline is None else before_after(table, baseline.resolve(), rounds, compare_repeats,
                                                         compare_block)
-    table.meta["load_average_end"] = " ".join(f"{x:.2f}" for x in os.getloadavg())
+    table.meta["load_average_end"] = load_average()
     try:
         import numba
 
