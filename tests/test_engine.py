@@ -169,16 +169,22 @@ def test_every_engine_of_a_task_shares_one_results_dtype_object_even_after_pickl
     assert np.isfinite(clone.step(np.full(3, 0.5))[1])  # the re-typed results still fill the infos
 
 
-@pytest.mark.parametrize("per_robot_gains", [False, True])
-def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> None:
-    """Small noise-free batches step in one compiled call; the general path (threads) must agree bit for bit."""
-    config = AESFlockConfig(n_robots=16, v0=2.0, divergence_factor=1.5, max_cycles=30)  # some diverge
+def fused_and_general(config: AESFlockConfig, per_robot_gains: bool, seed: int) -> tuple[BatchedSwarms, BatchedSwarms]:
+    """Four swarms that step in one compiled call, and the same four on the general path, both reset from ``seed``."""
     fused = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains)
     general = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains, parallel_threshold=1)
     assert fused._fused and not general._fused
     for swarms in (fused, general):
-        swarms.seed(1)
+        swarms.seed(seed)
         swarms.reset()
+    return fused, general
+
+
+@pytest.mark.parametrize("per_robot_gains", [False, True])
+def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> None:
+    """Small noise-free batches step in one compiled call; the general path (threads) must agree bit for bit."""
+    config = AESFlockConfig(n_robots=16, v0=2.0, divergence_factor=1.5, max_cycles=30)  # some diverge
+    fused, general = fused_and_general(config, per_robot_gains, seed=1)
     rng = np.random.default_rng(3)
     for _ in range(40):
         actions = rng.uniform(-0.2, 1.2, fused.action_shape)
@@ -201,12 +207,7 @@ def test_the_one_call_step_equals_the_three_call_step(per_robot_gains: bool) -> 
 def test_the_one_call_step_equals_the_three_call_step_with_failures(per_robot_gains: bool, mode: str) -> None:
     """One step path: with failed robots the one-call and the general step agree bit for bit too."""
     config = AESFlockConfig(n_robots=16, max_cycles=30, failure_fraction=0.3, failure_step=3, failure_mode=mode)
-    fused = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains)
-    general = BatchedSwarms(config, 4, per_robot_gains=per_robot_gains, parallel_threshold=1)
-    assert fused._fused and not general._fused
-    for swarms in (fused, general):
-        swarms.seed(2)
-        swarms.reset()
+    fused, general = fused_and_general(config, per_robot_gains, seed=2)
     rng = np.random.default_rng(4)
     failed = 0
     for _ in range(12):
