@@ -85,19 +85,13 @@ The same keyword options as ``aes_flock_v0`` (every field of
 
 ### Version History
 
-* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``. Later input checks
-  (reset option keys, non-numeric actions, position and memory bounds, finite infos) changed no
-  dynamics, space or reward of valid input.
-* v0, info format only (no version bump: dynamics, spaces and rewards unchanged): infos are flat
-  dicts of numpy scalars with the same keys at reset and at every step; ``reward_terms`` became
-  ``reward_force``, ``reward_polarisation``, ``reward_force_change``, ``reward_action`` and
-  ``reward_total``, ``mean_gains`` became ``mean_gain_k``/``_beta``/``_alpha``, and
-  ``mean_action_*`` were added.
-* v1 (``swarm_marl/AESFlock-v1``): task v1 of ``docs/tasks.md``: the reward ``-10 F_unit + 3 psi``
-  and the one preset "v1", bounds (1, 100, 2); dynamics, observations and options as v0.
-* v0 and v1, robot failures (no version bump: off by default, and with them off every dynamics,
-  space, reward and random stream is unchanged): the failure options, the reset option
-  ``failures``, and the info key ``too_few_active``.
+The centralised env runs the same tasks on the same engine as the per-robot env, so it has the same
+versions and changes as ``aes_flock_v0``'s Version History, where each is described:
+
+* v0: initial release (swarm_marl 0.1.0), task v0 of ``docs/tasks.md``; since then, without a
+  version bump: input checks, the flat info format, and robot failures (here: the failure options,
+  the reset option ``failures``, ``alive``, and the info key ``too_few_active``).
+* v1 (``swarm_marl/AESFlock-v1``): task v1 of ``docs/tasks.md``, as ``aes_flock_v1``.
 """
 
 from __future__ import annotations
