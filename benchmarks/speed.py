@@ -372,10 +372,8 @@ def _driver_case(n: int, batch: int, threshold: int | None = None):
     lattice = build_lattice(config)
     stencil = numba_batched.BondStencil(lattice)
     state = initial_state(lattice, config, np.random.default_rng(0), batch)
-    positions, headings, forces = state.positions.copy(), state.headings.copy(), state.unit_forces.copy()
-    cache = np.empty_like(positions)
+    positions, headings, cache, forces = numba_batched.in_place_copies(state.positions, state.headings, state.unit_forces)
     active = np.ones(batch, dtype=bool)
-    numba_batched.unit_headings_into(headings, active, cache)
     gains = np.ascontiguousarray(np.broadcast_to(GAINS, (batch, 1, 3)))
     params = dynamics.step_params(config)
 

@@ -17,10 +17,8 @@ def run_both(config: AESFlockConfig, batch: int, steps: int, per_robot: bool, th
     lattice = build_lattice(config)
     stencil = numba_batched.BondStencil(lattice)
     state = initial_state(lattice, config, np.random.default_rng(0), batch)
-    positions, headings, forces = state.positions.copy(), state.headings.copy(), state.unit_forces.copy()
-    cache = np.empty_like(positions)
+    positions, headings, cache, forces = numba_batched.in_place_copies(state.positions, state.headings, state.unit_forces)
     active = np.ones(batch, dtype=bool)
-    numba_batched.unit_headings_into(headings, active, cache)
     rng = np.random.default_rng(1)
     bounds = np.array([2.0, 5.0, 0.2])
     for _ in range(steps):

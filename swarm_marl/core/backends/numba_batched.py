@@ -277,6 +277,18 @@ def unit_headings_into(headings, active, out):
                 out[b, i, 1] = math.sin(headings[b, i])
 
 
+def in_place_copies(
+    positions: np.ndarray, headings: np.ndarray, unit_forces: np.ndarray
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Writable copies of a batch's positions, headings and unit forces, with the unit-heading cache of
+    every swarm filled: the (positions, headings, unit_headings, unit_forces) :func:`step_in_place`
+    advances, for a caller that keeps the state it copied them from."""
+    positions, headings, unit_forces = positions.copy(), headings.copy(), unit_forces.copy()
+    unit_headings = np.empty_like(positions)
+    unit_headings_into(headings, np.ones(headings.shape[0], dtype=bool), unit_headings)
+    return positions, headings, unit_headings, unit_forces
+
+
 @njit(**_JIT)
 def cut_bonds_into(b, base, offsets, present, out):
     """out[b] = ``base`` (Q, N) with every bond (i, i + o) that has an end outside ``present[b]`` cut (0)."""
