@@ -24,7 +24,7 @@ import pytest
 ROOT = Path(__file__).resolve().parent.parent
 BENCHMARKS = ROOT / "benchmarks"
 RESULTS = ROOT / "results"
-#: The scripts; ``_*.py`` are modules they share (``_options.py``: ``--out`` and ``--smoke``), not scripts.
+#: The scripts; ``_*.py`` are modules they share (``_options.py``: ``--out`` and ``--smoke``; ``_timing.py``: machine facts, baseline workers), not scripts.
 SCRIPTS = sorted(path.name for path in BENCHMARKS.glob("*.py") if not path.name.startswith("_"))
 
 
