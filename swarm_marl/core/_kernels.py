@@ -14,7 +14,7 @@ small work and with ``prange`` threads for large batches or swarms, so the maths
 from __future__ import annotations
 
 import math
-from typing import Any
+from typing import Any, NamedTuple
 
 import numpy as np
 from numba import njit, prange, types
@@ -24,8 +24,72 @@ from swarm_marl.core.params import StepParams
 
 #: The compile options of every kernel (numba.njit keywords).
 _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
+#: The parallel options of a threaded driver whose phases follow one another (integrate, then
+#: forces): numba would fuse two adjacent prange loops when it sees no array shared between them,
+#: and it does not look into a group's tuple, so the phases would run as one loop, out of order.
+PHASED: dict[str, Any] = {"fusion": False}
 #: (swarms x robots) above which the threaded drivers are used; below, thread start-up dominates.
 PARALLEL_THRESHOLD = 20_000
+
+
+class StepArrays(NamedTuple):
+    """The arrays the core's step drivers change in place (B swarms of N robots, G gain sets: 1 or N)."""
+
+    positions: np.ndarray
+    """(B, N, 2) float64."""
+    headings: np.ndarray
+    """(B, N) float64."""
+    unit_forces: np.ndarray
+    """(B, N, 2) float64: spring forces at unit stiffness."""
+    gains: np.ndarray
+    """(B, G, 3) float64 C-contiguous: (k, beta, alpha) per gain set."""
+
+
+class StepNoise(NamedTuple):
+    """The random draws of one step (``core.dynamics.draw_step_noise``)."""
+
+    sensing_angles: np.ndarray | None
+    """(substeps, B, N) float64, the angles of the sensing-noise vectors; None when that noise is off."""
+    heading_eps: np.ndarray | None
+    """(substeps, B, N) float64, the heading noise's standard normals; None when off."""
+
+
+#: The noise of a noise-free step, as the kernels take it.
+NO_NOISE = (None, None)
+
+
+class LatticeSlots(NamedTuple):
+    """A lattice's neighbour slots (``Lattice.slots`` builds them once, as a plain tuple)."""
+
+    neighbours: np.ndarray
+    """(N, D) int64: robot i's bonded neighbours; padding slots point at i itself."""
+    rest: np.ndarray
+    """(N, D) float64: each slot's rest length (1.0 in padding)."""
+    stiffness: np.ndarray
+    """(N, D) float64: each slot's weight 1/l (0.0 in padding)."""
+    mask: np.ndarray
+    """(N, D) bool: True where the slot holds a real bond."""
+
+
+class ObservationBounds(NamedTuple):
+    """The clipping bounds of the per-robot observations (``core.observations`` holds their values)."""
+
+    position: float
+    strain_low: float
+    strain_high: float
+    force: float
+
+
+class ObservedArrays(NamedTuple):
+    """What the observation kernels read of B swarms."""
+
+    positions: np.ndarray
+    """(B, N, 2) float64."""
+    unit_headings: np.ndarray
+    """(B, N, 2) float64: cos and sin of the headings."""
+    unit_forces: np.ndarray
+    """(B, N, 2) float64."""
+
 
 
 @njit(**_JIT)
@@ -95,29 +159,27 @@ def _speed(v0, alpha, cos, sin, gx, gy):
 
 
 @njit(**_JIT)
-def _integrate_robot(
-    b, i, sub, positions, headings, unit_forces, gains, sensing_angles, heading_eps, params
-):
+def _integrate_robot(b, i, sub, arrays, sensing_angles, heading_eps, params):
     """One sub-step of robot i of swarm b, in place (semi-implicit or explicit Euler).
 
-    ``params``: :class:`swarm_marl.core.params.StepParams` as a plain tuple (named again here);
-    limits are +inf when off; the noise arrays are None when that noise is off.
+    ``arrays``: a :class:`StepArrays` (or any group with its fields); the noise arrays (the fields
+    of :class:`StepNoise`) come one by one, since numba compiles away an ``is None`` branch only
+    on an argument; ``params``: :class:`swarm_marl.core.params.StepParams` as a plain tuple (named
+    again here); limits are +inf when off.
     """
-    theta = headings[b, i]
-    _advance_robot(b, i, sub, math.cos(theta), math.sin(theta), positions, headings, unit_forces, gains,
-                   sensing_angles, heading_eps, params)
+    theta = arrays.headings[b, i]
+    _advance_robot(b, i, sub, math.cos(theta), math.sin(theta), arrays, sensing_angles, heading_eps, params)
 
 
 @njit(**_JIT)
-def _advance_robot(
-    b, i, sub, cos, sin, positions, headings, unit_forces, gains, sensing_angles, heading_eps, params
-):
+def _advance_robot(b, i, sub, cos, sin, arrays, sensing_angles, heading_eps, params):
     """The body of :func:`_integrate_robot`, given cos and sin of the robot's current heading.
 
     Returns (new heading before wrapping, cos, sin used to move): the batched driver caches the
     heading's cos and sin between steps with it (bitwise the same values, half the trig calls).
     """
     p = StepParams(*params)
+    positions, headings, unit_forces, gains = arrays.positions, arrays.headings, arrays.unit_forces, arrays.gains
     g = i if gains.shape[1] > 1 else 0
     k = gains[b, g, 0]
     beta = gains[b, g, 1]
@@ -146,30 +208,48 @@ def _advance_robot(
 
 
 @njit(**_JIT)
-def step_serial(positions, headings, unit_forces, gains, sensing_angles, heading_eps, params, substeps,
-                neighbours, slot_rest, slot_stiffness):
-    """Advance (in place) B swarms by ``substeps`` sub-steps; forces are refreshed after each."""
-    n = positions.shape[1]
-    total = positions.shape[0] * n
-    for sub in range(substeps):
-        for index in range(total):
-            _integrate_robot(index // n, index % n, sub, positions, headings, unit_forces, gains,
-                             sensing_angles, heading_eps, params)
-        for index in range(total):
-            _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, unit_forces)
+def _integrate_robots(lo, hi, sub, arrays, noise, params):
+    """Sub-step ``sub`` of the robots of flattened (swarm, robot) index lo .. hi - 1 (forces follow,
+    once every robot has moved: :func:`_forces_of_robots`)."""
+    n = arrays.positions.shape[1]
+    for index in range(lo, hi):
+        _integrate_robot(index // n, index % n, sub, arrays, noise.sensing_angles, noise.heading_eps, params)
 
 
-@njit(parallel=True, **_JIT)
-def step_parallel(positions, headings, unit_forces, gains, sensing_angles, heading_eps, params, substeps,
-                  neighbours, slot_rest, slot_stiffness):
-    n = positions.shape[1]
-    total = positions.shape[0] * n
+@njit(**_JIT)
+def _forces_of_robots(lo, hi, arrays, slots):
+    """The unit forces of the robots of flattened index lo .. hi - 1 (the slot loop)."""
+    n = arrays.positions.shape[1]
+    for index in range(lo, hi):
+        _unit_force_on(arrays.positions, index // n, index % n, slots.neighbours, slots.rest, slots.stiffness,
+                       arrays.unit_forces)
+
+
+@njit(**_JIT)
+def step_serial(arrays, noise, params, substeps, slots):
+    """Advance (in place) B swarms by ``substeps`` sub-steps; forces are refreshed after each.
+
+    Groups as plain tuples (named again here): ``arrays`` a :class:`StepArrays`, ``noise`` a
+    :class:`StepNoise`, ``params`` a :class:`~swarm_marl.core.params.StepParams`, ``slots`` a
+    :class:`LatticeSlots` (``Lattice.slots``).
+    """
+    arrays, noise, slots = StepArrays(*arrays), StepNoise(*noise), LatticeSlots(*slots)
+    total = arrays.positions.shape[0] * arrays.positions.shape[1]
+    for sub in range(substeps):
+        _integrate_robots(0, total, sub, arrays, noise, params)
+        _forces_of_robots(0, total, arrays, slots)
+
+
+@njit(parallel=PHASED, **_JIT)
+def step_parallel(arrays, noise, params, substeps, slots):
+    """:func:`step_serial` with threads over the (swarm, robot) pairs of each phase."""
+    arrays, noise, slots = StepArrays(*arrays), StepNoise(*noise), LatticeSlots(*slots)
+    total = arrays.positions.shape[0] * arrays.positions.shape[1]
     for sub in range(substeps):
         for index in prange(total):
-            _integrate_robot(index // n, index % n, sub, positions, headings, unit_forces, gains,
-                             sensing_angles, heading_eps, params)
+            _integrate_robots(index, index + 1, sub, arrays, noise, params)
         for index in prange(total):
-            _unit_force_on(positions, index // n, index % n, neighbours, slot_rest, slot_stiffness, unit_forces)
+            _forces_of_robots(index, index + 1, arrays, slots)
 
 
 @njit(**_JIT)
@@ -540,20 +620,23 @@ def _clip_finite(value, low, high):
 
 
 @njit(**_JIT)
-def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
+def _observe_range(lo, hi, swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
     """The observations of robots lo..hi-1 of the flattened (swarm, robot) index into ``out``;
-    unit_headings[b, j] = (cos theta_j, sin theta_j).
+    ``swarm`` an :class:`ObservedArrays` (unit_headings[b, j] = (cos theta_j, sin theta_j)),
+    ``slots`` a :class:`LatticeSlots`, ``bounds`` an :class:`ObservationBounds`, all named.
 
-    One call covers a range, not a robot: a call with these 17 arguments (their reference counts
-    included) cost about as much as one robot's work, so per-robot calls made a failed robot's
-    all-zero row cost almost what a live robot's row did. Inside one call, writing a zero row
-    costs a few nanoseconds (less than zeroing all of a large ``out`` beforehand).
+    One call covers a range, not a robot: a call with the 17 arguments these groups hold (their
+    reference counts included) cost about as much as one robot's work, so per-robot calls made a
+    failed robot's all-zero row cost almost what a live robot's row did. Inside one call, writing a
+    zero row costs a few nanoseconds (less than zeroing all of a large ``out`` beforehand).
 
     ``observed`` (None or (B, N) bool): a robot outside it observes all zeros (failed robots).
     ``present`` (None or (B, N) bool): a slot whose neighbour is outside it is padding (the
     neighbour vanished). None compiles both checks away, so the intact swarm's loop is unchanged.
     """
+    positions, unit_headings, unit_forces = swarm.positions, swarm.unit_headings, swarm.unit_forces
+    neighbours, slot_rest, slot_mask = slots.neighbours, slots.rest, slots.mask
+    position_bound, force_bound = bounds.position, bounds.force
     n = positions.shape[1]
     last = 6 * neighbours.shape[1]
     for index in range(lo, hi):
@@ -585,8 +668,8 @@ def _observe_range(lo, hi, positions, unit_forces, unit_headings, neighbours, sl
             # cos and sin of (theta_j - theta_i) by the angle-difference identities: no trig per slot.
             out[b, i, base + 3] = _clip_finite(cos_j * cos + sin_j * sin, -1.0, 1.0)
             out[b, i, base + 4] = _clip_finite(sin_j * cos - cos_j * sin, -1.0, 1.0)
-            out[b, i, base + 5] = _clip_finite((distance - slot_rest[i, s]) / slot_rest[i, s], strain_low,
-                                               strain_high)
+            out[b, i, base + 5] = _clip_finite((distance - slot_rest[i, s]) / slot_rest[i, s], bounds.strain_low,
+                                               bounds.strain_high)
         fx = unit_forces[b, i, 0]
         fy = unit_forces[b, i, 1]
         if noise_angles is not None:
@@ -608,13 +691,14 @@ def unit_headings(headings):
 
 
 @njit(**_JIT)
-def observe_serial(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                   noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
+def observe_serial(swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
     """All robots' observations into ``out`` (B, N, obs) given the (B, N, 2) cos/sin of the headings
-    (e.g. the batched driver's cache)."""
-    _observe_range(0, positions.shape[0] * positions.shape[1], positions, unit_forces, unit_headings, neighbours,
-                   slot_rest, slot_mask, noise_angles, noise_scale, position_bound, strain_low, strain_high,
-                   force_bound, out, observed, present)
+    (e.g. the batched driver's cache). Groups as plain tuples (named again here): ``swarm`` an
+    :class:`ObservedArrays`, ``slots`` a :class:`LatticeSlots` (``Lattice.slots``), ``bounds`` an
+    :class:`ObservationBounds`."""
+    swarm, slots, bounds = ObservedArrays(*swarm), LatticeSlots(*slots), ObservationBounds(*bounds)
+    total = out.shape[0] * out.shape[1]
+    _observe_range(0, total, swarm, slots, noise_angles, noise_scale, bounds, out, observed, present)
 
 
 #: Robots per task of :func:`observe_parallel` (enough to amortise a call, many tasks per thread).
@@ -622,11 +706,11 @@ OBSERVE_CHUNK = 256
 
 
 @njit(parallel=True, **_JIT)
-def observe_parallel(positions, unit_headings, unit_forces, neighbours, slot_rest, slot_mask, noise_angles,
-                     noise_scale, position_bound, strain_low, strain_high, force_bound, out, observed, present):
-    total = positions.shape[0] * positions.shape[1]
+def observe_parallel(swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
+    """:func:`observe_serial` with threads over chunks of ``OBSERVE_CHUNK`` robots."""
+    swarm, slots, bounds = ObservedArrays(*swarm), LatticeSlots(*slots), ObservationBounds(*bounds)
+    total = out.shape[0] * out.shape[1]
     for chunk in prange((total + OBSERVE_CHUNK - 1) // OBSERVE_CHUNK):
         lo = chunk * OBSERVE_CHUNK
-        _observe_range(lo, min(lo + OBSERVE_CHUNK, total), positions, unit_forces, unit_headings, neighbours,
-                       slot_rest, slot_mask, noise_angles, noise_scale, position_bound, strain_low, strain_high,
-                       force_bound, out, observed, present)
+        _observe_range(lo, min(lo + OBSERVE_CHUNK, total), swarm, slots, noise_angles, noise_scale, bounds, out,
+                       observed, present)

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from swarm_marl.core import _kernels
+from swarm_marl.core._kernels import StepNoise
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.core.params import PhysicsConfig, StepParams
 
@@ -120,28 +121,28 @@ def step(
         raise ValueError(f"gains must have shape (B, N, 3) or (B, 1, 3) for B={batch}, N={n}; got {gains.shape}")
     if gains.shape[0] != batch:
         gains = np.ascontiguousarray(np.broadcast_to(gains, (batch,) + gains.shape[1:]))
-    angles, eps = draw_step_noise(config, rng, batch, n)
+    noise = draw_step_noise(config, rng, batch, n)
     params = tuple(step_params(config))  # (a plain tuple: numba types it in C)
     positions = state.positions.copy()
     headings = state.headings.copy()
     unit_forces = state.unit_forces.copy()
     kernel = _driver(_kernels.step_serial, _kernels.step_parallel, batch, n)
-    kernel(positions, headings, unit_forces, gains, angles, eps, params, config.substeps,
-           lattice.neighbours, lattice.slot_rest_lengths, lattice.slot_stiffness)
+    arrays = _kernels.StepArrays(positions=positions, headings=headings, unit_forces=unit_forces, gains=gains)
+    kernel(tuple(arrays), tuple(noise), params, config.substeps, lattice.slots)
     return SwarmState(positions, headings, unit_forces)
 
 
 def draw_step_noise(
     config: PhysicsConfig, rng: np.random.Generator, batch: int, n: int
-) -> tuple[np.ndarray | None, np.ndarray | None]:
+) -> StepNoise:
     """The random draws of one :func:`step`, in its documented order: sensing-noise angles, then heading noise.
 
-    Each is (substeps, batch, n), or None when that noise is off.
+    Each is (substeps, batch, n), or None when that noise is off (a :class:`~swarm_marl.core._kernels.StepNoise`).
     """
     noise_shape = (config.substeps, batch, n)
     angles = rng.uniform(-np.pi, np.pi, size=noise_shape) if config.sensing_noise > 0.0 else None
     eps = rng.standard_normal(noise_shape) if config.heading_noise > 0.0 else None
-    return angles, eps
+    return StepNoise(angles, eps)
 
 
 def step_params(config: PhysicsConfig) -> StepParams:

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import cached_property
 
 import numpy as np
 from scipy.spatial import cKDTree
 
+from swarm_marl.core._kernels import LatticeSlots
 from swarm_marl.core.params import PhysicsConfig
 
 
@@ -52,6 +54,12 @@ class Lattice:
     @property
     def max_degree(self) -> int:
         return int(self.neighbours.shape[1])
+
+    @cached_property
+    def slots(self) -> tuple[np.ndarray, ...]:
+        """The neighbour slots as the kernels take them: a :class:`~swarm_marl.core._kernels.LatticeSlots`
+        as a plain tuple (numba types a plain tuple in C, a NamedTuple slowly), built once."""
+        return tuple(LatticeSlots(self.neighbours, self.slot_rest_lengths, self.slot_stiffness, self.slot_mask))
 
 
 def nominal_positions(n_robots: int, kind: str, spacing: float) -> tuple[np.ndarray, np.ndarray, int]:

@@ -21,6 +21,9 @@ STRAIN_BOUNDS = (-1.0, 1.0e3)
 FORCE_BOUND = 1.0e4
 #: Features per neighbour slot: valid flag, relative x, relative y, cos and sin of relative heading, strain.
 SLOT_FEATURES = 6
+#: The bounds above as the observation kernels take them (an ``ObservationBounds`` as a plain tuple).
+_BOUNDS = tuple(_kernels.ObservationBounds(position=RELATIVE_POSITION_BOUND, strain_low=STRAIN_BOUNDS[0],
+                                           strain_high=STRAIN_BOUNDS[1], force=FORCE_BOUND))
 #: Added to the standard deviation in the image's z-scoring.
 ZSCORE_EPSILON = 1e-6
 
@@ -96,9 +99,9 @@ def local_observations_with_noise(
     out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
     big = batch * n >= _kernels.PARALLEL_THRESHOLD
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
-    kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.neighbours,
-           lattice.slot_rest_lengths, lattice.slot_mask, noise_angles, noise_scale, RELATIVE_POSITION_BOUND,
-           STRAIN_BOUNDS[0], STRAIN_BOUNDS[1], FORCE_BOUND, out, observed, present)
+    swarm = _kernels.ObservedArrays(positions=positions, unit_headings=unit_headings,
+                                    unit_forces=np.ascontiguousarray(unit_forces, dtype=np.float64))
+    kernel(tuple(swarm), lattice.slots, noise_angles, noise_scale, _BOUNDS, out, observed, present)
     return out
 
 

@@ -212,6 +212,9 @@ class BatchedSwarms:
             positions=self.positions, headings=self.headings, unit_headings=self.unit_headings,
             unit_forces=self.unit_forces, gains=self._gains, stiffness=self.stiffness, steps=self.steps,
             robot_mean_action=self.robot_mean_action, backup=self._backup))
+        self._swarm = tuple(numba_batched.SwarmArrays(
+            positions=self.positions, headings=self.headings, unit_headings=self.unit_headings,
+            unit_forces=self.unit_forces, gains=self._gains))
         self._rules = tuple(StepRules(
             bounds=self.action_bounds, params=self.params, substeps=config.substeps, offsets=self.stencil.offsets,
             weights=self.stencil.weights, rest=self.stencil.rest, bonds=self.lattice.bonds,
@@ -417,11 +420,10 @@ class BatchedSwarms:
             bad = kernels.prepare(actions.reshape(gains.shape), active, results, self._arrays, self._rules, failures)
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
-            angles, eps = self._step_noise(active)  # drawn only once the actions are accepted
-            numba_batched.step_in_place(
-                self.positions, self.headings, self.unit_headings, self.unit_forces, gains, angles, eps,
-                self.params, config.substeps, lattice, self.stencil, active, self.parallel_threshold,
-                self.moving_mask, None if failures is None or not self._vanish else self._weights,
+            noise = self._step_noise(active)  # drawn only once the actions are accepted
+            numba_batched.step_groups_in_place(
+                self._swarm, tuple(noise), self.params, config.substeps, lattice, self.stencil, active,
+                self.parallel_threshold, self.moving_mask, None if failures is None or not self._vanish else self._weights,
             )
             newly = kernels.finish(active, results, kernel_images, self._arrays, self._rules, failures)
         if failures is not None:
@@ -447,6 +449,7 @@ class BatchedSwarms:
         return not_finite_error(owner, row)
 
     def _step_noise(self, active: np.ndarray) -> tuple[np.ndarray | None, np.ndarray | None]:
+        """The step's noise draws, a ``StepNoise`` (sensing angles, heading eps) or (None, None)."""
         config, batch, n = self.config.physics, self.num_swarms, self.config.n_robots
         if self._noise_free:
             return None, None
@@ -463,7 +466,7 @@ class BatchedSwarms:
                 angles[:, b] = a[:, 0]
             if eps is not None and e is not None:
                 eps[:, b] = e[:, 0]
-        return angles, eps
+        return dynamics.StepNoise(sensing_angles=angles, heading_eps=eps)
 
     # ------------------------------------------------------------------------ observations
     def summary(self, index: np.ndarray | None = None) -> np.ndarray:

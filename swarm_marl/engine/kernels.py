@@ -390,18 +390,25 @@ def _moving(failures):
 
 
 @njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
+def _bonds(rules, weights):
+    """The bonds as the driver takes them (``numba_batched.BondArrays``), with these weights."""
+    return numba_batched.BondArrays(offsets=rules.offsets, weights=weights, rest=rules.rest)
+
+
+@njit(inline="always", **_JIT)  # (a thin wrapper: inlined, no call of its own)
 def _advance(actions, active, results, images, arrays, rules, failures):
     bad = _prepare(actions, active, results, arrays, rules, failures)
     if bad >= 0:
         return bad, 0
+    swarm = numba_batched.SwarmArrays(positions=arrays.positions, headings=arrays.headings,
+                                      unit_headings=arrays.unit_headings, unit_forces=arrays.unit_forces,
+                                      gains=arrays.gains)
     if failures is None:
-        numba_batched.step_swarms_serial(active, arrays.positions, arrays.headings, arrays.unit_headings,
-                                         arrays.unit_forces, arrays.gains, None, None, rules.params, rules.substeps,
-                                         rules.offsets, rules.weights, rules.rest, None)
+        numba_batched.step_swarms_serial(active, swarm, _kernels.NO_NOISE, rules.params, rules.substeps,
+                                         _bonds(rules, rules.weights), None)
     else:
-        numba_batched.step_swarms_serial(active, arrays.positions, arrays.headings, arrays.unit_headings,
-                                         arrays.unit_forces, arrays.gains, None, None, rules.params, rules.substeps,
-                                         rules.offsets, failures.weights, rules.rest, _moving(failures))
+        numba_batched.step_swarms_serial(active, swarm, _kernels.NO_NOISE, rules.params, rules.substeps,
+                                         _bonds(rules, failures.weights), _moving(failures))
     return -1, _finish(active, results, images, arrays, rules, failures)
 
 

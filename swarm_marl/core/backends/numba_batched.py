@@ -30,11 +30,13 @@ the core's slot loop for the forces.
 from __future__ import annotations
 
 import math
+from typing import NamedTuple
 
 import numpy as np
 from numba import njit, prange
 
 from swarm_marl.core import _kernels
+from swarm_marl.core._kernels import LatticeSlots, StepNoise
 from swarm_marl.core.lattice import Lattice
 from swarm_marl.core.params import StepParams
 
@@ -46,6 +48,33 @@ MAX_OFFSET_CLASSES = 16
 SPLIT_SWARM_FROM = 4096
 #: Robots per work chunk when one swarm is split across threads.
 CHUNK = 2048
+
+
+class SwarmArrays(NamedTuple):
+    """The arrays the batched drivers change in place (B swarms of N robots, G gain sets: 1 or N)."""
+
+    positions: np.ndarray
+    """(B, N, 2) float64."""
+    headings: np.ndarray
+    """(B, N) float64."""
+    unit_headings: np.ndarray
+    """(B, N, 2) float64: cos and sin of the headings (the drivers keep this cache)."""
+    unit_forces: np.ndarray
+    """(B, N, 2) float64: spring forces at unit stiffness."""
+    gains: np.ndarray
+    """(B, G, 3) float64 C-contiguous: (k, beta, alpha) per gain set."""
+
+
+class BondArrays(NamedTuple):
+    """A lattice's bonds as the bond-wise drivers take them (:class:`BondStencil`)."""
+
+    offsets: np.ndarray
+    """(Q,) int64: the index offsets of the bond classes."""
+    weights: np.ndarray
+    """(1, Q, N) float64 shared by every swarm, or (B, Q, N), each swarm's own (bonds cut by failures)."""
+    rest: np.ndarray
+    """(Q, N) float64: the rest lengths."""
+
 
 
 class BondStencil:
@@ -70,6 +99,8 @@ class BondStencil:
         #: (1, Q, N): the weights as the drivers take them, one set shared by every swarm (a batch of
         #: swarms that lost robots passes (B, Q, N), its own per swarm: :func:`cut_bonds_into`).
         self.weights = self.weight[None]
+        #: The intact bonds as the drivers take them: a :class:`BondArrays` as a plain tuple.
+        self.bonds = tuple(BondArrays(self.offsets, self.weights, self.rest))
 
 
 # ------------------------------------------------------------------------------------ forces
@@ -152,15 +183,17 @@ def _swarm_weight(weight, b):
 
 # --------------------------------------------------------------------------------- integrate
 @njit(**_JIT)
-def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                     heading_eps, params, moving):
-    """Integrate robots lo .. hi - 1 of swarm b; ``moving`` (None: all, or (B, N) bool) skips failed robots."""
+def _integrate_range(b, lo, hi, sub, swarm, noise, params, moving):
+    """Integrate robots lo .. hi - 1 of swarm b; ``moving`` (None: all, or (B, N) bool) skips failed robots.
+
+    ``swarm``: a :class:`SwarmArrays`, ``noise`` a :class:`~swarm_marl.core._kernels.StepNoise` (named).
+    """
+    headings, unit_headings = swarm.headings, swarm.unit_headings
     for i in range(lo, hi):
         if moving is not None and not moving[b, i]:  # (None: compiled away)
             continue
-        theta, cos, sin = _kernels._advance_robot(b, i, sub, unit_headings[b, i, 0], unit_headings[b, i, 1],
-                                                  positions, headings, unit_forces, gains, sensing_angles,
-                                                  heading_eps, params)
+        theta, cos, sin = _kernels._advance_robot(b, i, sub, unit_headings[b, i, 0], unit_headings[b, i, 1], swarm,
+                                                  noise.sensing_angles, noise.heading_eps, params)
         stored = headings[b, i]
         if StepParams(*params).semi_implicit > 0.0 and stored == theta and stored != 0.0:  # unwrapped, not -0.0
             unit_headings[b, i, 0] = cos
@@ -172,9 +205,9 @@ def _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_fo
 
 # ------------------------------------------------------------------------------------ drivers
 @njit(**_JIT)
-def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps, params,
-                substeps, offsets, weight, rest, moving):
-    n = positions.shape[1]
+def _step_swarm(b, swarm, noise, params, substeps, offsets, weight, rest, moving):
+    """``substeps`` sub-steps of swarm b, whose bond weights are ``weight`` (Q, N)."""
+    n = swarm.positions.shape[1]
     x = np.empty(n)
     y = np.empty(n)
     fx = np.empty(n)
@@ -182,41 +215,46 @@ def _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensi
     tx = np.empty((offsets.shape[0], n))
     ty = np.empty((offsets.shape[0], n))
     for sub in range(substeps):
-        _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                         heading_eps, params, moving)
-        _load_xy(positions, b, 0, n, x, y)
+        _integrate_range(b, 0, n, sub, swarm, noise, params, moving)
+        _load_xy(swarm.positions, b, 0, n, x, y)
         _bond_phase(0, n, offsets, weight, rest, x, y, tx, ty)
-        _accumulate_phase(b, 0, n, unit_forces, offsets, tx, ty, fx, fy)
+        _accumulate_phase(b, 0, n, swarm.unit_forces, offsets, tx, ty, fx, fy)
 
 
 @njit(**_JIT)
-def step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                       params, substeps, offsets, weight, rest, moving):
-    """Advance in place every swarm b with active[b]; unit_headings (B, N, 2) is the cos/sin cache.
+def step_swarms_serial(active, swarm, noise, params, substeps, bonds, moving):
+    """Advance in place every swarm b with active[b], one after the other.
 
-    ``weight`` (1, Q, N) shared or (B, Q, N) per swarm (bonds cut by failures); ``moving`` None or
-    (B, N) bool, the robots that integrate (failed robots neither move nor turn).
+    Groups as plain tuples (named again here): ``swarm`` a :class:`SwarmArrays` (its
+    ``unit_headings`` (B, N, 2) is the cos/sin cache), ``noise`` a
+    :class:`~swarm_marl.core._kernels.StepNoise`, ``params`` a
+    :class:`~swarm_marl.core.params.StepParams`, ``bonds`` a :class:`BondArrays` (weights
+    (1, Q, N) shared or (B, Q, N) per swarm: bonds cut by failures). ``moving`` None or (B, N)
+    bool, the robots that integrate (failed robots neither move nor turn).
     """
-    for b in range(positions.shape[0]):
+    swarm, noise, bonds = SwarmArrays(*swarm), StepNoise(*noise), BondArrays(*bonds)
+    for b in range(active.shape[0]):
         if active[b]:
-            _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, _swarm_weight(weight, b), rest, moving)
+            _step_swarm(b, swarm, noise, params, substeps, bonds.offsets, _swarm_weight(bonds.weights, b), bonds.rest,
+                        moving)
 
 
 @njit(parallel=True, **_JIT)
-def step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                         params, substeps, offsets, weight, rest, moving):
-    for b in prange(positions.shape[0]):
+def step_swarms_parallel(active, swarm, noise, params, substeps, bonds, moving):
+    """:func:`step_swarms_serial` with threads over the swarms."""
+    swarm, noise, bonds = SwarmArrays(*swarm), StepNoise(*noise), BondArrays(*bonds)
+    for b in prange(active.shape[0]):
         if active[b]:
-            _step_swarm(b, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, _swarm_weight(weight, b), rest, moving)
+            _step_swarm(b, swarm, noise, params, substeps, bonds.offsets, _swarm_weight(bonds.weights, b), bonds.rest,
+                        moving)
 
 
-@njit(parallel=True, **_JIT)
-def step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                        params, substeps, offsets, weight, rest, chunk, moving):
-    """Large swarms: threads split each phase over chunks of robots (the phases are the barriers)."""
-    batch, n = headings.shape
+@njit(parallel=_kernels.PHASED, **_JIT)
+def step_split_parallel(active, swarm, noise, params, substeps, bonds, chunk, moving):
+    """Large swarms: threads split each phase over chunks of ``chunk`` robots (the phases are the barriers)."""
+    swarm, noise, bonds = SwarmArrays(*swarm), StepNoise(*noise), BondArrays(*bonds)
+    offsets = bonds.offsets
+    batch, n = swarm.headings.shape
     chunks = (n + chunk - 1) // chunk
     x = np.empty((batch, n))
     y = np.empty((batch, n))
@@ -230,41 +268,40 @@ def step_split_parallel(active, positions, headings, unit_headings, unit_forces,
             if active[b]:
                 lo = (item % chunks) * chunk
                 hi = min(n, lo + chunk)
-                _integrate_range(b, lo, hi, sub, positions, headings, unit_headings, unit_forces, gains,
-                                 sensing_angles, heading_eps, params, moving)
-                _load_xy(positions, b, lo, hi, x[b], y[b])
+                _integrate_range(b, lo, hi, sub, swarm, noise, params, moving)
+                _load_xy(swarm.positions, b, lo, hi, x[b], y[b])
         for item in prange(batch * chunks):
             b = item // chunks
             if active[b]:
                 lo = (item % chunks) * chunk
-                _bond_phase(lo, min(n, lo + chunk), offsets, _swarm_weight(weight, b), rest, x[b], y[b],
+                _bond_phase(lo, min(n, lo + chunk), offsets, _swarm_weight(bonds.weights, b), bonds.rest, x[b], y[b],
                             tx[b], ty[b])
         for item in prange(batch * chunks):
             b = item // chunks
             if active[b]:
                 lo = (item % chunks) * chunk
-                _accumulate_phase(b, lo, min(n, lo + chunk), unit_forces, offsets, tx[b], ty[b], fx[b], fy[b])
+                _accumulate_phase(b, lo, min(n, lo + chunk), swarm.unit_forces, offsets, tx[b], ty[b], fx[b], fy[b])
 
 
 @njit(**_JIT)
-def _slot_forces_into(active, positions, neighbours, slot_rest, slot_stiffness, out):
+def _slot_forces_into(active, positions, slots, out):
     for b in range(positions.shape[0]):
         if active[b]:
             for i in range(positions.shape[1]):
-                _kernels._unit_force_on(positions, b, i, neighbours, slot_rest, slot_stiffness, out)
+                _kernels._unit_force_on(positions, b, i, slots.neighbours, slots.rest, slots.stiffness, out)
 
 
 @njit(**_JIT)
-def step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles, heading_eps,
-                      params, substeps, neighbours, slot_rest, slot_stiffness):
-    """Fallback for lattices without a usable bond stencil: the core's slot loop for the forces."""
-    n = positions.shape[1]
+def step_slots_serial(active, swarm, noise, params, substeps, slots):
+    """Fallback for lattices without a usable bond stencil: the core's slot loop for the forces
+    (``slots``: a :class:`~swarm_marl.core._kernels.LatticeSlots`, ``Lattice.slots``)."""
+    swarm, noise, slots = SwarmArrays(*swarm), StepNoise(*noise), LatticeSlots(*slots)
+    n = swarm.positions.shape[1]
     for sub in range(substeps):
-        for b in range(positions.shape[0]):
+        for b in range(active.shape[0]):
             if active[b]:
-                _integrate_range(b, 0, n, sub, positions, headings, unit_headings, unit_forces, gains,
-                                 sensing_angles, heading_eps, params, None)
-        _slot_forces_into(active, positions, neighbours, slot_rest, slot_stiffness, unit_forces)
+                _integrate_range(b, 0, n, sub, swarm, noise, params, None)
+        _slot_forces_into(active, swarm.positions, slots, swarm.unit_forces)
 
 
 @njit(**_JIT)
@@ -336,22 +373,39 @@ def step_in_place(
     B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``). Failed robots:
     ``moving`` (B, N) bool, the robots that integrate; ``weights`` (B, Q, N), each swarm's bond
     weights with the bonds of vanished robots cut (:func:`cut_bonds_into`); None: every robot and bond.
+    (:func:`step_groups_in_place` is the same step given the groups, for a caller that keeps them.)
     """
-    batch, n = headings.shape
-    params = tuple(params)  # a StepParams as a plain tuple: numba types a NamedTuple slowly (see StepParams)
-    weight = stencil.weights if weights is None else weights
+    swarm = SwarmArrays(positions=positions, headings=headings, unit_headings=unit_headings, unit_forces=unit_forces,
+                        gains=gains)
+    step_groups_in_place(tuple(swarm), tuple(StepNoise(sensing_angles, heading_eps)), tuple(params), substeps,
+                         lattice, stencil, active, parallel_threshold, moving, weights)
+
+
+def step_groups_in_place(
+    swarm: tuple[np.ndarray, ...],
+    noise: tuple[np.ndarray | None, np.ndarray | None],
+    params: tuple[float, ...],
+    substeps: int,
+    lattice: Lattice,
+    stencil: BondStencil,
+    active: np.ndarray,
+    parallel_threshold: int | None = None,
+    moving: np.ndarray | None = None,
+    weights: np.ndarray | None = None,
+) -> None:
+    """:func:`step_in_place` given its groups as plain tuples (numba types a plain tuple in C, a
+    NamedTuple slowly): ``swarm`` a :class:`SwarmArrays`, ``noise`` a
+    :class:`~swarm_marl.core._kernels.StepNoise`, ``params`` a :class:`~swarm_marl.core.params.StepParams`."""
+    batch, n = active.shape[0], lattice.n_robots
+    bonds = stencil.bonds if weights is None else tuple(BondArrays(offsets=stencil.offsets, weights=weights,
+                                                                     rest=stencil.rest))
     if not stencil.usable:
         if moving is not None or weights is not None:
             raise ValueError("failed robots need a lattice with a bond stencil (every built-in lattice has one)")
-        step_slots_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                          heading_eps, params, substeps, lattice.neighbours, lattice.slot_rest_lengths,
-                          lattice.slot_stiffness)
+        step_slots_serial(active, swarm, noise, params, substeps, lattice.slots)
     elif uses_serial_driver(batch, n, stencil, parallel_threshold):
-        step_swarms_serial(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                           heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, moving)
+        step_swarms_serial(active, swarm, noise, params, substeps, bonds, moving)
     elif n >= SPLIT_SWARM_FROM and batch < 4:
-        step_split_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                            heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, CHUNK, moving)
+        step_split_parallel(active, swarm, noise, params, substeps, bonds, CHUNK, moving)
     else:
-        step_swarms_parallel(active, positions, headings, unit_headings, unit_forces, gains, sensing_angles,
-                             heading_eps, params, substeps, stencil.offsets, weight, stencil.rest, moving)
+        step_swarms_parallel(active, swarm, noise, params, substeps, bonds, moving)
