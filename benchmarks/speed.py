@@ -475,10 +475,12 @@ def profile(table: Table, timer: Timer, mode: str) -> None:
             out[0, i, 0] = math.cos(h[0, i])
             out[0, i, 1] = math.sin(h[0, i])
 
+    swarm = numba_batched.SwarmArrays(positions=positions, headings=headings, unit_headings=cache, unit_forces=forces,
+                                      gains=gains)
+    noise = _kernels.StepNoise(sensing_angles=None, heading_eps=None)
+
     def integrate() -> None:
-        numba_batched._integrate_range(b=0, lo=0, hi=n, sub=0, positions=positions, headings=headings,
-                                       unit_headings=cache, unit_forces=forces, gains=gains, sensing_angles=None,
-                                       heading_eps=None, params=params, moving=None)
+        numba_batched._integrate_range(b=0, lo=0, hi=n, sub=0, swarm=swarm, noise=noise, params=params, moving=None)
 
     def bonds() -> None:
         numba_batched._bond_phase(lo=0, hi=n, offsets=stencil.offsets, weight=stencil.weight, rest=stencil.rest,

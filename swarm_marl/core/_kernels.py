@@ -80,18 +80,6 @@ class ObservationBounds(NamedTuple):
     force: float
 
 
-class ObservedArrays(NamedTuple):
-    """What the observation kernels read of B swarms."""
-
-    positions: np.ndarray
-    """(B, N, 2) float64."""
-    unit_headings: np.ndarray
-    """(B, N, 2) float64: cos and sin of the headings."""
-    unit_forces: np.ndarray
-    """(B, N, 2) float64."""
-
-
-
 @njit(**_JIT)
 def _spring_pull(distance, rest, weight):
     """Tension per unit offset of one bond at unit stiffness, weight (|r| - l) / |r| with weight = 1 / l.
@@ -620,10 +608,11 @@ def _clip_finite(value, low, high):
 
 
 @njit(**_JIT)
-def _observe_range(lo, hi, swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
+def _observe_range(lo, hi, positions, unit_headings, unit_forces, slots, noise_angles, noise_scale, bounds, out,
+                   observed, present):
     """The observations of robots lo..hi-1 of the flattened (swarm, robot) index into ``out``;
-    ``swarm`` an :class:`ObservedArrays` (unit_headings[b, j] = (cos theta_j, sin theta_j)),
-    ``slots`` a :class:`LatticeSlots`, ``bounds`` an :class:`ObservationBounds`, all named.
+    unit_headings[b, j] = (cos theta_j, sin theta_j); ``slots`` a :class:`LatticeSlots`,
+    ``bounds`` an :class:`ObservationBounds`, both named.
 
     One call covers a range, not a robot: a call with the 17 arguments these groups hold (their
     reference counts included) cost about as much as one robot's work, so per-robot calls made a
@@ -634,7 +623,6 @@ def _observe_range(lo, hi, swarm, slots, noise_angles, noise_scale, bounds, out,
     ``present`` (None or (B, N) bool): a slot whose neighbour is outside it is padding (the
     neighbour vanished). None compiles both checks away, so the intact swarm's loop is unchanged.
     """
-    positions, unit_headings, unit_forces = swarm.positions, swarm.unit_headings, swarm.unit_forces
     neighbours, slot_rest, slot_mask = slots.neighbours, slots.rest, slots.mask
     position_bound, force_bound = bounds.position, bounds.force
     n = positions.shape[1]
@@ -691,14 +679,16 @@ def unit_headings(headings):
 
 
 @njit(**_JIT)
-def observe_serial(swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
+def observe_serial(positions, unit_headings, unit_forces, slots, noise_angles, noise_scale, bounds, out, observed,
+                   present):
     """All robots' observations into ``out`` (B, N, obs) given the (B, N, 2) cos/sin of the headings
-    (e.g. the batched driver's cache). Groups as plain tuples (named again here): ``swarm`` an
-    :class:`ObservedArrays`, ``slots`` a :class:`LatticeSlots` (``Lattice.slots``), ``bounds`` an
-    :class:`ObservationBounds`."""
-    swarm, slots, bounds = ObservedArrays(*swarm), LatticeSlots(*slots), ObservationBounds(*bounds)
-    total = out.shape[0] * out.shape[1]
-    _observe_range(0, total, swarm, slots, noise_angles, noise_scale, bounds, out, observed, present)
+    (e.g. the batched driver's cache). The fixed groups come as plain tuples (named again here):
+    ``slots`` a :class:`LatticeSlots` (``Lattice.slots``), ``bounds`` an :class:`ObservationBounds`.
+    The three arrays of the swarm come one by one: they change from call to call, and building
+    their group in Python would cost about 0.4 us a call (``docs/architecture.md``)."""
+    slots, bounds = LatticeSlots(*slots), ObservationBounds(*bounds)
+    _observe_range(0, out.shape[0] * out.shape[1], positions, unit_headings, unit_forces, slots, noise_angles,
+                   noise_scale, bounds, out, observed, present)
 
 
 #: Robots per task of :func:`observe_parallel` (enough to amortise a call, many tasks per thread).
@@ -706,11 +696,12 @@ OBSERVE_CHUNK = 256
 
 
 @njit(parallel=True, **_JIT)
-def observe_parallel(swarm, slots, noise_angles, noise_scale, bounds, out, observed, present):
+def observe_parallel(positions, unit_headings, unit_forces, slots, noise_angles, noise_scale, bounds, out, observed,
+                     present):
     """:func:`observe_serial` with threads over chunks of ``OBSERVE_CHUNK`` robots."""
-    swarm, slots, bounds = ObservedArrays(*swarm), LatticeSlots(*slots), ObservationBounds(*bounds)
+    slots, bounds = LatticeSlots(*slots), ObservationBounds(*bounds)
     total = out.shape[0] * out.shape[1]
     for chunk in prange((total + OBSERVE_CHUNK - 1) // OBSERVE_CHUNK):
         lo = chunk * OBSERVE_CHUNK
-        _observe_range(lo, min(lo + OBSERVE_CHUNK, total), swarm, slots, noise_angles, noise_scale, bounds, out,
-                       observed, present)
+        _observe_range(lo, min(lo + OBSERVE_CHUNK, total), positions, unit_headings, unit_forces, slots, noise_angles,
+                       noise_scale, bounds, out, observed, present)

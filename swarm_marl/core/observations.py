@@ -99,9 +99,8 @@ def local_observations_with_noise(
     out = np.empty((batch, n, local_observation_size(lattice.max_degree)), dtype=np.float32)
     big = batch * n >= _kernels.PARALLEL_THRESHOLD
     kernel = _kernels.observe_parallel if big else _kernels.observe_serial
-    swarm = _kernels.ObservedArrays(positions=positions, unit_headings=unit_headings,
-                                    unit_forces=np.ascontiguousarray(unit_forces, dtype=np.float64))
-    kernel(tuple(swarm), lattice.slots, noise_angles, noise_scale, _BOUNDS, out, observed, present)
+    kernel(positions, unit_headings, np.ascontiguousarray(unit_forces, dtype=np.float64), lattice.slots, noise_angles,
+           noise_scale, _BOUNDS, out, observed, present)
     return out
 
 

@@ -375,10 +375,10 @@ def step_in_place(
     weights with the bonds of vanished robots cut (:func:`cut_bonds_into`); None: every robot and bond.
     (:func:`step_groups_in_place` is the same step given the groups, for a caller that keeps them.)
     """
-    swarm = SwarmArrays(positions=positions, headings=headings, unit_headings=unit_headings, unit_forces=unit_forces,
-                        gains=gains)
-    step_groups_in_place(tuple(swarm), tuple(StepNoise(sensing_angles, heading_eps)), tuple(params), substeps,
-                         lattice, stencil, active, parallel_threshold, moving, weights)
+    # The groups as tuple literals: this function's parameters are their fields, in their order (a
+    # test holds the two to each other), and a NamedTuple built per call would cost about 1 us.
+    step_groups_in_place((positions, headings, unit_headings, unit_forces, gains), (sensing_angles, heading_eps),
+                         tuple(params), substeps, lattice, stencil, active, parallel_threshold, moving, weights)
 
 
 def step_groups_in_place(
