@@ -64,8 +64,8 @@ def test_the_threaded_batched_drivers_equal_the_serial_one(split: bool) -> None:
     for threshold in (10**12, 0):
         swarm = numba_batched.SwarmArrays(state.positions.copy(), state.headings.copy(),
                                           _kernels.unit_headings(state.headings), state.unit_forces.copy(), gains)
-        numba_batched.step_groups_in_place(tuple(swarm), tuple(noise), tuple(dynamics.step_params(config)),
-                                           config.substeps, lattice, stencil, active, threshold)
+        numba_batched.step_in_place(*swarm, *noise, dynamics.step_params(config), config.substeps, lattice, stencil,
+                                    active, threshold)
         outcomes.append(swarm)
     for serial, threaded in zip(*outcomes):
         np.testing.assert_array_equal(serial, threaded)

@@ -421,8 +421,8 @@ class BatchedSwarms:
             if bad >= 0:
                 raise self._non_finite_action(actions, bad)
             noise = self._step_noise(active)  # drawn only once the actions are accepted
-            numba_batched.step_groups_in_place(
-                self._swarm, tuple(noise), self.params, config.substeps, lattice, self.stencil, active,
+            numba_batched.step_in_place(
+                *self._swarm, *noise, self.params, config.substeps, lattice, self.stencil, active,
                 self.parallel_threshold, self.moving_mask, None if failures is None or not self._vanish else self._weights,
             )
             newly = kernels.finish(active, results, kernel_images, self._arrays, self._rules, failures)

@@ -373,30 +373,15 @@ def step_in_place(
     B x N >= ``parallel_threshold`` (default ``_kernels.PARALLEL_THRESHOLD``). Failed robots:
     ``moving`` (B, N) bool, the robots that integrate; ``weights`` (B, Q, N), each swarm's bond
     weights with the bonds of vanished robots cut (:func:`cut_bonds_into`); None: every robot and bond.
-    (:func:`step_groups_in_place` is the same step given the groups, for a caller that keeps them.)
+    A caller that keeps the groups passes them unpacked: ``step_in_place(*swarm, *noise, ...)``
+    with ``swarm`` a :class:`SwarmArrays` and ``noise`` a :class:`~swarm_marl.core._kernels.StepNoise`.
     """
-    # The groups as tuple literals: this function's parameters are their fields, in their order (a
-    # test holds the two to each other), and a NamedTuple built per call would cost about 1 us.
-    step_groups_in_place((positions, headings, unit_headings, unit_forces, gains), (sensing_angles, heading_eps),
-                         tuple(params), substeps, lattice, stencil, active, parallel_threshold, moving, weights)
-
-
-def step_groups_in_place(
-    swarm: tuple[np.ndarray, ...],
-    noise: tuple[np.ndarray | None, np.ndarray | None],
-    params: tuple[float, ...],
-    substeps: int,
-    lattice: Lattice,
-    stencil: BondStencil,
-    active: np.ndarray,
-    parallel_threshold: int | None = None,
-    moving: np.ndarray | None = None,
-    weights: np.ndarray | None = None,
-) -> None:
-    """:func:`step_in_place` given its groups as plain tuples (numba types a plain tuple in C, a
-    NamedTuple slowly): ``swarm`` a :class:`SwarmArrays`, ``noise`` a
-    :class:`~swarm_marl.core._kernels.StepNoise`, ``params`` a :class:`~swarm_marl.core.params.StepParams`."""
-    batch, n = active.shape[0], lattice.n_robots
+    # The kernels take the groups as plain tuples (numba types them in C, a NamedTuple slowly); this
+    # function's parameters are their fields in their order (a test holds the two to each other),
+    # so tuple literals build them, where a NamedTuple built per call would cost about 1 us.
+    swarm = (positions, headings, unit_headings, unit_forces, gains)
+    noise, params = (sensing_angles, heading_eps), tuple(params)
+    batch, n = headings.shape
     bonds = stencil.bonds if weights is None else tuple(BondArrays(offsets=stencil.offsets, weights=weights,
                                                                      rest=stencil.rest))
     if not stencil.usable:
