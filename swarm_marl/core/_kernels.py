@@ -27,7 +27,7 @@ _JIT: dict[str, Any] = {"cache": True, "nogil": True, "error_model": "numpy"}
 #: The parallel options of a threaded driver whose phases follow one another (integrate, then
 #: forces): numba would fuse two adjacent prange loops when it sees no array shared between them,
 #: and it does not look into a group's tuple, so the phases would run as one loop, out of order.
-PHASED: dict[str, Any] = {"fusion": False}
+PHASED: Any = {"fusion": False}  # (numba.njit accepts a dict of parallel options)
 #: (swarms x robots) above which the threaded drivers are used; below, thread start-up dominates.
 PARALLEL_THRESHOLD = 20_000
 

@@ -212,9 +212,9 @@ class BatchedSwarms:
             positions=self.positions, headings=self.headings, unit_headings=self.unit_headings,
             unit_forces=self.unit_forces, gains=self._gains, stiffness=self.stiffness, steps=self.steps,
             robot_mean_action=self.robot_mean_action, backup=self._backup))
-        self._swarm = tuple(numba_batched.SwarmArrays(
+        self._swarm = numba_batched.SwarmArrays(  # (passed unpacked to the driver: step_in_place(*self._swarm, ...))
             positions=self.positions, headings=self.headings, unit_headings=self.unit_headings,
-            unit_forces=self.unit_forces, gains=self._gains))
+            unit_forces=self.unit_forces, gains=self._gains)
         self._rules = tuple(StepRules(
             bounds=self.action_bounds, params=self.params, substeps=config.substeps, offsets=self.stencil.offsets,
             weights=self.stencil.weights, rest=self.stencil.rest, bonds=self.lattice.bonds,
