@@ -450,8 +450,9 @@ def single_swarm(table: Table, timer: Timer, mode: str) -> dict[int, float]:
 def profile(table: Table, timer: Timer, mode: str) -> None:
     """Per-robot cost of the pieces of one step (serial, N = 10,000: in L2, no thread effects).
 
-    The pieces are the batched driver's own compiled functions, called by keyword (their argument
-    lists change with the engine; a positional call would bind the wrong arrays or miss one).
+    The pieces are the batched driver's own compiled functions, called by keyword or given their
+    named groups (their argument lists change with the engine; a positional call would bind the
+    wrong arrays or miss one).
     """
     from numba import njit
 
@@ -475,12 +476,16 @@ def profile(table: Table, timer: Timer, mode: str) -> None:
             out[0, i, 0] = math.cos(h[0, i])
             out[0, i, 1] = math.sin(h[0, i])
 
-    swarm = numba_batched.SwarmArrays(positions=positions, headings=headings, unit_headings=cache, unit_forces=forces,
-                                      gains=gains)
-    noise = _kernels.StepNoise(sensing_angles=None, heading_eps=None)
+    swarm = tuple(numba_batched.SwarmArrays(positions=positions, headings=headings, unit_headings=cache,
+                                            unit_forces=forces, gains=gains))
+
+    @njit(cache=False)
+    def integrate_range(swarm, params):  # names the groups in compiled code (a NamedTuple from Python types slowly)
+        numba_batched._integrate_range(0, 0, n, 0, numba_batched.SwarmArrays(*swarm), _kernels.StepNoise(None, None),
+                                       params, None)
 
     def integrate() -> None:
-        numba_batched._integrate_range(b=0, lo=0, hi=n, sub=0, swarm=swarm, noise=noise, params=params, moving=None)
+        integrate_range(swarm, params)
 
     def bonds() -> None:
         numba_batched._bond_phase(lo=0, hi=n, offsets=stencil.offsets, weight=stencil.weight, rest=stencil.rest,
