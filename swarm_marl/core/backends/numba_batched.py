@@ -205,15 +205,16 @@ def _integrate_range(b, lo, hi, sub, swarm, noise, params, moving):
 
 # ------------------------------------------------------------------------------------ drivers
 @njit(**_JIT)
+def _force_scratch(n, q):
+    """One swarm's scratch for a force evaluation: x, y, fx, fy (N,) and the bond terms tx, ty (Q, N)."""
+    return np.empty(n), np.empty(n), np.empty(n), np.empty(n), np.empty((q, n)), np.empty((q, n))
+
+
+@njit(**_JIT)
 def _step_swarm(b, swarm, noise, params, substeps, offsets, weight, rest, moving):
     """``substeps`` sub-steps of swarm b, whose bond weights are ``weight`` (Q, N)."""
     n = swarm.positions.shape[1]
-    x = np.empty(n)
-    y = np.empty(n)
-    fx = np.empty(n)
-    fy = np.empty(n)
-    tx = np.empty((offsets.shape[0], n))
-    ty = np.empty((offsets.shape[0], n))
+    x, y, fx, fy, tx, ty = _force_scratch(n, offsets.shape[0])
     for sub in range(substeps):
         _integrate_range(b, 0, n, sub, swarm, noise, params, moving)
         _load_xy(swarm.positions, b, 0, n, x, y)
@@ -341,12 +342,7 @@ def cut_bonds_into(b, base, offsets, present, out):
 def refresh_forces(b, positions, unit_forces, offsets, weight, rest):
     """unit_forces[b] from positions[b] with the bond weights ``weight`` (Q, N) (after bonds were cut)."""
     n = positions.shape[1]
-    x = np.empty(n)
-    y = np.empty(n)
-    fx = np.empty(n)
-    fy = np.empty(n)
-    tx = np.empty((offsets.shape[0], n))
-    ty = np.empty((offsets.shape[0], n))
+    x, y, fx, fy, tx, ty = _force_scratch(n, offsets.shape[0])
     _load_xy(positions, b, 0, n, x, y)
     _bond_phase(0, n, offsets, weight, rest, x, y, tx, ty)
     _accumulate_phase(b, 0, n, unit_forces, offsets, tx, ty, fx, fy)
