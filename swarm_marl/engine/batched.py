@@ -202,9 +202,15 @@ class BatchedSwarms:
         self._weights = np.repeat(self.stencil.weights, b if self._vanish else 1, axis=0)
         self._bind()
 
+    #: What :meth:`_bind` derives from the owning arrays. Pickling (and so ``copy.deepcopy`` and
+    #: cloudpickle) would copy each view apart from its base, leaving masks and kernel arguments that
+    #: the engine no longer writes: they are left out of the pickled state and made again on load,
+    #: with the bond stencil (whose ``weights`` is a view of its ``weight``), rebuilt from the lattice.
+    _DERIVED = ("stencil", "_moving", "_present", "_alive", "_robots", "_arrays", "_rules", "_failing_state",
+                "moving_mask", "present_mask", "moving_members", "_failures", "view")
+
     def _bind(self) -> None:
-        """The views of the engine's arrays and the kernels' argument groups (made again after unpickling,
-        which copies views apart from their base)."""
+        """The views of the engine's arrays and the kernels' argument groups (see ``_DERIVED``)."""
         n, config = self.config.n_robots, self.config
         self._moving, self._present, self._alive = self._masks
         self._robots = (self._member_index[:, :n], self._events[MEMBERS])
@@ -223,9 +229,16 @@ class BatchedSwarms:
             action_mask=self._alive if self.per_robot_gains else None))
         self._set_failure_views()
 
+    def __getstate__(self) -> dict[str, Any]:
+        state = self.__dict__.copy()
+        for name in self._DERIVED:
+            del state[name]
+        return state
+
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
         self.results_dtype = self.task.results_dtype()  # the process's shared object, not the pickled copy
+        self.stencil = numba_batched.BondStencil(self.lattice)
         self._bind()
 
     # ------------------------------------------------------------------------------ reset

@@ -68,9 +68,14 @@ class SwarmEpisode:
         self._flags = tuple(results[name] for name in ("n_clipped_actions", "diverged", "too_few_active", "terminated",
                                                        "truncated"))
 
+    #: Views of the results buffer (:meth:`_bind_views`): pickling would copy them apart from it, so
+    #: they are left out of the pickled state and made again on load (as the engine's own views are).
+    _DERIVED = ("_floats", "_flags")
+
     def __getstate__(self) -> dict[str, Any]:
         state = self.__dict__.copy()
-        del state["_floats"], state["_flags"]  # views do not survive pickling; rebound on load
+        for name in self._DERIVED:
+            del state[name]
         return state
 
     def __setstate__(self, state: dict[str, Any]) -> None:
