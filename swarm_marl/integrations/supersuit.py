@@ -137,7 +137,8 @@ def make_shared_vec_env(parallel_env: ParallelEnv, n_copies: int = 1) -> SB3Supe
     Goes through ``supersuit.pettingzoo_env_to_vec_env_v1`` and ``concat_vec_envs_v1`` (copies
     made by SuperSuit's cloudpickle round trip, stepped in this process), then fixes seeding,
     truncation flags and final infos (see the module docstring). Every robot of every copy must
-    stay alive for the whole episode (true of ``aes_flock_v0``).
+    stay in the episode to its end: with robot failures, make the env with ``failed_agents="mask"``
+    (SuperSuit refuses agents that leave); the copies keep the failures (docs/failures.md, Copies).
     """
     agents_per_swarm = len(parallel_env.possible_agents)
     venv = ss.pettingzoo_env_to_vec_env_v1(ResetInfoUnder(parallel_env))
