@@ -194,7 +194,7 @@ def test_nothing_imports_pygame_until_render():
         "e = aes_flock_v0.parallel_env(n_robots=9, render_mode='rgb_array'); e.reset(seed=0)\n"
         "e.step({a: np.ones(3) for a in e.agents})\n"
         "assert 'pygame' not in sys.modules, 'pygame imported before render()'\n"
-        "e.render(); assert 'pygame' in sys.modules\n"
+        "assert e.render().shape == (600, 600, 3) and 'pygame' not in sys.modules  # frames are Pillow's\n"
     )
     subprocess.run([sys.executable, "-c", code], check=True, env={"SDL_VIDEODRIVER": "dummy", **__import__("os").environ})
 

@@ -161,7 +161,8 @@ and they stand where the row ``reward_...`` stands.
 ### Arguments
 
 ``aes_flock_v0.parallel_env(render_mode=None, failed_agents="remove", **options)``;
-``failed_agents`` is "remove" or "mask" (see Robot failures); every other option is a field of
+``render_mode`` is None, "rgb_array" or, where pygame is installed, "human" (the modes in
+``metadata["render_modes"]``); ``failed_agents`` is "remove" or "mask" (see Robot failures); every other option is a field of
 :class:`swarm_marl.config.AESFlockConfig` (unknown names raise ``UnknownOptionError``, a
 ``ValueError`` and ``TypeError``; a swarm whose estimated memory exceeds the available memory, or
 ``SWARM_MARL_MAX_BYTES``, raises ``InsufficientMemoryError`` before anything is allocated):
@@ -226,6 +227,7 @@ from pettingzoo.utils.conversions import parallel_to_aec_wrapper
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.engine.validation import NUMERIC_KINDS, action_row, check_memory
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+from swarm_marl.envs.rendering import RENDER_MODES, check_render_mode
 
 _BOOL = np.dtype(bool)
 
@@ -249,14 +251,13 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
 
     metadata = {
         "name": "aes_flock_v0",
-        "render_modes": ["human", "rgb_array"],
+        "render_modes": list(RENDER_MODES),
         "render_fps": 30,
         "is_parallelizable": True,
     }
 
     def __init__(self, render_mode: str | None = None, failed_agents: str = "remove", **options: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         if failed_agents not in FAILED_AGENTS:
             raise ValueError(f"failed_agents={failed_agents!r} is invalid: expected one of {FAILED_AGENTS}")
         self.failed_agents = failed_agents

@@ -81,7 +81,7 @@ robots (``alive`` says which). When fewer than 2 remain after a step's failures,
 
 The same keyword options as ``aes_flock_v0`` (every field of
 :class:`swarm_marl.config.AESFlockConfig`; ``reward_mode`` must stay "team" and ``state_format`` "image" here), plus
-``render_mode`` ("rgb_array" or "human").
+``render_mode`` ("rgb_array", or "human" where pygame is installed: ``docs/envs.md``, Rendering).
 
 ### Version History
 
@@ -104,16 +104,16 @@ import numpy as np
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.engine.validation import numeric_array
 from swarm_marl.envs._episode import SwarmEpisode, SwarmViewsMixin
+from swarm_marl.envs.rendering import RENDER_MODES, check_render_mode
 
 
 class AESFlockCentralisedEnv(SwarmViewsMixin, gym.Env[np.ndarray, np.ndarray]):
     """The paper's centralised AES flocking task as a Gymnasium env (see the module docstring)."""
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 30}
 
     def __init__(self, render_mode: str | None = None, **options: Any) -> None:
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(f"render_mode={render_mode!r} is invalid: expected one of {self.metadata['render_modes']}")
+        check_render_mode(render_mode, self.metadata["render_modes"])
         self.config = AESFlockConfig.from_kwargs(**options)
         self.config.check_centralised()
         self.render_mode = render_mode
