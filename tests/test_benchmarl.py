@@ -55,10 +55,10 @@ def test_readme_snippet_trains_and_evaluates_ippo_mappo_masac_maddpg_on_v1(tmp_p
 def test_the_task_builds_the_versioned_env_with_a_flat_state(version):
     member = AESFlockTask[f"AES_FLOCK_{version.upper()}"]
     task = member.get_task(config=OPTIONS)
-    assert task.env_options() == {**OPTIONS, "state_format": "flat"}
+    assert task.env_options() == {**OPTIONS, "state_format": "flat", "failed_agents": "mask"}
     assert task.supports_continuous_actions() and not task.supports_discrete_actions()
     assert task.max_steps(None) == 25
-    assert member.get_task().env_options() == {"state_format": "flat"}
+    assert member.get_task().env_options() == {"state_format": "flat", "failed_agents": "mask"}
     env = task.get_env_fun(num_envs=1, continuous_actions=True, seed=0, device="cpu")()
     assert env._env.metadata["name"] == f"aes_flock_{version}"  # the wrapped PettingZoo env
     assert env.observation_spec["state"].shape == (3 * 3 * 3,)
@@ -77,3 +77,20 @@ def test_mappo_on_the_image_state_fails_as_the_docs_say(tmp_path):
     with pytest.raises(ValueError, match="MLP input value state"):
         Experiment(task=task, algorithm_config=MappoConfig.get_from_yaml(), model_config=MlpConfig.get_from_yaml(),
                    critic_model_config=MlpConfig.get_from_yaml(), seed=0, config=config)
+
+
+def test_failed_robots_stay_in_the_group_and_remove_is_refused_naming_mask():
+    options = {**OPTIONS, "max_cycles": 8, "failure_fraction": 0.25, "failure_step": 3}
+    # Under "remove" the first failure would end every episode (PettingZooWrapper reads the failed
+    # robot's termination as the episode's end); the task refuses it before any collector starts.
+    with pytest.raises(ValueError, match='failed_agents="mask"'):
+        AESFlockTask.AES_FLOCK_V1.get_task(config={**options, "failed_agents": "remove"}).get_env_fun(1, True, 0, "cpu")
+    # Without failures "remove" and "mask" are the same env, so nothing is refused.
+    AESFlockTask.AES_FLOCK_V1.get_task(config={**OPTIONS, "failed_agents": "remove"}).get_env_fun(1, True, 0, "cpu")
+
+    env = AESFlockTask.AES_FLOCK_V1.get_task(config=options).get_env_fun(1, True, 0, "cpu")()
+    assert env._env.failed_agents == "mask"
+    rollout = env.rollout(50, break_when_any_done=True)
+    assert rollout.batch_size == (8,)  # the whole episode, through the failures at step 3
+    active = rollout["next", "robot", "info", "active"]
+    assert (active[:2] == 1).all() and (active[-1] == 0).sum() == 2  # round(0.25 x 9) robots failed, still in the group

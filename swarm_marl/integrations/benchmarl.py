@@ -16,7 +16,10 @@ after that has no member (tasks of the ``swarm_marl.tasks`` entry points always 
 ``config`` holds the env's options (fields of :class:`swarm_marl.config.AESFlockConfig`; unknown
 names fail when the env is built), with one default changed: ``state_format`` is "flat" here, so
 that the global state that MAPPO's and MADDPG's centralised critics read fits BenchMARL's MLP
-(pass ``state_format="hwc"`` for its CNN, which reads (H, W, C)). Actions are continuous only
+(pass ``state_format="hwc"`` for its CNN, which reads (H, W, C)); and ``failed_agents`` is "mask",
+because BenchMARL (through TorchRL's ``PettingZooWrapper``) keeps a fixed group: under "remove" a
+failed robot's termination ends the whole episode at the first failure, so a task whose robots can
+fail (``config.n_failing`` > 0) refuses ``failed_agents="remove"``, naming "mask". Actions are continuous only
 (the task's gains); the robots form one group, ``"robot"``, so ``share_policy_params`` gives one
 policy for all of them. BenchMARL's ``num_envs`` copies are one env each, stepped by its
 ``SerialEnv``; the env has no render hook here (``has_render`` is False). BenchMARL logs every
@@ -38,7 +41,7 @@ from torchrl.envs import EnvBase, PettingZooWrapper
 from swarm_marl.tasks import TASKS
 
 #: Option defaults of the BenchMARL task that differ from the env's own.
-TASK_DEFAULTS: dict[str, Any] = {"state_format": "flat"}
+TASK_DEFAULTS: dict[str, Any] = {"state_format": "flat", "failed_agents": "mask"}
 
 
 class AESFlockTaskClass(PettingZooClass):
@@ -60,7 +63,13 @@ class AESFlockTaskClass(PettingZooClass):
             raise ValueError("the AES flocking task has continuous actions only (the gains): use "
                              "ExperimentConfig.prefer_continuous_actions=True")
         module, options = self._module(), self.env_options()
-        module.parallel_env(**options)  # fail here, not in a collector worker, on a bad option
+        env = module.parallel_env(**options)  # fail here, not in a collector worker, on a bad option
+        if env.failed_agents == "remove" and env.config.n_failing > 0:
+            raise ValueError(
+                'failed_agents="remove" cannot serve BenchMARL: its group of robots is fixed, so the first '
+                "robot failure would end every episode (TorchRL's PettingZooWrapper reads the failed robot's "
+                'termination as the episode\'s end); use failed_agents="mask" (the task\'s default), which keeps '
+                'failed robots in the group with info["active"] False')
         return lambda: PettingZooWrapper(module.parallel_env(**options), return_state=True, use_mask=False,
                                          categorical_actions=True, seed=seed, device=device)
 
