@@ -80,3 +80,44 @@ def test_gym_wrapper_with_the_default_info_reader_carries_every_info_key(env_id)
         for key, value in info.items():
             np.testing.assert_allclose(rollout["next", key][t].numpy(), value, err_msg=key)
         np.testing.assert_allclose(rollout["next", "reward"][t].item(), reward, rtol=1e-6)
+
+
+FAILING = {**OPTIONS, "failure_fraction": 0.25, "failure_step": 3}
+
+
+def test_remove_under_pettingzoo_wrapper_warns_at_the_reset_that_cuts_the_episode_naming_mask():
+    env = PettingZooWrapper(aes_flock_v1.parallel_env(**FAILING), use_mask=True)
+    with pytest.warns(UserWarning, match='failed_agents="mask"') as caught:
+        rollout = env.rollout(10, break_when_any_done=False)  # TorchRL resets at the done of step 3
+    assert rollout["next", "done"].squeeze(-1).tolist()[:3] == [False, False, True]  # cut at the failure
+    assert len([w for w in caught if "failed_agents" in str(w.message)]) == 1  # once per env
+
+    # TorchRL's recipe for agents that leave (done_on_any=False) sends the failed robots' actions.
+    env = PettingZooWrapper(aes_flock_v1.parallel_env(**FAILING), use_mask=True, done_on_any=False)
+    with pytest.raises(ValueError, match=r'robot_\d+ failed and left the episode .*needs failed_agents="mask"'):
+        env.rollout(10, break_when_any_done=False)
+
+
+def test_mask_under_pettingzoo_wrapper_keeps_the_episode_and_says_nothing():
+    import warnings
+
+    env = PettingZooWrapper(aes_flock_v1.parallel_env(failed_agents="mask", **FAILING), use_mask=True)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        warnings.filterwarnings("ignore", "PettingZoo in TorchRL is tested", UserWarning)
+        rollout = env.rollout(2 * MAX_CYCLES, break_when_any_done=False)
+    done = rollout["next", "done"].squeeze(-1).tolist()
+    assert done == ([False] * (MAX_CYCLES - 1) + [True]) * 2  # whole episodes, through the failures
+
+
+def test_a_plain_pettingzoo_loop_under_remove_does_not_warn():
+    import warnings
+
+    env = aes_flock_v1.parallel_env(**FAILING)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", UserWarning)
+        for seed in (0, 1):  # the agents left act to the end of each episode, then reset
+            env.reset(seed=seed)
+            while env.agents:
+                env.step({agent: np.full(3, 0.5, dtype=np.float32) for agent in env.agents})
+    assert env._episode.alive.sum() == 7  # round(0.25 x 9) robots failed in the last episode

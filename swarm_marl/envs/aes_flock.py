@@ -124,7 +124,10 @@ robots they include. ``env.unwrapped.alive`` is the (N,) read-only mask of robot
 
 ``failed_agents="remove"`` (default, PettingZoo's agent death): the robot's ``terminations`` entry is
 True in step t's return and its agent leaves ``agents`` (an action for it is then an unknown-agent
-error). ``failed_agents="mask"`` (a fixed group, for TorchRL, BenchMARL, SB3): every agent stays, a
+error that names ``failed_agents="mask"``). A consumer that keeps a fixed agent list (TorchRL's
+``PettingZooWrapper``) reads that termination as the end of the episode: a ``reset()`` called right
+after a step in which robots left, with the episode not over, warns once per env (``UserWarning``
+naming ``failed_agents="mask"``), since the episode was cut at the failure. ``failed_agents="mask"`` (a fixed group, for TorchRL, BenchMARL, SB3): every agent stays, a
 failed one gets a zero observation, reward 0 and ``info["active"] = False``, its actions are
 ignored, and its terminations and truncations stay False until the episode ends for everyone.
 Fewer than 2 active robots after a step's failures terminate the episode (``too_few_active``).
@@ -215,6 +218,7 @@ and they stand where the row ``reward_...`` stands.
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Mapping
 from typing import Any
 
@@ -274,6 +278,9 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         self._alive_rows: np.ndarray | None = None
         self._action_rows = np.zeros((self.config.n_robots, 3))
         self._live_keys: dict[AgentID, Any] = self._agent_index
+        # Robots removed by the last step of an episode still running (a reset now cuts it at the failure).
+        self._just_removed: list[AgentID] = []
+        self._warned_cut = False
         task = self.config.task_spec
         observation_space = task.local_observation_space(self._episode.lattice)
         action_space = task.action_space()
@@ -306,6 +313,15 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         exact = self._episode.exact_state(options)  # a rejected reset changes nothing, not even the generator
         if seed is not None:
             self._np_random, self._np_random_seed = seeding.np_random(seed)
+        if self._just_removed and not self._warned_cut:
+            self._warned_cut = True
+            warnings.warn(
+                f"reset() right after {', '.join(self._just_removed)} failed and left the episode "
+                '(failed_agents="remove"): a consumer with a fixed agent list, such as TorchRL\'s '
+                "PettingZooWrapper, ends every episode at the first failure this way; pass "
+                'failed_agents="mask" to keep failed robots in the group (info["active"] False) to the end',
+                UserWarning, stacklevel=2)
+        self._just_removed = []
         common = self._episode.reset(self._np_random, exact)
         common["active"] = np.True_
         self.agents = list(self.possible_agents)
@@ -365,11 +381,13 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         else:
             for i in self._failed_list:
                 infos[names[i]]["active"] = np.False_
+        self._just_removed = []
         if outcome.terminated or outcome.truncated:
             self.agents = []
         elif remove and newly:
             assert self._alive_rows is not None  # robots failed
             self.agents = [names[i] for i in self._alive_rows.tolist()]
+            self._just_removed = [names[i] for i in newly]
         if self.render_mode == "human":
             self.render()
         return observations, rewards, terminations, truncations, infos
@@ -399,7 +417,13 @@ class AESFlockEnv(SwarmViewsMixin, ParallelEnv[AgentID, np.ndarray, np.ndarray])
         if len(actions) != len(self.agents) or actions.keys() != live.keys():
             missing = [agent for agent in self.agents if agent not in actions]
             unknown = [key for key in actions if key not in live]
-            raise ValueError(f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}")
+            message = f"actions must hold one entry per live agent: missing {missing}, unknown {unknown}"
+            failed = [key for key in unknown if key in self._agent_index]  # robots removed by their failure
+            if failed:
+                message += (f"; {', '.join(map(str, failed))} failed and left the episode (failed_agents=\"remove\"): "
+                            'a consumer that acts for a fixed agent list, such as TorchRL\'s PettingZooWrapper, '
+                            'needs failed_agents="mask"')
+            raise ValueError(message)
         rows = [actions[agent] for agent in self.agents]
         try:
             stacked = np.asarray(rows)
