@@ -94,3 +94,31 @@ def test_failed_robots_stay_in_the_group_and_remove_is_refused_naming_mask():
     assert rollout.batch_size == (8,)  # the whole episode, through the failures at step 3
     active = rollout["next", "robot", "info", "active"]
     assert (active[:2] == 1).all() and (active[-1] == 0).sum() == 2  # round(0.25 x 9) robots failed, still in the group
+
+
+def test_a_video_override_fails_at_the_first_frame_saying_why_torchvision_does_not_import():
+    import subprocess
+
+    # In a fresh process: a failed torchvision import leaves half-registered operators behind.
+    code = (
+        "from swarm_marl.integrations.benchmarl import AESFlockTaskClass, check_torchvision\n"
+        "try:\n"
+        "    import torchvision\n"
+        "except Exception:\n"
+        "    loads = False\n"
+        "else:\n"
+        "    loads = True\n"
+        "try:\n"
+        "    AESFlockTaskClass.render_callback(None, None, None)\n"
+        "except ImportError as error:\n"
+        "    assert not loads, 'refused a torchvision that imports'\n"
+        "    message = str(error)\n"
+        "    assert 'does not import beside torch' in message and '0.28.0+cpu' in message, message\n"
+        "    print('refused')\n"
+        "except AttributeError:\n"  # torchvision loads: the callback went on to env.render (env is None here)
+        "    assert loads\n"
+        "    print('loads')\n"
+    )
+    result = subprocess.run([sys.executable, "-c", code], check=False, capture_output=True, text=True, timeout=300)
+    assert result.returncode == 0, result.stderr[-3000:]
+    assert result.stdout.split()[-1] in {"refused", "loads"}

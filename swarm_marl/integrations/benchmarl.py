@@ -22,13 +22,15 @@ failed robot's termination ends the whole episode at the first failure, so a tas
 fail (``config.n_failing`` > 0) refuses ``failed_agents="remove"``, naming "mask". Actions are continuous only
 (the task's gains); the robots form one group, ``"robot"``, so ``share_policy_params`` gives one
 policy for all of them. BenchMARL's ``num_envs`` copies are one env each, stepped by its
-``SerialEnv``; the env has no render hook here (``has_render`` is False). BenchMARL logs every
+``SerialEnv``; the env has no render hook here (``has_render`` is False; an override that turns it
+on meets :func:`check_torchvision` at the first frame). BenchMARL logs every
 info key of the env (``collection/robot/info/polarisation``, ...) by itself.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from collections.abc import Callable
 from types import ModuleType
 from typing import Any
@@ -42,6 +44,31 @@ from swarm_marl.tasks import TASKS
 
 #: Option defaults of the BenchMARL task that differ from the env's own.
 TASK_DEFAULTS: dict[str, Any] = {"state_format": "flat", "failed_agents": "mask"}
+
+
+def check_torchvision() -> None:
+    """Raise ImportError, saying why, where torchvision cannot be imported beside this torch.
+
+    BenchMARL's loggers write evaluation videos with torchvision. PyPI serves torchvision for Linux
+    only as CUDA builds (0.28.0+cu130 for torch 2.13.0), whose compiled ops need torch's CUDA
+    libraries: beside the CPU torch, ``import torchvision`` fails with ``operator torchvision::nms does
+    not exist``. A CPU build (0.28.0+cpu) comes only from PyTorch's own wheel index.
+    """
+    try:
+        importlib.import_module("torchvision")
+    except Exception as error:  # RuntimeError for a CUDA build beside a CPU torch, ImportError if absent
+        import torch
+
+        try:
+            installed = f"torchvision {importlib.metadata.version('torchvision')}"
+        except importlib.metadata.PackageNotFoundError:
+            installed = "no torchvision"
+        raise ImportError(
+            f"BenchMARL writes its videos with torchvision, and {installed} does not import beside torch "
+            f"{torch.__version__} ({type(error).__name__}: {error}); install the torchvision build made for "
+            "this torch (for the CPU torch 2.13.0: torchvision==0.28.0+cpu from PyTorch's CPU wheel index, "
+            "which PyPI does not serve), or leave ExperimentConfig.render False (docs/integrations.md)"
+        ) from error
 
 
 class AESFlockTaskClass(PettingZooClass):
@@ -85,6 +112,14 @@ class AESFlockTaskClass(PettingZooClass):
     def has_render(self, env: EnvBase) -> bool:
         return False
 
+    @staticmethod
+    def render_callback(experiment: Any, env: EnvBase, data: Any) -> Any:
+        # BenchMARL calls this once per evaluation step when it records a video (has_render True, a
+        # user's override here), and then writes the video with torchvision: fail on the first frame,
+        # with the reason, rather than deep inside the logger at the end of the evaluation.
+        check_torchvision()
+        return PettingZooClass.render_callback(experiment, env, data)
+
     def max_steps(self, env: EnvBase) -> int:
         return self._module().parallel_env(**self.env_options()).config.max_cycles
 
@@ -113,4 +148,4 @@ AESFlockTask = _AESFlockTaskMembers(
 )
 
 
-__all__ = ["TASK_DEFAULTS", "AESFlockTask", "AESFlockTaskClass"]
+__all__ = ["TASK_DEFAULTS", "AESFlockTask", "AESFlockTaskClass", "check_torchvision"]
