@@ -37,6 +37,10 @@ PRESETS = _v0.PRESETS
 #: distances overflow, that the metrics stay finite and meaningful.
 MAX_POSITION_MAGNITUDE = 1.0e12
 
+#: The largest value of an integer option: the engine holds steps, step limits and robot counts as
+#: int64, and int64's own maximum marks a robot that never fails (``engine.kernels.NEVER``).
+MAX_INTEGER_OPTION = int(np.iinfo(np.int64).max) - 1
+
 
 class UnknownOptionError(ValueError, TypeError):
     """An option that :class:`AESFlockConfig` does not have.
@@ -134,8 +138,9 @@ class AESFlockConfig:
 
         def integer_at_least(name: str, low: int) -> None:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                fail(name, f"an integer >= {low}")
+            if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+                    or not low <= value <= MAX_INTEGER_OPTION):
+                fail(name, f"an integer in [{low}, {MAX_INTEGER_OPTION}] (the engine counts in int64)")
 
         integer_at_least("n_robots", 2)
         integer_at_least("substeps", 1)
