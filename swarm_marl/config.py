@@ -56,6 +56,11 @@ class InsufficientMemoryError(MemoryError, ValueError):
     before anything is allocated; also a ``ValueError``, as an invalid option is."""
 
 
+def _is_real(value: Any) -> bool:
+    """A real number: a Python or numpy integer or float of any width, never a bool."""
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+
+
 #: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
 HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
 
@@ -178,7 +183,8 @@ class AESFlockConfig:
                 fail(name, f"one of {accepted}")
         if self.action_bounds_override is not None:
             bounds = self.action_bounds_override
-            if len(bounds) != 3 or not all(isinstance(b, (int, float)) and math.isfinite(b) and b >= 0 for b in bounds):
+            if (not isinstance(bounds, (tuple, list, np.ndarray)) or len(bounds) != 3
+                    or not all(_is_real(b) and math.isfinite(b) and b >= 0 for b in bounds)):
                 fail("action_bounds_override", "None or three finite numbers >= 0 (k, beta, alpha)")
             object.__setattr__(self, "action_bounds_override", tuple(float(b) for b in bounds))
         if self.cutoff <= self.spacing:

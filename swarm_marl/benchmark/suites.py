@@ -329,8 +329,12 @@ class Suite:
             value = getattr(self, key)
             if not _is_int_at_least(value, low):
                 self._fail(f"{key}={value!r} is invalid: expected an integer >= {low}")
-        if not isinstance(self.snapshot_steps, tuple) or not all(_is_int_at_least(s, 0) for s in self.snapshot_steps):
-            self._fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
+        if not isinstance(self.description, str):
+            self._fail(f"description={self.description!r} is invalid: expected a string")
+        steps = self.snapshot_steps
+        if not isinstance(steps, tuple) or not all(_is_int_at_least(s, 0) for s in steps):
+            shown = list(steps) if isinstance(steps, tuple) else steps
+            self._fail(f"snapshot_steps={shown!r} is invalid: expected a list of integers >= 0")
         if not isinstance(self.reuse_training_from, tuple) or any(
             not isinstance(source, str) or not _NAME.fullmatch(source) for source in self.reuse_training_from
         ):
@@ -338,7 +342,8 @@ class Suite:
                 f"reuse_training_from={self.reuse_training_from!r} is invalid: "
                 "expected a list of results folder names (letters, digits and _ . + -)"
             )
-        if not 0.0 < self.confidence < 1.0:
+        confidence = self.confidence
+        if isinstance(confidence, bool) or not isinstance(confidence, (int, float)) or not 0.0 < confidence < 1.0:
             self._fail(f"confidence={self.confidence!r} is invalid: expected a number in (0, 1)")
 
     # ------------------------------------------------------------------------- options
@@ -471,7 +476,11 @@ def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
             kwargs[key] = tuple(value) if isinstance(value, (list, tuple)) else value
     if not isinstance(kwargs["seeds"], tuple):
         raise ValueError(f"{where}: seeds must be a list of integers, got {kwargs['seeds']!r}")
-    return Suite(**kwargs)
+    try:
+        return Suite(**kwargs)
+    except ValueError as error:
+        # The suite's own checks name the key; the file (or built-in) it came from is named here.
+        raise ValueError(f"{source}: {error}") from error
 
 
 def parse_value(text: str) -> Any:
