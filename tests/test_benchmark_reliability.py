@@ -51,7 +51,7 @@ def test_a_results_folder_name_is_one_folder_under_results(
     stranger.write_text("unsaved work")
     suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite(seeds=(0,)))
     for extra in ([], ["--dry-run"]):
-        assert main(["bench", str(suite_file), "--results", str(results), "--name", name, "--quiet", *extra]) == 2
+        assert main(["bench", str(suite_file), "--trust-code", "--results", str(results), "--name", name, "--quiet", *extra]) == 2
         _one_line_error(capsys.readouterr().err, "--name", repr(name))
     with pytest.raises(ValueError, match="one folder"):
         run_sweep(suite_from_mapping(tiny_suite(seeds=(0,))), results, name=name, quiet=True)
@@ -145,27 +145,27 @@ def test_seeds_select_what_runs_and_the_tables_keep_every_finished_seed(
     data = tiny_suite(seeds=(0, 1))
     suite_file = write_toml(tmp_path / "tiny.toml", data)
     common = ["--results", str(tmp_path), "--quiet"]
-    assert main(["bench", str(suite_file), *common]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", *common]) == 0
     root = tmp_path / "tiny"
     before = finished_records(root)
-    assert main(["bench", str(suite_file), *common, "--seeds", "2", "--dry-run"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", *common, "--seeds", "2", "--dry-run"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert sum(line.startswith("pending") for line in lines) == 3 and len(lines) == 9
     assert all(("seed_2" in line) == ("(not selected)" not in line) for line in lines)
-    assert main(["bench", str(suite_file), *common, "--seeds", "2"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", *common, "--seeds", "2"]) == 0
     records = finished_records(root)
     assert len(records) == 9 and all(records[key] == value for key, value in before.items())
     raw = pd.read_csv(root / "raw.csv")
     assert set(raw["seed"]) == {0, 1, 2} and len(raw) == expected_raw_rows({**data, "seeds": [0, 1, 2]})
     assert json.loads((root / "manifest.json").read_text())["train_seeds"] == [0, 1, 2]
     # A later plain rerun or report keeps all three seeds in the tables.
-    assert main(["bench", str(suite_file), *common]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", *common]) == 0
     assert main(["report", str(root), "--quiet", "--no-plots"]) == 0
     assert set(pd.read_csv(root / "raw.csv")["seed"]) == {0, 1, 2}
     assert "Runs finished: **9 of 9**" in (root / "summary.md").read_text()
     for bad in ("1,,2", "1,", ",", "x"):
         with pytest.raises(SystemExit) as caught:
-            main(["bench", str(suite_file), *common, "--seeds", bad])
+            main(["bench", str(suite_file), "--trust-code", *common, "--seeds", bad])
         assert caught.value.code == 2
         assert "expected comma-separated integers" in capsys.readouterr().err
 
@@ -183,7 +183,7 @@ def test_report_names_damaged_runs_and_writes_nothing(
     tmp_path: Path, plugin_dir: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite())
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--quiet"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--quiet"]) == 0
     root = tmp_path / "tiny"
     tables = {name: (root / name).read_bytes() for name in TABLES}
     plots = {p.name: p.read_bytes() for p in (root / "plots").iterdir()}
@@ -193,7 +193,7 @@ def test_report_names_damaged_runs_and_writes_nothing(
     _one_line_error(err, "2 damaged run folder(s)", "nothing written", *damaged)
     assert {name: (root / name).read_bytes() for name in TABLES} == tables
     assert {p.name: p.read_bytes() for p in (root / "plots").iterdir()} == plots
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--dry-run"]) == 0
     states = {line.split()[1]: line.split()[0] for line in capsys.readouterr().out.splitlines()}
     assert {run for run, state in states.items() if state == "damaged"} == {
         "plugin0/default/seed_0",
@@ -244,10 +244,10 @@ def test_a_failure_scenario_beside_a_nominal_one_is_a_finished_run_not_damage(
         ],
     }
     suite_file = write_toml(tmp_path / "tiny.toml", data)
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--quiet"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--quiet"]) == 0
     root = tmp_path / "tiny"
     assert main(["report", str(root), "--quiet", "--no-plots"]) == 0
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--dry-run"]) == 0
     states = [line.split()[0] for line in capsys.readouterr().out.splitlines()]
     assert states and set(states) == {"finished"}
     raw = pd.read_csv(root / "raw.csv")
@@ -281,7 +281,7 @@ def _alive(pid: int) -> bool:
 def test_the_workers_of_a_killed_sweep_exit_with_it(tmp_path: Path, plugin_dir: Path) -> None:
     suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite(delay=2.0, levels=2))
     process = subprocess.Popen(
-        [sys.executable, "-m", "swarm_marl", "bench", str(suite_file), "--results", str(tmp_path), "--jobs", "2", "-q"],
+        [sys.executable, "-m", "swarm_marl", "bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--jobs", "2", "-q"],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
         start_new_session=True,
@@ -318,7 +318,7 @@ def test_file_system_errors_are_one_line_naming_the_file(
     suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite(seeds=(0,)))
     blocker = tmp_path / "file"
     blocker.write_text("a file where a folder should be")
-    assert main(["bench", str(suite_file), "--results", str(blocker), "--quiet"]) == 1
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(blocker), "--quiet"]) == 1
     _one_line_error(capsys.readouterr().err, "Not a directory", str(blocker))
 
     from swarm_marl.benchmark import store
@@ -327,7 +327,7 @@ def test_file_system_errors_are_one_line_naming_the_file(
         raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
     monkeypatch.setattr(store, "fsync_tree", disk_full)
-    assert main(["bench", str(suite_file), "--results", str(tmp_path / "r"), "--quiet"]) == 1
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path / "r"), "--quiet"]) == 1
     _one_line_error(capsys.readouterr().err, "No space left on device", "seed_0")
     assert finished_records(tmp_path / "r" / "tiny") == {}
 
@@ -336,7 +336,7 @@ def test_unreadable_suite_files_are_one_line_errors(tmp_path: Path, capsys: pyte
     (tmp_path / "bad.yaml").write_text("name: x\nseeds: [0, 1\nalgorithms:\n  - label: a\n")
     (tmp_path / "bad.toml").write_text('name = "x"\nseeds = [0,\n')
     for name, needle in (("bad.yaml", "is not valid YAML at line"), ("bad.toml", "is not valid TOML")):
-        assert main(["bench", str(tmp_path / name), "--results", str(tmp_path), "--dry-run"]) == 2
+        assert main(["bench", str(tmp_path / name), "--trust-code", "--results", str(tmp_path), "--dry-run"]) == 2
         _one_line_error(capsys.readouterr().err, str(tmp_path / name), needle)
 
 
@@ -458,7 +458,7 @@ def test_a_plug_in_implementing_only_the_two_protocols_runs_through_bench_eval_a
         "bootstrap_reps": 100,
     }
     suite_file = write_toml(tmp_path / "bare.toml", data)
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--quiet"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--quiet"]) == 0
     root = tmp_path / "bare"
     raw = pd.read_csv(root / "raw.csv")
     assert set(raw["algorithm"]) == {"bare", "bare_c"} and len(raw) == 2 * 2 * len(set(raw["metric"]))

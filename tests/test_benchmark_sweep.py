@@ -215,7 +215,7 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
     data = tiny_suite()
     suite_file = write_toml(tmp_path / "tiny.toml", data)
     results = tmp_path / "results"
-    assert main(["bench", str(suite_file), "--results", str(results), "--quiet"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(results), "--quiet"]) == 0
     root = results / "tiny"
     for name in (*TINY_OUTPUTS, "manifest.json"):
         assert (root / name).is_file(), name
@@ -283,7 +283,7 @@ def test_bench_cli_end_to_end_on_a_tiny_suite(tmp_path: Path, plugin_dir: Path) 
 
     # A rerun skips everything; report rebuilds identical tables; eval reproduces a run's numbers.
     before = finished_records(root)
-    assert main(["bench", str(suite_file), "--results", str(results), "--quiet"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(results), "--quiet"]) == 0
     assert finished_records(root) == before
     summary_text = (root / "summary.csv").read_text()
     (root / "summary.csv").unlink()
@@ -458,6 +458,7 @@ def _start_sweep(suite_file: Path, results: Path, jobs: int) -> subprocess.Popen
             "swarm_marl",
             "bench",
             str(suite_file),
+            "--trust-code",
             "--results",
             str(results),
             "--jobs",
@@ -501,7 +502,7 @@ def test_a_sweep_killed_with_sigkill_resumes_without_losing_or_duplicating_runs(
         seen.update(records)
         assert_complete_files(root)
     completed = subprocess.run(
-        [sys.executable, "-m", "swarm_marl", "bench", str(suite_file), "--results", str(results), "--quiet"],
+        [sys.executable, "-m", "swarm_marl", "bench", str(suite_file), "--trust-code", "--results", str(results), "--quiet"],
         check=False,
         capture_output=True,
         text=True,
@@ -559,12 +560,12 @@ def test_bench_lists_suites_and_dry_runs_without_running(
     listing = capsys.readouterr().out
     assert all(name in listing for name in ("quick:", "paper:", "generalisation:"))
     suite_file = write_toml(tmp_path / "tiny.toml", tiny_suite())
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run", "--only", "seed=1"]) == 0
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--dry-run", "--only", "seed=1"]) == 0
     lines = capsys.readouterr().out.splitlines()
     assert len(lines) == 6 and all(line.startswith("pending") for line in lines)
     assert sum("(not selected)" in line for line in lines) == 3
     assert not (tmp_path / "tiny").exists()
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--set", "eval_episode=3"]) == 2
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--set", "eval_episode=3"]) == 2
     assert "unknown key(s) ['eval_episode']" in capsys.readouterr().err
-    assert main(["bench", str(suite_file), "--results", str(tmp_path), "--dry-run", "--only", "algorithm=nope"]) == 2
+    assert main(["bench", str(suite_file), "--trust-code", "--results", str(tmp_path), "--dry-run", "--only", "algorithm=nope"]) == 2
     assert "matches no run" in capsys.readouterr().err

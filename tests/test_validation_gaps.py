@@ -98,3 +98,65 @@ def test_a_confidence_string_names_the_key_not_a_comparison(tmp_path):
                     '[[algorithms]]\nlabel = "fixed"\nspec = "fixed_gains"\nsteps = 0\n')
     with pytest.raises(ValueError, match=rf"{path}.*confidence='high' is invalid: expected a number in \(0, 1\)"):
         load_suite(str(path))
+
+
+# ----------------------------------------------------------------------------- code named by a suite file
+def _evil_suite(tmp_path, spec: str):
+    marker = tmp_path / "imported"
+    (tmp_path / "evil.py").write_text(f"open({str(marker)!r}, 'w').close()\nclass Evil:\n    pass\n")
+    suite = tmp_path / "s.toml"
+    suite.write_text(f'name = "t"\nseeds = [0]\n[[algorithms]]\nlabel = "evil"\nspec = "{spec}"\nsteps = 0\n')
+    return suite, marker
+
+
+@pytest.mark.parametrize("dry_run", [True, False], ids=["dry-run", "bench"])
+def test_a_suite_file_naming_a_file_is_not_imported_without_trust_code(tmp_path, capsys, dry_run):
+    from swarm_marl.benchmark.cli import main
+
+    suite, marker = _evil_suite(tmp_path, f"{tmp_path / 'evil.py'}:Evil")
+    flags = ["--dry-run"] if dry_run else []
+    assert main(["bench", str(suite), "--results", str(tmp_path / "r"), "--quiet", *flags]) == 2
+    error = capsys.readouterr().err
+    assert not marker.exists()
+    assert str(suite) in error and "'evil'" in error and "evil.py:Evil" in error and "--trust-code" in error
+    assert not (tmp_path / "r").exists()
+
+
+def test_trust_code_lets_bench_import_what_the_suite_names(tmp_path):
+    from swarm_marl.benchmark.cli import main
+
+    suite, marker = _evil_suite(tmp_path, f"{tmp_path / 'evil.py'}:Evil")
+    # Imported, then refused as no algorithm: the flag is what let the import happen.
+    assert main(["bench", str(suite), "--results", str(tmp_path / "r"), "--dry-run", "--trust-code"]) == 2
+    assert marker.exists()
+
+
+def test_a_suite_file_naming_an_unregistered_module_needs_trust_code(tmp_path, monkeypatch):
+    from swarm_marl.algorithms import UntrustedCodeError
+    from swarm_marl.benchmark.suites import load_suite
+
+    suite, marker = _evil_suite(tmp_path, "evil:Evil")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    with pytest.raises(UntrustedCodeError, match="evil:Evil.*--trust-code"):
+        load_suite(str(suite))
+    assert not marker.exists()
+    assert load_suite(str(suite), trust_code=True).algorithms[0].spec == "evil:Evil"  # load_suite imports nothing
+
+
+def test_registered_and_bundled_specs_need_no_trust(tmp_path):
+    from swarm_marl.benchmark.suites import BUILTIN_SUITES, load_suite
+
+    for name in BUILTIN_SUITES:
+        load_suite(name)
+    suite = tmp_path / "s.toml"
+    suite.write_text('name = "t"\nseeds = [0]\n[[algorithms]]\nlabel = "a"\nspec = "fixed_gains"\nsteps = 0\n'
+                     '[[algorithms]]\nlabel = "b"\nspec = "swarm_marl.algorithms.ddpg_batched:BatchedDDPG"\nsteps = 0\n')
+    load_suite(str(suite))
+
+
+def test_bench_has_the_trust_code_flag_its_message_names():
+    from swarm_marl.algorithms.policy_io import load_policy  # noqa: F401 - where the message is written
+    from swarm_marl.benchmark.cli import build_parser
+
+    args = build_parser().parse_args(["bench", "quick", "--trust-code"])
+    assert args.trust_code is True

@@ -17,9 +17,10 @@ it is checked before it is instantiated (it must define ``train`` and ``load_pol
 (``name`` a non-empty string, ``setting`` one of ``SETTINGS``).
 
 Trust: resolving a spec imports code (its module's top-level code runs). A spec that the user names
-directly (a Python call, a command-line argument, the suite file given to ``swarm-marl bench``) is
-trusted for that command. A spec found only inside a saved policy's ``policy.json`` is trusted by
-:func:`~swarm_marl.algorithms.policy_io.load_policy` only when it names a registered entry point or
+directly (a Python call, a command-line argument) is trusted for that command. A spec found only
+inside a file (a saved policy's ``policy.json``, read by
+:func:`~swarm_marl.algorithms.policy_io.load_policy`; a suite file, read by
+:func:`swarm_marl.benchmark.suites.load_suite`) is trusted only when it names a registered entry point or
 an algorithm bundled with swarm_marl (:func:`is_trusted_spec`); any other module or file is refused with
 :class:`UntrustedCodeError` unless the caller passes ``trust_code=True`` (the convention of
 ``trust_remote_code`` in the Hugging Face libraries).
@@ -59,8 +60,8 @@ class UnknownAlgorithmError(LookupError):
 
 
 class UntrustedCodeError(RuntimeError):
-    """A saved policy names code that is neither registered nor bundled, and the caller did not
-    pass ``trust_code=True``."""
+    """A saved policy or a suite file names code that is neither registered nor bundled, and the
+    caller did not pass ``trust_code=True``."""
 
 
 def _entry_points() -> dict[str, list[EntryPoint]]:

@@ -18,9 +18,11 @@ Exit status: 0 on success (``compare``: whatever its verdicts); 1 when a run fai
 read-only folder); 2 for a usage or configuration error. Errors are one line naming the file or
 option (``SWARM_MARL_TRACEBACK=1`` shows the traceback).
 
-Trust: ``eval`` and ``render`` import the algorithm a saved policy's ``policy.json`` names only when
-it is a registered entry point or bundled with swarm_marl; other code needs ``--trust-code`` (see
-:func:`swarm_marl.algorithms.load_policy`).
+Trust: ``eval`` and ``render`` import the algorithm a saved policy's ``policy.json`` names, and
+``bench`` (``--dry-run`` included) the algorithms a suite file names and those of the policies
+lent by ``reuse_training_from``, only when it is a registered entry point or bundled with
+swarm_marl; other code needs ``--trust-code`` (see :func:`swarm_marl.algorithms.load_policy` and
+:func:`swarm_marl.benchmark.suites.load_suite`).
 """
 
 from __future__ import annotations
@@ -114,7 +116,7 @@ def _bench(args: argparse.Namespace) -> int:
     overrides = _assignments(args.set)
     if args.eval_episodes is not None:
         overrides.append(("eval_episodes", args.eval_episodes))
-    suite = load_suite(args.suite, overrides)
+    suite = load_suite(args.suite, overrides, trust_code=args.trust_code)
     if args.dry_run:
         _dry_run(args, suite)
         return 0
@@ -126,6 +128,7 @@ def _bench(args: argparse.Namespace) -> int:
         group_seeds=not args.no_seed_groups,
         report=not args.no_report,
         command=["swarm-marl", *sys.argv[1:]] if args.command is None else args.command,
+        trust_code=args.trust_code,
     )
     if not args.quiet:
         print(
@@ -190,7 +193,7 @@ def _eval(args: argparse.Namespace) -> int:
     scenarios: list[tuple[str, dict[str, Any]]]
     episodes, base = args.episodes, args.eval_seed_base
     if args.suite is not None:
-        suite = load_suite(args.suite)
+        suite = load_suite(args.suite, trust_code=True)  # only its scenarios are read: its specs are not imported
         scenarios = [(s.name, {**train_options, **s.env}) for s in suite.scenarios]
         episodes = suite.eval_episodes if episodes is None else episodes
         base = suite.eval_seed_base if base is None else base
@@ -425,6 +428,13 @@ def _add_bench_execution_options(bench: argparse.ArgumentParser, executors: Sequ
         "--no-seed-groups",
         action="store_true",
         help="train one seed at a time even where the algorithm trains seed groups (train_seeds)",
+    )
+    bench.add_argument(
+        "--trust-code",
+        action="store_true",
+        help="import the algorithms the suite file names (and that lent policies name) even when they are neither "
+        "registered entry points nor bundled with swarm_marl (that runs their code: only for suites from a "
+        "source you trust)",
     )
     bench.add_argument("--quiet", "-q", action="store_true", help="no progress bars or messages (for logs and CI)")
     bench.add_argument("--no-report", action="store_true", help="do not rebuild tables and plots after the runs")

@@ -138,10 +138,12 @@ def evaluate_saved(spec: RunSpec, outcome: RunOutcome, saved: Path) -> None:
     from swarm_marl.algorithms import algorithm_spec, is_trusted_spec, load_policy, resolve_algorithm_class
 
     # The suite named spec.spec, so its code is trusted; a policy trained here was saved by
-    # it. A lent policy comes from another folder: trusted only if it names that same code.
+    # it. A lent policy comes from another folder: trusted only if it names that same code,
+    # or the user passed --trust-code.
     named = read_policy_metadata(saved).algorithm
     trusted = (
         spec.reuse is None
+        or spec.reuse.trust_code
         or is_trusted_spec(named)
         or named in (spec.spec, algorithm_spec(resolve_algorithm_class(spec.spec)))
     )

@@ -49,6 +49,9 @@ class ReusedTraining:
     git_commit: str
     """The commit that trained it (this sweep's commit is recorded separately)."""
     fingerprint: str
+    trust_code: bool = False
+    """Import the code the lent policy names whatever it is (``bench --trust-code``); otherwise only
+    the code this run's own spec names, registered entry points and swarm_marl's own."""
 
     def describe(self) -> dict[str, Any]:
         return {"run": self.source, "git_commit": self.git_commit, "fingerprint": self.fingerprint}

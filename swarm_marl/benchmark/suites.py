@@ -570,10 +570,34 @@ def suite_mapping(name_or_path: str) -> tuple[dict[str, Any], str]:
     raise ValueError(f"unknown suite {name_or_path!r}: expected one of {sorted(BUILTIN_SUITES)} or a .toml/.yaml file")
 
 
-def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = ()) -> Suite:
-    """A built-in suite or a suite file, with ``--set`` style overrides applied, validated."""
+def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = (), *, trust_code: bool = False) -> Suite:
+    """A built-in suite or a suite file, with ``--set`` style overrides applied, validated.
+
+    A suite file is data that may come from anywhere, and running it imports the code its specs
+    name: a spec that is neither a registered entry point nor bundled with swarm_marl
+    (:func:`swarm_marl.algorithms.is_trusted_spec`, the rule saved policies follow) raises
+    :class:`~swarm_marl.algorithms.UntrustedCodeError` unless ``trust_code=True``
+    (``swarm-marl bench --trust-code``). Nothing is imported here either way.
+    """
     data, source = suite_mapping(name_or_path)
-    return suite_from_mapping(apply_overrides(data, overrides), source)
+    suite = suite_from_mapping(apply_overrides(data, overrides), source)
+    if not trust_code:
+        check_trusted_specs(suite, source)
+    return suite
+
+
+def check_trusted_specs(suite: Suite, source: str) -> None:
+    """Raise :class:`~swarm_marl.algorithms.UntrustedCodeError` naming the first algorithm of
+    ``suite`` (read from ``source``) whose spec may not be imported without the user's say-so."""
+    from swarm_marl.algorithms.registry import UntrustedCodeError, is_trusted_spec
+
+    for entry in suite.algorithms:
+        if not is_trusted_spec(entry.spec):
+            raise UntrustedCodeError(
+                f"{source}: algorithm {entry.label!r} names {entry.spec!r}, which is neither a registered entry "
+                "point nor bundled with swarm_marl; running the suite would import and run that code: pass "
+                "--trust-code (trust_code=True) if you trust where this suite file came from"
+            )
 
 
 # ----------------------------------------------------------------------------- built-ins
@@ -619,6 +643,7 @@ __all__ = [
     "builtin_suite",
     "builtin_suite_file",
     "check_folder_name",
+    "check_trusted_specs",
     "freeze",
     "frozen_fields",
     "load_suite",

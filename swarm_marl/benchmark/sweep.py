@@ -143,6 +143,7 @@ def run_sweep(
     quiet: bool = False,
     report: bool = True,
     command: Sequence[str] | None = None,
+    trust_code: bool = False,
 ) -> SweepResult:
     """Run the unfinished runs of ``suite`` into ``<results>/<name or suite.name>/``, then rebuild
     the report from every finished run of the folder.
@@ -152,7 +153,8 @@ def run_sweep(
     the report always covers every finished run of the folder (see the module docstring).
     ``group_seeds``: the runs to do that differ only by seed train in one ``train_seeds`` call
     where the algorithm has one (:mod:`swarm_marl.benchmark.groups`; ``max_runs`` applies first,
-    counting a group of S as S runs).
+    counting a group of S as S runs). ``trust_code``: a policy lent by ``reuse_training_from`` may
+    name any code (``bench --trust-code``); otherwise only what :func:`evaluate_saved` trusts.
     """
     root = results_folder(results, suite, name)
     if max_runs is not None and (isinstance(max_runs, bool) or not isinstance(max_runs, int) or max_runs < 0):
@@ -166,7 +168,7 @@ def run_sweep(
         todo = [spec for spec in selected if force or status[spec.run_id] != "finished"]
         if max_runs is not None:
             todo = todo[:max_runs]
-        todo = _lend_training(Path(results), root, suite, todo)
+        todo = _lend_training(Path(results), root, suite, todo, trust_code)
         provenance = provenance_now()
         flags = {
             "executor": executor,
@@ -237,11 +239,15 @@ def _check_folder(
     return status, set_aside_now
 
 
-def _lend_training(results: Path, root: Path, suite: Suite, todo: Sequence[RunSpec]) -> list[RunSpec]:
+def _lend_training(
+    results: Path, root: Path, suite: Suite, todo: Sequence[RunSpec], trust_code: bool = False
+) -> list[RunSpec]:
     """``todo`` with the training of identically trained runs of ``suite.reuse_training_from`` lent."""
     lent = find_trained_runs(results, suite.reuse_training_from, exclude=root)
     return [
-        dataclasses.replace(spec, reuse=reused_training(results, lent[spec.training_key]))
+        dataclasses.replace(
+            spec, reuse=dataclasses.replace(reused_training(results, lent[spec.training_key]), trust_code=trust_code)
+        )
         if spec.training_key in lent
         else spec
         for spec in todo
