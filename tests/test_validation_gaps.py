@@ -160,3 +160,44 @@ def test_bench_has_the_trust_code_flag_its_message_names():
 
     args = build_parser().parse_args(["bench", "quick", "--trust-code"])
     assert args.trust_code is True
+
+
+# ----------------------------------------------------------------------------- what a learner cannot take
+def _one_algorithm_suite(spec: str, seeds, n_robots: int = 16, **extra):
+    from swarm_marl.benchmark.suites import suite_from_mapping
+
+    return suite_from_mapping({"name": "t", "seeds": list(seeds), "env": {"n_robots": n_robots, "max_cycles": 5},
+                               **extra,
+                               "algorithms": [{"label": "a", "spec": spec, "steps": 10}]})
+
+
+@pytest.mark.parametrize("spec", ["ddpg", "trpo", "ppo_shared", "td3_shared"])
+def test_sb3_learners_refuse_seeds_beyond_2_32_when_planned(spec):
+    from swarm_marl.benchmark.plan import plan_runs
+
+    assert len(plan_runs(_one_algorithm_suite(spec, [2**32 - 1]))) == 1
+    with pytest.raises(ValueError, match=rf"algorithm 'a' \({spec}\) takes training seeds up to 2\*\*32 - 1, got seed {2**32}"):
+        plan_runs(_one_algorithm_suite(spec, [0, 2**32]))
+
+
+def test_the_reference_algorithms_keep_taking_any_seed():
+    from swarm_marl.benchmark.plan import plan_runs
+
+    assert len(plan_runs(_one_algorithm_suite("fixed_gains", [2**33]))) == 1
+
+
+@pytest.mark.parametrize("spec", ["ddpg_batched", "ddpg", "trpo"])
+def test_learners_with_the_papers_cnn_refuse_fewer_than_10_robots_when_planned(spec):
+    from swarm_marl.benchmark.plan import plan_runs
+
+    assert len(plan_runs(_one_algorithm_suite(spec, [0], n_robots=10))) == 1
+    with pytest.raises(ValueError, match=rf"algorithm 'a' \({spec}\).*train 'default'.*n_robots=9.*at least 10"):
+        plan_runs(_one_algorithm_suite(spec, [0], n_robots=9))
+
+
+def test_bench_dry_run_refuses_a_seed_the_learner_cannot_take(tmp_path, capsys):
+    from swarm_marl.benchmark.cli import main
+
+    assert main(["bench", "quick", "--results", str(tmp_path), "--dry-run", "--seeds", str(2**32)]) == 2
+    assert "2**32 - 1" in capsys.readouterr().err
+    assert not any(tmp_path.iterdir())

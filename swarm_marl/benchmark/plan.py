@@ -22,6 +22,7 @@ from typing import Any
 from swarm_marl.api import EpisodeRecord, Setting
 from swarm_marl.benchmark.protocol import applicability
 from swarm_marl.benchmark.suites import AlgorithmEntry, Condition, FrozenMap, Suite, frozen_fields
+from swarm_marl.config import CONFIG_DEFAULTS
 
 #: The fields of a run's description that decide its training, and so its saved policy. Two runs
 #: equal in these train the same policy, whatever their suite, label or evaluation scenarios.
@@ -133,16 +134,42 @@ class RunSpec:
         return training_key(self.describe())
 
 
+def _bound(value: int) -> str:
+    """``value``, as ``2**k - 1`` where it is one (how the limits of seed generators are known)."""
+    return f"2**{value.bit_length()} - 1" if value > 1 and (value + 1) & value == 0 else str(value)
+
+
+def check_learner_limits(algorithm: Any, suite: Suite, entry: AlgorithmEntry, condition: Condition) -> None:
+    """``ValueError`` for what ``algorithm`` declares it cannot take, found when the suite is planned
+    rather than when its run starts: training seeds above its ``max_seed`` and training envs with
+    fewer robots than its ``min_robots`` (optional class attributes; absent: no limit)."""
+    where = f"suite {suite.name!r}: algorithm {entry.label!r} ({entry.spec})"
+    max_seed = getattr(algorithm, "max_seed", None)
+    if max_seed is not None:
+        too_large = [seed for seed in suite.seeds if seed > max_seed]
+        if too_large:
+            raise ValueError(f"{where} takes training seeds up to {_bound(max_seed)}, got seed {too_large[0]}")
+    min_robots = getattr(algorithm, "min_robots", None)
+    n_robots = suite.train_options(entry, condition).get("n_robots", CONFIG_DEFAULTS["n_robots"])
+    if min_robots is not None and n_robots < min_robots:
+        raise ValueError(
+            f"{where}, train {condition.name!r}: n_robots={n_robots} is invalid for it: it needs at least {min_robots} robots"
+        )
+
+
 def plan_runs(suite: Suite) -> list[RunSpec]:
     """Every run of ``suite``, seed-major. Builds each algorithm once (``get_algorithm``) to learn
-    its setting, which decides which scenarios its policies apply to."""
+    its setting, which decides which scenarios its policies apply to, and its limits
+    (:func:`check_learner_limits`)."""
     from swarm_marl.algorithms import get_algorithm
 
     per_entry: list[tuple[AlgorithmEntry, Condition, FrozenMap, Setting, tuple[ScenarioPlan, ...]]] = []
     for condition in suite.train:
         for entry in suite.algorithms:
-            setting: Setting = get_algorithm(entry.spec, **entry.hyperparameters).setting
+            algorithm = get_algorithm(entry.spec, **entry.hyperparameters)
+            setting: Setting = algorithm.setting
             train_options = suite.train_options(entry, condition)
+            check_learner_limits(algorithm, suite, entry, condition)
             plans: list[ScenarioPlan] = []
             for scenario in suite.scenarios:
                 options = suite.eval_options(entry, condition, scenario)

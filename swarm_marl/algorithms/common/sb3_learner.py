@@ -33,6 +33,9 @@ class SB3Learner(Generic[PolicyT]):
 
     setting: ClassVar[Setting]
     model_class: ClassVar[type[BaseAlgorithm]]
+    #: SB3 seeds numpy's global generator, which takes seeds below 2**32 (read by the benchmark's planner,
+    #: so a suite with a larger training seed fails when planned, not mid-sweep).
+    max_seed: ClassVar[int] = 2**32 - 1
     torch_threads: int
 
     @property

@@ -115,6 +115,8 @@ class BatchedDDPG(DDPGHyperparameters, SeedBatchedLearner):
     """The paper's centralised DDPG, S seeds trained together in one process (see the module doc)."""
 
     name: ClassVar[str] = "ddpg_batched"
+    #: The paper's CNN needs an image of at least 4 x 4 cells: ceil(sqrt N) >= 4 (read by the benchmark's planner).
+    min_robots: ClassVar[int] = 10
 
     def __post_init__(self) -> None:
         super().__post_init__()

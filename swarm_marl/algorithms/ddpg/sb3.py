@@ -55,6 +55,8 @@ class PaperDDPG(DDPGHyperparameters, SB3Learner[PaperTD3Policy]):
     """The paper's centralised DDPG: SB3 DDPG with the paper's networks and SGD with momentum."""
 
     name: ClassVar[str] = "ddpg"
+    #: The paper's CNN needs an image of at least 4 x 4 cells: ceil(sqrt N) >= 4 (read by the benchmark's planner).
+    min_robots: ClassVar[int] = 10
     model_class: ClassVar[type[LeanDDPG]] = LeanDDPG
 
     batch_norm: bool = False

@@ -52,6 +52,8 @@ class PaperTRPO(SB3Learner[SigmoidGaussianPolicy]):
     """The paper's centralised TRPO: sb3-contrib TRPO, sigmoid-bounded Gaussian, the paper's CNN."""
 
     name: ClassVar[str] = "trpo"
+    #: The paper's CNN needs an image of at least 4 x 4 cells: ceil(sqrt N) >= 4 (read by the benchmark's planner).
+    min_robots: ClassVar[int] = 10
     model_class: ClassVar[type[FisherTRPO]] = FisherTRPO
     setting: ClassVar[Setting] = "centralised"
     #: The paper's budget: 270 episodes of 1000 steps.
