@@ -201,3 +201,38 @@ def test_bench_dry_run_refuses_a_seed_the_learner_cannot_take(tmp_path, capsys):
     assert main(["bench", "quick", "--results", str(tmp_path), "--dry-run", "--seeds", str(2**32)]) == 2
     assert "2**32 - 1" in capsys.readouterr().err
     assert not any(tmp_path.iterdir())
+
+
+# ----------------------------------------------------------------------------- action shapes
+@pytest.mark.parametrize("flavour", ["sb3", "robots"])
+@pytest.mark.parametrize("wrong", ["flat", "transposed", "per_swarm_rows"])
+def test_the_sb3_vector_envs_refuse_a_wrong_shaped_action_with_the_expected_shape(flavour, wrong):
+    from swarm_marl.engine import BatchedSwarms
+    from swarm_marl.vector import AESFlockRobotVecEnv, AESFlockSB3VecEnv
+
+    env = AESFlockSB3VecEnv(2, n_robots=4) if flavour == "sb3" else AESFlockRobotVecEnv(2, n_robots=4)
+    rows = env.num_envs
+    env.reset()
+    shape = {"flat": (rows * 3,), "transposed": (3, rows), "per_swarm_rows": (rows, 1, 3)}[wrong]
+    if flavour == "robots" and wrong == "per_swarm_rows":
+        shape = (2, 4, 3)  # the engine's own (B, N, 3) form: the VecEnv takes SB3's (B * N, 3)
+    before = env.swarms.positions.copy() if hasattr(env.swarms, "positions") else None
+    with pytest.raises(ValueError, match=rf"^actions must have shape \({rows}, 3\), got \({', '.join(map(str, shape))},?\)$"):
+        env.step(np.full(shape, 0.5))
+    if before is not None:
+        np.testing.assert_array_equal(env.swarms.positions, before)
+    env.step(np.full((rows, 3), 0.5))  # the right shape still steps
+    assert isinstance(env.swarms, BatchedSwarms)
+
+
+def test_the_engine_and_the_vector_envs_word_it_alike():
+    from swarm_marl.engine import BatchedSwarms
+    from swarm_marl.engine.validation import action_batch
+
+    swarms = BatchedSwarms(AESFlockConfig(n_robots=4), 2)
+    swarms.reset(seeds=[0, 1])
+    with pytest.raises(ValueError) as engine:
+        swarms.step(np.zeros(6))
+    with pytest.raises(ValueError) as shared:
+        action_batch(np.zeros(6), (2, 3))
+    assert str(engine.value) == str(shared.value) == "actions must have shape (2, 3), got (6,)"

@@ -73,6 +73,18 @@ def action_row(value: Any, owner: str) -> np.ndarray:
     return row
 
 
+def action_batch(value: Any, shape: tuple[int, ...], owner: str = "actions") -> np.ndarray:
+    """A batch of actions as a float64 array of exactly ``shape``; errors name ``owner``.
+
+    Numeric as :func:`numeric_array` checks it, and the shape itself, never reshaped into it (a flat
+    (B * 3,) or a transposed (3, B) batch is refused), worded as the engine words it.
+    """
+    array = numeric_array(value, owner)
+    if array.shape != shape:
+        raise ValueError(f"{owner} must have shape {shape}, got {array.shape}")
+    return array
+
+
 def not_finite_error(owner: str, row: np.ndarray) -> ValueError:
     """The error of a NaN or infinite action component (the engine raises it too)."""
     component = int(np.flatnonzero(~np.isfinite(row))[0])

@@ -32,7 +32,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.engine import BatchedSwarms
-from swarm_marl.engine.validation import numeric_array, reset_options
+from swarm_marl.engine.validation import action_batch, reset_options
 
 
 class _BatchedVecEnv(VecEnv):
@@ -93,7 +93,7 @@ class AESFlockSB3VecEnv(_BatchedVecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms = self.swarms
-        results = swarms.step(numeric_array(self._actions, "actions").reshape(self.num_envs, 3)).results
+        results = swarms.step(action_batch(self._actions, (self.num_envs, 3))).results
         observations = swarms.centralised_images()
         terminated, truncated = results["terminated"], results["truncated"]
         infos = _info_rows(swarms.info_columns(results), self.num_envs)
@@ -144,7 +144,7 @@ class AESFlockRobotVecEnv(_BatchedVecEnv):
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
         swarms, b_count, n = self.swarms, self.num_swarms, self.n_robots
-        actions = numeric_array(self._actions, "actions").reshape(b_count, n, 3)
+        actions = action_batch(self._actions, (self.num_envs, 3)).reshape(b_count, n, 3)
         local = self.config.reward_mode == "local"
         failing = swarms._failing
         outcome = swarms.step(actions, want_local_reward=local)
