@@ -61,6 +61,17 @@ def _is_real(value: Any) -> bool:
     return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
 
 
+def _one_of(value: Any, accepted: tuple[Any, ...]) -> bool:
+    """Whether ``value`` is one of ``accepted``: an array (whose ``==`` is elementwise) or any other
+    value whose comparison fails is none of them."""
+    if isinstance(value, np.ndarray):
+        return False
+    try:
+        return bool(value in accepted)
+    except (TypeError, ValueError):
+        return False
+
+
 #: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
 HAND_TUNED_GAINS: tuple[float, float, float] = (1.0, 0.816, 0.181)
 
@@ -147,6 +158,15 @@ class AESFlockConfig:
                     or not low <= value <= MAX_INTEGER_OPTION):
                 fail(name, f"an integer in [{low}, {MAX_INTEGER_OPTION}] (the engine counts in int64)")
 
+        # numpy scalars of any width are the numbers they hold (np.float32(0.3) as np.float64(0.3) is),
+        # stored as Python's, so that equal configs compare, hash and write to JSON alike.
+        for item in dataclasses.fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, np.integer):
+                object.__setattr__(self, item.name, int(value))
+            elif isinstance(value, np.floating):
+                object.__setattr__(self, item.name, float(value))
+
         integer_at_least("n_robots", 2)
         integer_at_least("substeps", 1)
         integer_at_least("max_cycles", 1)
@@ -162,7 +182,7 @@ class AESFlockConfig:
         for name in ("max_speed", "max_turn_rate"):
             if getattr(self, name) is not None:
                 finite_positive(name)
-        if not isinstance(self.task, str) or self.task not in TASKS:
+        if not isinstance(self.task, str) or not _one_of(self.task, tuple(TASKS)):
             fail("task", f"one of {tuple(TASKS)}")
         task = get_task(self.task)
         if self.preset is None:
@@ -179,7 +199,7 @@ class AESFlockConfig:
             "state_format": ("image", "flat", "hwc"),
         }
         for name, accepted in choices.items():
-            if getattr(self, name) not in accepted:
+            if not _one_of(getattr(self, name), accepted):
                 fail(name, f"one of {accepted}")
         if self.action_bounds_override is not None:
             bounds = self.action_bounds_override

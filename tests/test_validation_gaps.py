@@ -236,3 +236,36 @@ def test_the_engine_and_the_vector_envs_word_it_alike():
     with pytest.raises(ValueError) as shared:
         action_batch(np.zeros(6), (2, 3))
     assert str(engine.value) == str(shared.value) == "actions must have shape (2, 3), got (6,)"
+
+
+# ----------------------------------------------------------------------------- numpy values in the config
+@pytest.mark.parametrize("name", ["failure_mode", "lattice", "integrator", "reward_mode", "image_channels",
+                                  "state_format", "task", "preset"])
+def test_an_array_for_a_choice_option_is_a_clear_value_error(name):
+    with pytest.raises(ValueError, match=rf"^{name}=array\(.*is invalid: expected"):
+        AESFlockConfig(**{name: np.array(["vanish", "freeze"])})
+
+
+@pytest.mark.parametrize("scalar", [np.float16, np.float32, np.float64, float])
+def test_numpy_scalars_of_any_float_width_are_accepted_alike(scalar):
+    config = AESFlockConfig(n_robots=16, failure_fraction=scalar(0.25), spacing=scalar(5.0), cutoff=scalar(7.5),
+                            sensing_noise=scalar(0.5), max_speed=scalar(2.0), action_bounds_override=(scalar(1.0),) * 3)
+    assert config.failure_fraction == float(scalar(0.25)) and config.n_failing == 4
+    # Stored as Python floats, so a config built from numpy values equals, hashes and writes to JSON
+    # as the one built from the same floats.
+    for name in ("failure_fraction", "spacing", "cutoff", "sensing_noise", "max_speed"):
+        assert type(getattr(config, name)) is float, name
+    assert config == AESFlockConfig(n_robots=16, failure_fraction=0.25, spacing=5.0, cutoff=7.5, sensing_noise=0.5,
+                                    max_speed=2.0, action_bounds_override=(1.0, 1.0, 1.0))
+
+
+@pytest.mark.parametrize("value", [np.bool_(True), np.array(0.3), np.complex128(0.3)])
+def test_numpy_values_that_are_not_real_scalars_are_refused(value):
+    with pytest.raises(ValueError, match=r"^failure_fraction="):
+        AESFlockConfig(failure_fraction=value)
+
+
+def test_numpy_integers_are_accepted_and_stored_as_python_ints():
+    config = AESFlockConfig(n_robots=np.int32(16), max_cycles=np.uint16(50), failure_step=np.int64(3))
+    assert (config.n_robots, config.max_cycles, config.failure_step) == (16, 50, 3)
+    assert all(type(getattr(config, name)) is int for name in ("n_robots", "max_cycles", "failure_step"))
