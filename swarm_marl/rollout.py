@@ -50,9 +50,11 @@ EPISODE_METRICS = (
     "diverged",
 )
 
-#: Metrics of an episode with robot failures (added to ``EPISODE_METRICS``'s when robots fail
-#: within the episode): ``recovery_time`` (``core.metrics.recovery_time`` of psi around the first
-#: failure step, in control steps; -1 never) and ``n_failed`` (robots failed by the end).
+#: Metrics of an episode with robot failures (added to ``EPISODE_METRICS``'s when the episode is
+#: set up with failures: ``failure_fraction`` > 0 or a ``failures`` reset option):
+#: ``recovery_time`` (``core.metrics.recovery_time`` of psi around the first failure step, in
+#: control steps; -1 never, which includes a first failure on the episode's last step; 0 when no
+#: robot fails within the episode) and ``n_failed`` (robots failed by the end; 0 when none).
 #: With failures, psi is the survivors' (the envs' infos) and, with ``failure_mode="vanish"``,
 #: ``largest_component_fraction`` is that of the survivors' proximity graph.
 FAILURE_METRICS = ("recovery_time", "n_failed")
@@ -157,8 +159,11 @@ def run_episode(
         "min_pairwise_distance": float(metrics.min_pairwise_distance(positions)[0]),
         "diverged": float(diverged),
     }
-    if failing:
-        recovery = metrics.recovery_time(np.asarray(polarisation), first_failure) if first_failure < len(polarisation) else -1
+    # Failure metrics whenever the episode was set up with failures, so every episode of a failure
+    # scenario has the same metrics: none failing (none drawn, or all after the episode's end) is 0 and 0.
+    if env.config.failure_fraction > 0 or (options or {}).get("failures") is not None:
+        failed = first_failure < len(polarisation)  # t_f within the episode (the last step included)
+        recovery = metrics.recovery_time(np.asarray(polarisation), first_failure) if failed else 0
         result["recovery_time"] = float(recovery)
         result["n_failed"] = float(np.count_nonzero(~np.asarray(env.alive)))
     env.close()

@@ -269,3 +269,40 @@ def test_numpy_integers_are_accepted_and_stored_as_python_ints():
     config = AESFlockConfig(n_robots=np.int32(16), max_cycles=np.uint16(50), failure_step=np.int64(3))
     assert (config.n_robots, config.max_cycles, config.failure_step) == (16, 50, 3)
     assert all(type(getattr(config, name)) is int for name in ("n_robots", "max_cycles", "failure_step"))
+
+
+# ----------------------------------------------------------------------------- failure metrics
+def _fixed_gains_policy():
+    from swarm_marl.algorithms.references import FixedGains
+
+    return FixedGains(setting="centralised", model_level=False, record_episodes=False).train(
+        lambda: __import__("swarm_marl").AESFlockCentralisedEnv(n_robots=16, task="v1"), 0, seed=0)
+
+
+@pytest.mark.parametrize("options, reset", [
+    ({"failure_fraction": 0.01}, None),  # round(0.01 x 16) = 0 robots drawn
+    ({"failure_fraction": 0.25, "failure_step": 50}, None),  # after the episode's last step
+    ({}, {"failures": {}}),  # an empty schedule handed in
+])
+def test_failure_metrics_are_zero_not_missing_when_no_robot_fails(options, reset):
+    from swarm_marl.rollout import EPISODE_METRICS, FAILURE_METRICS, run_episode
+
+    result = run_episode(_fixed_gains_policy(), {"n_robots": 16, "task": "v1", "max_cycles": 20, **options}, seed=3,
+                         reset_options=reset)
+    assert set(result.metrics) == set(EPISODE_METRICS) | set(FAILURE_METRICS)
+    assert result.metrics["n_failed"] == 0.0 and result.metrics["recovery_time"] == 0.0
+
+
+def test_a_failure_on_the_last_step_never_recovers():
+    from swarm_marl.rollout import run_episode
+
+    result = run_episode(_fixed_gains_policy(), {"n_robots": 16, "task": "v1", "max_cycles": 20}, seed=3,
+                         reset_options={"failures": {0: 20}})
+    assert result.metrics["n_failed"] == 1.0 and result.metrics["recovery_time"] == -1.0
+
+
+def test_without_failures_configured_the_metrics_stay_those_of_the_committed_results():
+    from swarm_marl.rollout import EPISODE_METRICS, run_episode
+
+    result = run_episode(_fixed_gains_policy(), {"n_robots": 16, "task": "v1", "max_cycles": 20}, seed=3)
+    assert tuple(result.metrics) == EPISODE_METRICS
