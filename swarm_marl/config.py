@@ -37,6 +37,10 @@ PRESETS = _v0.PRESETS
 #: distances overflow, that the metrics stay finite and meaningful.
 MAX_POSITION_MAGNITUDE = 1.0e12
 
+#: The largest value of an integer option: the engine holds steps, step limits and robot counts as
+#: int64, and int64's own maximum marks a robot that never fails (``engine.kernels.NEVER``).
+MAX_INTEGER_OPTION = int(np.iinfo(np.int64).max) - 1
+
 
 class UnknownOptionError(ValueError, TypeError):
     """An option that :class:`AESFlockConfig` does not have.
@@ -50,6 +54,22 @@ class UnknownOptionError(ValueError, TypeError):
 class InsufficientMemoryError(MemoryError, ValueError):
     """A configuration (``n_robots`` times the swarms) whose estimated memory exceeds the limit, refused
     before anything is allocated; also a ``ValueError``, as an invalid option is."""
+
+
+def _is_real(value: Any) -> bool:
+    """A real number: a Python or numpy integer or float of any width, never a bool."""
+    return not isinstance(value, (bool, np.bool_)) and isinstance(value, (int, float, np.integer, np.floating))
+
+
+def _one_of(value: Any, accepted: tuple[Any, ...]) -> bool:
+    """Whether ``value`` is one of ``accepted``: an array (whose ``==`` is elementwise) or any other
+    value whose comparison fails is none of them."""
+    if isinstance(value, np.ndarray):
+        return False
+    try:
+        return bool(value in accepted)
+    except (TypeError, ValueError):
+        return False
 
 
 #: Hand-tuned gains of the lab's own AES simulator (k, beta, alpha); alpha lies outside both presets.
@@ -134,8 +154,18 @@ class AESFlockConfig:
 
         def integer_at_least(name: str, low: int) -> None:
             value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < low:
-                fail(name, f"an integer >= {low}")
+            if (isinstance(value, bool) or not isinstance(value, (int, np.integer))
+                    or not low <= value <= MAX_INTEGER_OPTION):
+                fail(name, f"an integer in [{low}, {MAX_INTEGER_OPTION}] (the engine counts in int64)")
+
+        # numpy scalars of any width are the numbers they hold (np.float32(0.3) as np.float64(0.3) is),
+        # stored as Python's, so that equal configs compare, hash and write to JSON alike.
+        for item in dataclasses.fields(self):
+            value = getattr(self, item.name)
+            if isinstance(value, np.integer):
+                object.__setattr__(self, item.name, int(value))
+            elif isinstance(value, np.floating):
+                object.__setattr__(self, item.name, float(value))
 
         integer_at_least("n_robots", 2)
         integer_at_least("substeps", 1)
@@ -152,7 +182,7 @@ class AESFlockConfig:
         for name in ("max_speed", "max_turn_rate"):
             if getattr(self, name) is not None:
                 finite_positive(name)
-        if not isinstance(self.task, str) or self.task not in TASKS:
+        if not isinstance(self.task, str) or not _one_of(self.task, tuple(TASKS)):
             fail("task", f"one of {tuple(TASKS)}")
         task = get_task(self.task)
         if self.preset is None:
@@ -169,11 +199,12 @@ class AESFlockConfig:
             "state_format": ("image", "flat", "hwc"),
         }
         for name, accepted in choices.items():
-            if getattr(self, name) not in accepted:
+            if not _one_of(getattr(self, name), accepted):
                 fail(name, f"one of {accepted}")
         if self.action_bounds_override is not None:
             bounds = self.action_bounds_override
-            if len(bounds) != 3 or not all(isinstance(b, (int, float)) and math.isfinite(b) and b >= 0 for b in bounds):
+            if (not isinstance(bounds, (tuple, list, np.ndarray)) or len(bounds) != 3
+                    or not all(_is_real(b) and math.isfinite(b) and b >= 0 for b in bounds)):
                 fail("action_bounds_override", "None or three finite numbers >= 0 (k, beta, alpha)")
             object.__setattr__(self, "action_bounds_override", tuple(float(b) for b in bounds))
         if self.cutoff <= self.spacing:

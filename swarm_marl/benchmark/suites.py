@@ -329,8 +329,12 @@ class Suite:
             value = getattr(self, key)
             if not _is_int_at_least(value, low):
                 self._fail(f"{key}={value!r} is invalid: expected an integer >= {low}")
-        if not isinstance(self.snapshot_steps, tuple) or not all(_is_int_at_least(s, 0) for s in self.snapshot_steps):
-            self._fail(f"snapshot_steps={list(self.snapshot_steps)!r} is invalid: expected integers >= 0")
+        if not isinstance(self.description, str):
+            self._fail(f"description={self.description!r} is invalid: expected a string")
+        steps = self.snapshot_steps
+        if not isinstance(steps, tuple) or not all(_is_int_at_least(s, 0) for s in steps):
+            shown = list(steps) if isinstance(steps, tuple) else steps
+            self._fail(f"snapshot_steps={shown!r} is invalid: expected a list of integers >= 0")
         if not isinstance(self.reuse_training_from, tuple) or any(
             not isinstance(source, str) or not _NAME.fullmatch(source) for source in self.reuse_training_from
         ):
@@ -338,7 +342,8 @@ class Suite:
                 f"reuse_training_from={self.reuse_training_from!r} is invalid: "
                 "expected a list of results folder names (letters, digits and _ . + -)"
             )
-        if not 0.0 < self.confidence < 1.0:
+        confidence = self.confidence
+        if isinstance(confidence, bool) or not isinstance(confidence, (int, float)) or not 0.0 < confidence < 1.0:
             self._fail(f"confidence={self.confidence!r} is invalid: expected a number in (0, 1)")
 
     # ------------------------------------------------------------------------- options
@@ -471,7 +476,11 @@ def suite_from_mapping(data: Mapping[str, Any], source: str = "suite") -> Suite:
             kwargs[key] = tuple(value) if isinstance(value, (list, tuple)) else value
     if not isinstance(kwargs["seeds"], tuple):
         raise ValueError(f"{where}: seeds must be a list of integers, got {kwargs['seeds']!r}")
-    return Suite(**kwargs)
+    try:
+        return Suite(**kwargs)
+    except ValueError as error:
+        # The suite's own checks name the key; the file (or built-in) it came from is named here.
+        raise ValueError(f"{source}: {error}") from error
 
 
 def parse_value(text: str) -> Any:
@@ -561,10 +570,34 @@ def suite_mapping(name_or_path: str) -> tuple[dict[str, Any], str]:
     raise ValueError(f"unknown suite {name_or_path!r}: expected one of {sorted(BUILTIN_SUITES)} or a .toml/.yaml file")
 
 
-def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = ()) -> Suite:
-    """A built-in suite or a suite file, with ``--set`` style overrides applied, validated."""
+def load_suite(name_or_path: str, overrides: Sequence[tuple[str, Any]] = (), *, trust_code: bool = False) -> Suite:
+    """A built-in suite or a suite file, with ``--set`` style overrides applied, validated.
+
+    A suite file is data that may come from anywhere, and running it imports the code its specs
+    name: a spec that is neither a registered entry point nor bundled with swarm_marl
+    (:func:`swarm_marl.algorithms.is_trusted_spec`, the rule saved policies follow) raises
+    :class:`~swarm_marl.algorithms.UntrustedCodeError` unless ``trust_code=True``
+    (``swarm-marl bench --trust-code``). Nothing is imported here either way.
+    """
     data, source = suite_mapping(name_or_path)
-    return suite_from_mapping(apply_overrides(data, overrides), source)
+    suite = suite_from_mapping(apply_overrides(data, overrides), source)
+    if not trust_code:
+        check_trusted_specs(suite, source)
+    return suite
+
+
+def check_trusted_specs(suite: Suite, source: str) -> None:
+    """Raise :class:`~swarm_marl.algorithms.UntrustedCodeError` naming the first algorithm of
+    ``suite`` (read from ``source``) whose spec may not be imported without the user's say-so."""
+    from swarm_marl.algorithms.registry import UntrustedCodeError, is_trusted_spec
+
+    for entry in suite.algorithms:
+        if not is_trusted_spec(entry.spec):
+            raise UntrustedCodeError(
+                f"{source}: algorithm {entry.label!r} names {entry.spec!r}, which is neither a registered entry "
+                "point nor bundled with swarm_marl; running the suite would import and run that code: pass "
+                "--trust-code (trust_code=True) if you trust where this suite file came from"
+            )
 
 
 # ----------------------------------------------------------------------------- built-ins
@@ -610,6 +643,7 @@ __all__ = [
     "builtin_suite",
     "builtin_suite_file",
     "check_folder_name",
+    "check_trusted_specs",
     "freeze",
     "frozen_fields",
     "load_suite",
