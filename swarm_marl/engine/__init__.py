@@ -14,6 +14,6 @@ search (:mod:`swarm_marl.algorithms.references`) all hold a :class:`BatchedSwarm
   them word an error the same way.
 """
 
-from swarm_marl.engine.batched import RNG_MODES, BatchedSwarms, SeedLike, StepOutcome, swarm_seeds
+from swarm_marl.engine.batched import RNG_MODES, BatchedSwarms, SeedLike, StepOutcome, picklable_state, swarm_seeds
 
-__all__ = ["RNG_MODES", "BatchedSwarms", "SeedLike", "StepOutcome", "swarm_seeds"]
+__all__ = ["RNG_MODES", "BatchedSwarms", "SeedLike", "StepOutcome", "picklable_state", "swarm_seeds"]

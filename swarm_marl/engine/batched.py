@@ -81,6 +81,12 @@ NOT_RESET = "Cannot call step() before calling reset()"
 ENDED = "The episode has ended (terminated or truncated); call reset() before step()"
 
 
+def picklable_state(obj: Any, derived: Sequence[str]) -> dict[str, Any]:
+    """``obj``'s attributes less ``derived``, the views its ``__setstate__`` makes again: pickled, a
+    view would become an array of its own, apart from the array it views."""
+    return {name: value for name, value in obj.__dict__.items() if name not in derived}
+
+
 def swarm_seeds(seed: SeedLike, num_swarms: int) -> list[int | None]:
     """Per-swarm seeds: None -> fresh entropy each; int s -> s, s + 1, ...; a sequence as given."""
     if seed is None:
@@ -233,10 +239,7 @@ class BatchedSwarms:
         self._set_failure_views()
 
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        for name in self._DERIVED:
-            del state[name]
-        return state
+        return picklable_state(self, self._DERIVED)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)

@@ -18,7 +18,7 @@ from gymnasium.error import ResetNeeded
 from swarm_marl.config import AESFlockConfig
 from swarm_marl.core import SUMMARY_COLUMNS, dynamics
 from swarm_marl.core.lattice import Lattice
-from swarm_marl.engine import BatchedSwarms
+from swarm_marl.engine import BatchedSwarms, picklable_state
 from swarm_marl.engine.validation import checked_failures, checked_option, readonly, reset_options
 
 if TYPE_CHECKING:  # pygame is imported only when rendering
@@ -73,10 +73,7 @@ class SwarmEpisode:
     _DERIVED = ("_floats", "_flags")
 
     def __getstate__(self) -> dict[str, Any]:
-        state = self.__dict__.copy()
-        for name in self._DERIVED:
-            del state[name]
-        return state
+        return picklable_state(self, self._DERIVED)
 
     def __setstate__(self, state: dict[str, Any]) -> None:
         self.__dict__.update(state)
