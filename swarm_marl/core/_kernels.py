@@ -314,6 +314,18 @@ def _member(members, b, r):
     return members[0][b, r]
 
 
+@njit(**_JIT)
+def _member_mean(vectors, b, members, count):
+    """The mean of vectors[b, i, :2] over the ``count`` members i (count > 0), summed in index order."""
+    sx = 0.0
+    sy = 0.0
+    for r in range(count):
+        i = _member(members, b, r)
+        sx += vectors[b, i, 0]
+        sy += vectors[b, i, 1]
+    return sx / count, sy / count
+
+
 # The metrics below run over ``members`` (None: every robot), the robots of a swarm that take part
 # (robot failures: the engine keeps their indices in increasing order). Summing over the members
 # in index order gives bitwise the sum over all robots with the others' terms left out, at the
@@ -328,13 +340,8 @@ def _polarisation_of_unit(unit_headings, b, members):
     count = _member_count(members, b, unit_headings.shape[1])
     if count == 0:
         return 0.0
-    sx = 0.0
-    sy = 0.0
-    for r in range(count):
-        i = _member(members, b, r)
-        sx += unit_headings[b, i, 0]
-        sy += unit_headings[b, i, 1]
-    return math.hypot(sx / count, sy / count)
+    mx, my = _member_mean(unit_headings, b, members, count)
+    return math.hypot(mx, my)
 
 
 @njit(**_JIT)
@@ -381,14 +388,7 @@ def _radius_of_gyration_of(positions, b, members):
     count = _member_count(members, b, positions.shape[1])
     if count == 0:
         return 0.0
-    cx = 0.0
-    cy = 0.0
-    for r in range(count):
-        i = _member(members, b, r)
-        cx += positions[b, i, 0]
-        cy += positions[b, i, 1]
-    cx /= count
-    cy /= count
+    cx, cy = _member_mean(positions, b, members, count)
     total = 0.0
     for r in range(count):
         i = _member(members, b, r)
