@@ -70,6 +70,7 @@ from swarm_marl.engine.validation import (
     not_finite_error,
     numeric_array,
     readonly,
+    shape_error,
 )
 from swarm_marl.tasks import Task
 from swarm_marl.tasks.base import RewardMemory, StepView
@@ -419,7 +420,7 @@ class BatchedSwarms:
             actions = numeric_array(actions, "actions")  # bool, complex, strings, objects: refused, not cast
         actions = np.ascontiguousarray(actions, dtype=np.float64)
         if actions.shape != self.action_shape:
-            raise ValueError(f"actions must have shape {self.action_shape}, got {actions.shape}")
+            raise shape_error("actions", self.action_shape, actions.shape)
         gains, lattice = self._gains, self.lattice
         results = np.empty(self.num_swarms, dtype=self.results_dtype) if out is None else out
         kernel_images = np.zeros(self._image_shape, dtype=np.float32) if want_images and self._image_in_step else None

@@ -81,8 +81,13 @@ def action_batch(value: Any, shape: tuple[int, ...], owner: str = "actions") -> 
     """
     array = numeric_array(value, owner)
     if array.shape != shape:
-        raise ValueError(f"{owner} must have shape {shape}, got {array.shape}")
+        raise shape_error(owner, shape, array.shape)
     return array
+
+
+def shape_error(owner: str, expected: tuple[int, ...], got: tuple[int, ...]) -> ValueError:
+    """The error of a batch of actions of the wrong shape, worded once for the engine and every adapter."""
+    return ValueError(f"{owner} must have shape {expected}, got {got}")
 
 
 def not_finite_error(owner: str, row: np.ndarray) -> ValueError:
